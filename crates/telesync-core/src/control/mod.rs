@@ -1,0 +1,1 @@
+//! The synchronization controller (placeholder while the model layer lands).

@@ -1,0 +1,245 @@
+//! Rigid-body dynamics of a serial chain: M(q) q̈ + C(q, q̇) q̇ + B q̇ + G(q) = τ (eq 3).
+//!
+//! Recursions run in the world frame W. The rotor inertia (armature) of each joint adds to the
+//! diagonal of M; viscous friction B q̇ is part of the bias.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::kinematics::{
+    const_mat_vec, cross, dot, forward_kinematics, lift_vec, mat_mul, mat_tr_vec, mat_vec,
+};
+use crate::{cholesky, JointKind, ModelError, Real, RobotData, RobotModel};
+
+/// Recursive Newton–Euler inverse dynamics at the configuration of the last
+/// [`forward_kinematics`] call: `data.tau = M(q) a + C(q, v) v + B v + G(q)`, the gravity term
+/// only if `with_gravity`.
+pub fn rnea_at_kinematics<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    v: &[T],
+    a: &[T],
+    with_gravity: bool,
+) {
+    let n = model.dof();
+    debug_assert!(v.len() == n && a.len() == n);
+    let zero = Vector3::from_element(T::zero());
+    let (mut w_p, mut wd_p, mut p_p) = (zero, zero, zero);
+    // The base accelerates upward at −g: gravity enters every body as an inertial force.
+    let mut a_p: Vector3<T> =
+        if with_gravity { -lift_vec::<T>(&model.gravity) } else { zero };
+    for (i, joint) in model.joints.iter().enumerate() {
+        let r = data.position[i] - p_p;
+        let z = data.axis[i];
+        let mut acc = a_p + cross(&wd_p, &r) + cross(&w_p, &cross(&w_p, &r));
+        let (w, wd) = match joint.kind {
+            JointKind::Revolute { .. } => {
+                let zv = z * v[i];
+                (w_p + zv, wd_p + z * a[i] + cross(&w_p, &zv))
+            }
+            JointKind::Prismatic => {
+                acc += z * a[i] + cross(&w_p, &(z * v[i])).map(|x| x * 2.0);
+                (w_p, wd_p)
+            }
+        };
+        let c = data.com[i] - data.position[i];
+        let acc_com = acc + cross(&wd, &c) + cross(&w, &cross(&w, &c));
+        let m = joint.body.mass;
+        data.force[i] = acc_com.map(|x| x * m);
+        // Euler's equation in the body frame: I ω̇ + ω × I ω, rotated back to W.
+        let rot = &data.rotation[i];
+        let w_b = mat_tr_vec(rot, &w);
+        let wd_b = mat_tr_vec(rot, &wd);
+        let inertia = &joint.body.inertia;
+        let iw = const_mat_vec(inertia, &w_b);
+        let iwd = const_mat_vec(inertia, &wd_b);
+        let moment_com = mat_vec(rot, &(iwd + cross(&w_b, &iw)));
+        data.moment[i] = moment_com + cross(&c, &data.force[i]);
+        data.omega[i] = w;
+        data.omega_dot[i] = wd;
+        data.accel[i] = acc;
+        w_p = w;
+        wd_p = wd;
+        a_p = acc;
+        p_p = data.position[i];
+    }
+    // Backward pass: f_i and n_i (about p_WBi) accumulate the bodies outboard of joint i.
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            let f_next = data.force[i + 1];
+            let arm = data.position[i + 1] - data.position[i];
+            let n_next = data.moment[i + 1] + cross(&arm, &f_next);
+            data.force[i] += f_next;
+            data.moment[i] += n_next;
+        }
+        let joint = &model.joints[i];
+        let generalized = match joint.kind {
+            JointKind::Revolute { .. } => dot(&data.axis[i], &data.moment[i]),
+            JointKind::Prismatic => dot(&data.axis[i], &data.force[i]),
+        };
+        data.tau[i] = generalized + v[i] * joint.damping + a[i] * joint.armature;
+    }
+}
+
+/// Inverse dynamics τ = M(q) a + C(q, v) v + B v + G(q) into `data.tau`.
+pub fn inverse_dynamics<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+) {
+    forward_kinematics(model, data, q);
+    rnea_at_kinematics(model, data, v, a, true);
+}
+
+/// Bias forces C(q, v) v + B v + G(q) into `data.tau`, at the last kinematics.
+pub fn bias_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, v: &[T]) {
+    // Zero accelerations, on the stack: a chain longer than this uses the general path.
+    const STACK: usize = 64;
+    let n = model.dof();
+    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    let zeros = [T::zero(); STACK];
+    rnea_at_kinematics(model, data, v, &zeros[..n], true);
+}
+
+/// Gravity torque G(q) into `data.tau`, at the last kinematics.
+pub fn gravity_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
+    const STACK: usize = 64;
+    let n = model.dof();
+    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    let zeros = [T::zero(); STACK];
+    rnea_at_kinematics(model, data, &zeros[..n], &zeros[..n], true);
+}
+
+/// The mass matrix M(q) (n × n, rotor inertia on the diagonal) into `data.mass_matrix`, by the
+/// composite-rigid-body algorithm at the last kinematics.
+pub fn mass_matrix_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
+    let n = model.dof();
+    // Composite bodies C_j = bodies j..n−1: mass, centre of mass and inertia about it, in W.
+    for j in (0..n).rev() {
+        let joint = &model.joints[j];
+        let m = T::cst(joint.body.mass);
+        let rot = &data.rotation[j];
+        let i_body = joint.body.inertia.map(T::cst);
+        let i_world = mat_mul(&mat_mul(rot, &i_body), &rot.transpose());
+        let (mass, com, inertia) = if j + 1 < n {
+            let (m2, c2, i2) =
+                (data.composite_mass[j + 1], data.composite_com[j + 1], data.composite_inertia[j + 1]);
+            let total = m + m2;
+            if total.value() == 0.0 {
+                (total, data.com[j], i_world + i2)
+            } else {
+                let c = (data.com[j] * m + c2 * m2) / total;
+                let d1 = data.com[j] - c;
+                let d2 = c2 - c;
+                (total, c, i_world + i2 + steiner(&d1, m) + steiner(&d2, m2))
+            }
+        } else {
+            (m, data.com[j], i_world)
+        };
+        data.composite_mass[j] = mass;
+        data.composite_com[j] = com;
+        data.composite_inertia[j] = inertia;
+    }
+    for j in 0..n {
+        let zj = data.axis[j];
+        let (mass, com) = (data.composite_mass[j], data.composite_com[j]);
+        // Momentum of C_j under a unit rate of joint j: linear h, angular about its com l_c.
+        let (h, l_c) = match model.joints[j].kind {
+            JointKind::Revolute { .. } => (
+                cross(&zj, &(com - data.position[j])) * mass,
+                mat_vec(&data.composite_inertia[j], &zj),
+            ),
+            JointKind::Prismatic => (zj * mass, Vector3::from_element(T::zero())),
+        };
+        for i in 0..=j {
+            let zi = data.axis[i];
+            let mij = match model.joints[i].kind {
+                JointKind::Revolute { .. } => {
+                    dot(&zi, &(l_c + cross(&(com - data.position[i]), &h)))
+                }
+                JointKind::Prismatic => dot(&zi, &h),
+            };
+            data.mass_matrix[(i, j)] = mij;
+            data.mass_matrix[(j, i)] = mij;
+        }
+        data.mass_matrix[(j, j)] += T::cst(model.joints[j].armature);
+    }
+}
+
+/// m (|d|² I − d dᵀ): the parallel-axis shift of a point mass m at offset d.
+#[inline(always)]
+fn steiner<T: Real>(d: &Vector3<T>, m: T) -> Matrix3<T> {
+    let dd = dot(d, d);
+    Matrix3::from_fn(|r, c| {
+        let diag = if r == c { dd } else { T::zero() };
+        (diag - d[r] * d[c]) * m
+    })
+}
+
+/// The mass matrix M(q) into `data.mass_matrix`.
+pub fn mass_matrix<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
+    forward_kinematics(model, data, q);
+    mass_matrix_at_kinematics(model, data);
+}
+
+/// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd`, through a Cholesky solve.
+///
+/// Also leaves M in `data.mass_matrix`, its factor in `data.mass_cholesky` and the bias
+/// C v + B v + G in `data.tau`.
+pub fn forward_dynamics<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+    v: &[T],
+    tau: &[T],
+) -> Result<(), ModelError> {
+    forward_kinematics(model, data, q);
+    forward_dynamics_at_kinematics(model, data, v, tau)
+}
+
+/// [`forward_dynamics`] at the configuration of the last kinematics.
+pub fn forward_dynamics_at_kinematics<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    v: &[T],
+    tau: &[T],
+) -> Result<(), ModelError> {
+    mass_matrix_at_kinematics(model, data);
+    bias_at_kinematics(model, data, v);
+    for i in 0..model.dof() {
+        data.qdd[i] = tau[i] - data.tau[i];
+    }
+    cholesky::factor(&data.mass_matrix, &mut data.mass_cholesky)?;
+    cholesky::solve_in_place(&data.mass_cholesky, &mut data.qdd);
+    Ok(())
+}
+
+/// Kinetic energy ½ vᵀ M v (J, rotor inertia included), from `data.mass_matrix`.
+pub fn kinetic_energy_from_mass_matrix<T: Real>(data: &RobotData<T>, v: &[T]) -> T {
+    let n = data.dof();
+    let mut e = T::zero();
+    for i in 0..n {
+        for j in 0..n {
+            e += v[i] * data.mass_matrix[(i, j)] * v[j];
+        }
+    }
+    e * 0.5
+}
+
+/// Potential energy −Σ mᵢ gᵀ cᵢ (J, zero with every centre of mass at the base origin), at the
+/// last kinematics.
+pub fn potential_energy_at_kinematics<T: Real>(model: &RobotModel, data: &RobotData<T>) -> T {
+    let g = lift_vec::<T>(&model.gravity);
+    let mut e = T::zero();
+    for (i, joint) in model.joints.iter().enumerate() {
+        e -= dot(&g, &data.com[i]) * joint.body.mass;
+    }
+    e
+}
+
+/// Forward kinematics at q, then the gravity torque G(q) into `data.tau`.
+pub fn forward_kinematics_and_gravity<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
+    forward_kinematics(model, data, q);
+    gravity_at_kinematics(model, data);
+}

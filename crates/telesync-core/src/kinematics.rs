@@ -1,0 +1,169 @@
+//! Forward kinematics and the tool-position Jacobian.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::{JointKind, Real, RobotData, RobotModel};
+
+/// Forward kinematics shared by slaves and masters: joint positions to the tool position.
+///
+/// Implemented by URDF chains ([`RobotModel`]) and by closed-form models such as the paper's
+/// master ([`crate::PantographMaster`]).
+pub trait Kinematics {
+    /// Number of joints n.
+    fn dof(&self) -> usize;
+    /// Tool position p_WE (m) at joint positions `q` (n).
+    fn tool_position(&self, q: &[f64]) -> Vector3<f64>;
+}
+
+/// `r · v` for a matrix of scalars `T` and a constant vector.
+#[inline(always)]
+pub(crate) fn mat_const_vec<T: Real>(r: &Matrix3<T>, v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::new(
+        r[(0, 0)] * v.x + r[(0, 1)] * v.y + r[(0, 2)] * v.z,
+        r[(1, 0)] * v.x + r[(1, 1)] * v.y + r[(1, 2)] * v.z,
+        r[(2, 0)] * v.x + r[(2, 1)] * v.y + r[(2, 2)] * v.z,
+    )
+}
+
+/// `m · v` for a constant matrix and a vector of scalars `T`.
+#[inline(always)]
+pub(crate) fn const_mat_vec<T: Real>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        v.x * m[(0, 0)] + v.y * m[(0, 1)] + v.z * m[(0, 2)],
+        v.x * m[(1, 0)] + v.y * m[(1, 1)] + v.z * m[(1, 2)],
+        v.x * m[(2, 0)] + v.y * m[(2, 1)] + v.z * m[(2, 2)],
+    )
+}
+
+/// `a · b` for 3 × 3 matrices of scalars `T`, written out (nalgebra's generic product goes
+/// through `Clone` and a zero-initialised accumulator, slower for dual numbers).
+#[inline(always)]
+pub(crate) fn mat_mul<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, c| a[(r, 0)] * b[(0, c)] + a[(r, 1)] * b[(1, c)] + a[(r, 2)] * b[(2, c)])
+}
+
+/// `a · b` for 3 × 3 matrices, `b` constant.
+#[inline(always)]
+pub(crate) fn mat_mul_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, c| a[(r, 0)] * b[(0, c)] + a[(r, 1)] * b[(1, c)] + a[(r, 2)] * b[(2, c)])
+}
+
+/// `aᵀ · v` for a matrix of scalars `T`.
+#[inline(always)]
+pub(crate) fn mat_tr_vec<T: Real>(a: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        a[(0, 0)] * v.x + a[(1, 0)] * v.y + a[(2, 0)] * v.z,
+        a[(0, 1)] * v.x + a[(1, 1)] * v.y + a[(2, 1)] * v.z,
+        a[(0, 2)] * v.x + a[(1, 2)] * v.y + a[(2, 2)] * v.z,
+    )
+}
+
+/// `a · v` for a matrix and vector of scalars `T`.
+#[inline(always)]
+pub(crate) fn mat_vec<T: Real>(a: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        a[(0, 0)] * v.x + a[(0, 1)] * v.y + a[(0, 2)] * v.z,
+        a[(1, 0)] * v.x + a[(1, 1)] * v.y + a[(1, 2)] * v.z,
+        a[(2, 0)] * v.x + a[(2, 1)] * v.y + a[(2, 2)] * v.z,
+    )
+}
+
+/// `a × b`.
+#[inline(always)]
+pub(crate) fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+}
+
+/// `a · b`.
+#[inline(always)]
+pub(crate) fn dot<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> T {
+    a.x * b.x + a.y * b.y + a.z * b.z
+}
+
+#[inline(always)]
+pub(crate) fn lift_vec<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
+}
+
+/// Forward kinematics at joint positions `q` (n).
+///
+/// Fills `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
+/// `data.link_end`, `data.tool_rotation` and `data.tool_position`.
+pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
+    debug_assert_eq!(q.len(), model.dof());
+    let mut r_parent: Matrix3<T> = Matrix3::identity();
+    let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
+    for (i, joint) in model.joints.iter().enumerate() {
+        let joint_point = p_parent + mat_const_vec(&r_parent, &joint.origin.translation.vector);
+        let local: Matrix3<T> = match joint.kind {
+            JointKind::Revolute { .. } => {
+                let (s, c) = q[i].sin_cos();
+                Matrix3::from_fn(|r, k| {
+                    c * joint.rot_cos[(r, k)] + s * joint.rot_sin[(r, k)] + joint.rot_const[(r, k)]
+                })
+            }
+            JointKind::Prismatic => joint.rot_const.map(T::cst),
+        };
+        let rotation = mat_mul(&r_parent, &local);
+        let axis = mat_const_vec(&rotation, &joint.axis);
+        let position = match joint.kind {
+            JointKind::Revolute { .. } => joint_point,
+            JointKind::Prismatic => joint_point + axis * q[i],
+        };
+        data.com[i] = position + mat_const_vec(&rotation, &joint.body.com);
+        data.link_start[i] = joint_point;
+        data.rotation[i] = rotation;
+        data.position[i] = position;
+        data.axis[i] = axis;
+        r_parent = rotation;
+        p_parent = position;
+    }
+    let tool_rotation = model.tool_offset.rotation.to_rotation_matrix().into_inner();
+    data.tool_position = p_parent + mat_const_vec(&r_parent, &model.tool_offset.translation.vector);
+    data.tool_rotation = mat_mul_const(&r_parent, &tool_rotation);
+    let n = model.dof();
+    for i in 0..n - 1 {
+        data.link_end[i] = data.link_start[i + 1];
+    }
+    data.link_end[n - 1] = data.tool_position;
+}
+
+/// The tool-position Jacobian ∂p_WE/∂q (3 × n) into `data.jacobian`.
+///
+/// Needs `data` filled by [`forward_kinematics`] at the same q. Column i is z_i × (p_WE − p_WBi)
+/// for a revolute joint and z_i for a prismatic one.
+pub fn tool_jacobian<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
+    for (i, joint) in model.joints.iter().enumerate() {
+        let z = data.axis[i];
+        let column = match joint.kind {
+            JointKind::Revolute { .. } => cross(&z, &(data.tool_position - data.position[i])),
+            JointKind::Prismatic => z,
+        };
+        data.jacobian.set_column(i, &column);
+    }
+}
+
+impl Kinematics for RobotModel {
+    fn dof(&self) -> usize {
+        RobotModel::dof(self)
+    }
+
+    fn tool_position(&self, q: &[f64]) -> Vector3<f64> {
+        let mut pose = nalgebra::Isometry3::identity();
+        for (joint, &qi) in self.joints.iter().zip(q) {
+            let motion = match joint.kind {
+                JointKind::Revolute { .. } => nalgebra::Isometry3::from_parts(
+                    nalgebra::Translation3::identity(),
+                    nalgebra::UnitQuaternion::from_axis_angle(&joint.axis, qi),
+                ),
+                JointKind::Prismatic => nalgebra::Isometry3::translation(
+                    joint.axis.x * qi,
+                    joint.axis.y * qi,
+                    joint.axis.z * qi,
+                ),
+            };
+            pose = pose * joint.origin * motion;
+        }
+        (pose * self.tool_offset).translation.vector
+    }
+}

@@ -1,0 +1,11 @@
+//! The immutable robot model and its preallocated data.
+
+mod inertial;
+mod joint;
+mod robot_data;
+mod robot_model;
+
+pub use inertial::Inertial;
+pub use joint::{Joint, JointKind, JointLimits};
+pub use robot_data::RobotData;
+pub use robot_model::RobotModel;

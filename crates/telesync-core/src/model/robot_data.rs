@@ -1,0 +1,87 @@
+//! Preallocated buffers of the algorithms, one set per scalar type.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
+
+use super::RobotModel;
+use crate::Real;
+
+/// Everything the algorithms compute, allocated once from a model and reused across calls.
+///
+/// Frames: W world (base link), B_i body of joint i, E tool. Results land in the fields named in
+/// each algorithm's documentation. n = number of joints.
+#[derive(Debug, Clone)]
+pub struct RobotData<T: Real> {
+    /// Rotation R_WBi of each body (n × 3 × 3).
+    pub rotation: Vec<Matrix3<T>>,
+    /// Origin p_WBi of each body frame (n × 3, m): on the joint axis.
+    pub position: Vec<Vector3<T>>,
+    /// Joint axis z_i in W (n × 3, unit).
+    pub axis: Vec<Vector3<T>>,
+    /// Centre of mass p_WCi of each body (n × 3, m).
+    pub com: Vec<Vector3<T>>,
+    /// Start point of each link segment, the joint point before a prismatic slide (n × 3, m).
+    pub link_start: Vec<Vector3<T>>,
+    /// Far end of each link (n × 3, m): the next joint's point, the tool for the last link.
+    pub link_end: Vec<Vector3<T>>,
+    /// Tool rotation R_WE.
+    pub tool_rotation: Matrix3<T>,
+    /// Tool position p_WE (m).
+    pub tool_position: Vector3<T>,
+    /// Tool-position Jacobian ∂p_WE/∂q (3 × n).
+    pub jacobian: Matrix3xX<T>,
+    /// Joint-space mass matrix M(q), rotor inertia included (n × n, kg·m²).
+    pub mass_matrix: DMatrix<T>,
+    /// Lower Cholesky factor L of M = L Lᵀ (n × n; the strict upper part is unused).
+    pub mass_cholesky: DMatrix<T>,
+    /// Joint efforts of the last inverse-dynamics call (n, N·m or N).
+    pub tau: DVector<T>,
+    /// Joint accelerations of the last forward-dynamics call (n, rad/s² or m/s²).
+    pub qdd: DVector<T>,
+    // Recursion scratch (n each): angular velocity and acceleration, body-origin acceleration,
+    // inertial force and moment of each body, and the composite bodies of the CRBA.
+    pub(crate) omega: Vec<Vector3<T>>,
+    pub(crate) omega_dot: Vec<Vector3<T>>,
+    pub(crate) accel: Vec<Vector3<T>>,
+    pub(crate) force: Vec<Vector3<T>>,
+    pub(crate) moment: Vec<Vector3<T>>,
+    pub(crate) composite_mass: Vec<T>,
+    pub(crate) composite_com: Vec<Vector3<T>>,
+    pub(crate) composite_inertia: Vec<Matrix3<T>>,
+}
+
+impl<T: Real> RobotData<T> {
+    /// Allocates every buffer the algorithms need for `model`.
+    pub fn new(model: &RobotModel) -> Self {
+        let n = model.dof();
+        let z3 = Vector3::from_element(T::zero());
+        let z33 = Matrix3::from_element(T::zero());
+        Self {
+            rotation: vec![z33; n],
+            position: vec![z3; n],
+            axis: vec![z3; n],
+            com: vec![z3; n],
+            link_start: vec![z3; n],
+            link_end: vec![z3; n],
+            tool_rotation: z33,
+            tool_position: z3,
+            jacobian: Matrix3xX::from_element(n, T::zero()),
+            mass_matrix: DMatrix::from_element(n, n, T::zero()),
+            mass_cholesky: DMatrix::from_element(n, n, T::zero()),
+            tau: DVector::from_element(n, T::zero()),
+            qdd: DVector::from_element(n, T::zero()),
+            omega: vec![z3; n],
+            omega_dot: vec![z3; n],
+            accel: vec![z3; n],
+            force: vec![z3; n],
+            moment: vec![z3; n],
+            composite_mass: vec![T::zero(); n],
+            composite_com: vec![z3; n],
+            composite_inertia: vec![z33; n],
+        }
+    }
+
+    /// Number of joints the data was built for.
+    pub fn dof(&self) -> usize {
+        self.tau.len()
+    }
+}

@@ -1,0 +1,89 @@
+//! Planar chains in the vertical plane: the paper's slave and generated chains of any length.
+//!
+//! Geometry (READING.md, decisions 1 and 3): joint axes along −z, links hanging along −y at
+//! q = 0, gravity (0, −9.81, 0). The tool of the paper's slave is at
+//! x = −Σ lᵢ sin(q₁+…+qᵢ), y = −Σ lᵢ cos(q₁+…+qᵢ).
+
+use nalgebra::{Isometry3, Matrix3, Vector3};
+
+use crate::{Inertial, Joint, JointLimits, ModelError, RobotModel};
+
+/// Parameters of one link of a planar chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarLink {
+    /// Length (m).
+    pub length: f64,
+    /// Mass (kg), centre of mass at mid-link.
+    pub mass: f64,
+    /// Viscous friction of the joint driving it (N·m·s/rad).
+    pub damping: f64,
+    /// Reflected rotor inertia of that joint (kg·m²).
+    pub armature: f64,
+}
+
+/// Side of the square cross-section of the paper's aluminium links (m).
+pub const LINK_THICKNESS: f64 = 0.009525;
+
+/// Joint limit of the paper's slave, q* = 5π/6 (rad).
+pub const PAPER_JOINT_LIMIT: f64 = 2.618;
+
+/// The paper's slave (READING.md, decision 3): l = (0.20, 0.15, 0.102) m, m = (0.60, 0.40, 0.20) kg,
+/// B = 0.05 N·m·s/rad, rotor inertia 3.8e-7 kg·m² × 66.9² on each joint, limits ±2.618 rad,
+/// effort limits 10 N·m.
+pub fn paper_slave() -> RobotModel {
+    let rotor = 3.8e-7 * 66.9 * 66.9;
+    let links = [(0.20, 0.60), (0.15, 0.40), (0.102, 0.20)]
+        .map(|(length, mass)| PlanarLink { length, mass, damping: 0.05, armature: rotor });
+    planar_chain("slave_planar3", &links, PAPER_JOINT_LIMIT, 10.0)
+        .expect("the paper's slave parameters are valid")
+}
+
+/// A generated planar chain of `n` equal links with the paper slave's total reach (0.452 m) and
+/// total mass (1.2 kg), for scaling studies.
+pub fn uniform_chain(n: usize) -> RobotModel {
+    let rotor = 3.8e-7 * 66.9 * 66.9;
+    let link = PlanarLink { length: 0.452 / n as f64, mass: 1.2 / n as f64, damping: 0.05, armature: rotor };
+    planar_chain(&format!("planar{n}"), &vec![link; n], PAPER_JOINT_LIMIT, 10.0)
+        .expect("uniform chain parameters are valid")
+}
+
+/// A planar chain from its links; every joint limited to ±`limit` rad and ±`effort` N·m.
+pub fn planar_chain(
+    name: &str,
+    links: &[PlanarLink],
+    limit: f64,
+    effort: f64,
+) -> Result<RobotModel, ModelError> {
+    let mut joints = Vec::with_capacity(links.len());
+    let mut previous_length = 0.0;
+    for (i, link) in links.iter().enumerate() {
+        let l = link.length;
+        let m = link.mass;
+        // A square rod along y: m l²/12 about the joint axis z and about x, m w²/6 about y.
+        let rod = m * l * l / 12.0;
+        let body = Inertial {
+            mass: m,
+            com: Vector3::new(0.0, -0.5 * l, 0.0),
+            inertia: Matrix3::from_diagonal(&Vector3::new(
+                rod,
+                m * LINK_THICKNESS * LINK_THICKNESS / 6.0,
+                rod,
+            )),
+        };
+        let origin = Isometry3::translation(0.0, -previous_length, 0.0);
+        let joint = Joint::revolute(format!("joint{}", i + 1), origin, -Vector3::z(), body)?
+            .with_limits(JointLimits { lower: -limit, upper: limit, effort, velocity: 10.0 })?
+            .with_damping(link.damping)?
+            .with_armature(link.armature)?;
+        joints.push(joint);
+        previous_length = l;
+    }
+    RobotModel::new(
+        name,
+        "base",
+        "tool",
+        joints,
+        Isometry3::translation(0.0, -previous_length, 0.0),
+        Vector3::new(0.0, -9.81, 0.0),
+    )
+}

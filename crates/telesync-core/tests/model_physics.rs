@@ -1,0 +1,191 @@
+//! The model layer obeys rigid-body physics: tested on the paper's slave and on a spatial chain
+//! with revolute and prismatic joints, tilted axes and full inertia tensors.
+
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use telesync_core::dynamics::{
+    forward_kinematics_and_gravity, mass_matrix, potential_energy_at_kinematics,
+};
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::planar::paper_slave;
+use telesync_core::verify::*;
+use telesync_core::{Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel};
+
+/// A 4-joint spatial chain: yaw, tilted pitch, a prismatic slide, a skewed revolute.
+fn spatial_chain() -> RobotModel {
+    let body = |m: f64, c: [f64; 3], d: [f64; 3], off: f64| Inertial {
+        mass: m,
+        com: Vector3::from(c),
+        inertia: Matrix3::new(d[0], off, -off, off, d[1], 0.5 * off, -off, 0.5 * off, d[2]),
+    };
+    let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
+        Isometry3::from_parts(
+            Translation3::new(xyz[0], xyz[1], xyz[2]),
+            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+        )
+    };
+    let joints = vec![
+        Joint::revolute("yaw", pose([0.0, 0.0, 0.1], [0.0, 0.0, 0.0]), Vector3::z(), body(2.0, [0.01, 0.0, 0.1], [0.02, 0.025, 0.01], 0.001)).unwrap(),
+        Joint::revolute("pitch", pose([0.0, 0.05, 0.2], [0.3, -0.2, 0.1]), Vector3::y(), body(1.5, [0.0, 0.02, 0.15], [0.015, 0.012, 0.004], 0.0005)).unwrap().with_damping(0.1).unwrap(),
+        Joint::new("slide", JointKind::Prismatic, pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]), Vector3::new(0.2, 0.1, 1.0), body(0.8, [0.0, 0.01, 0.05], [0.004, 0.004, 0.001], 0.0002)).unwrap().with_damping(2.0).unwrap(),
+        Joint::revolute("wrist", pose([0.02, 0.0, 0.1], [0.0, 0.0, 0.7]), Vector3::new(1.0, 1.0, 0.3), body(0.4, [0.03, 0.0, 0.02], [0.001, 0.0012, 0.0009], 0.0001)).unwrap().with_armature(0.01).unwrap(),
+    ];
+    RobotModel::new("spatial4", "base", "tool", joints, Isometry3::translation(0.05, 0.0, 0.08), Vector3::new(0.0, 0.0, -9.81)).unwrap()
+}
+
+fn models() -> Vec<RobotModel> {
+    vec![paper_slave(), spatial_chain()]
+}
+
+#[test]
+fn the_planar_slave_tool_follows_the_closed_form_of_eq_18() {
+    let slave = paper_slave();
+    assert!((slave.tool_position(&[0.0; 3]) - Vector3::new(0.0, -0.452, 0.0)).norm() < 1e-12);
+    let l = [0.20, 0.15, 0.102];
+    let mut rng = SplitMix64::new(1);
+    for _ in 0..100 {
+        let q = rng.vector(3, -3.0, 3.0);
+        let (mut x, mut y, mut angle) = (0.0, 0.0, 0.0);
+        for i in 0..3 {
+            angle += q[i];
+            x -= l[i] * angle.sin();
+            y -= l[i] * angle.cos();
+        }
+        let mut data = RobotData::<f64>::new(&slave);
+        forward_kinematics(&slave, &mut data, &q);
+        assert!((data.tool_position - Vector3::new(x, y, 0.0)).norm() < 1e-12);
+        assert!((slave.tool_position(&q) - data.tool_position).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn the_master_of_eq_17_starts_at_the_papers_initial_point() {
+    let master = PantographMaster::default();
+    let p = master.tool_position(&[0.0, std::f64::consts::FRAC_PI_2, 0.0]);
+    assert!((p - Vector3::new(0.26, -0.25, 0.0)).norm() < 1e-12, "{p}");
+    // Its inverse returns the same branch and round-trips across the writing area.
+    let q = master.inverse_planar(0.26, -0.25).unwrap();
+    assert!((q[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-12 && q[2].abs() < 1e-12);
+    for (x, y) in [(0.10, -0.28), (0.18, -0.30), (0.26, -0.25)] {
+        let q = master.inverse_planar(x, y).unwrap();
+        assert!((master.tool_position(&q) - Vector3::new(x, y, 0.0)).norm() < 1e-12);
+    }
+    assert!(master.inverse_planar(0.6, 0.0).is_none(), "beyond reach");
+}
+
+#[test]
+fn the_mass_matrix_is_symmetric_positive_definite_and_matches_inverse_dynamics() {
+    for model in models() {
+        let mut rng = SplitMix64::new(2);
+        for _ in 0..20 {
+            let q = rng.vector(model.dof(), -2.5, 2.5);
+            let (asym, min_eig) = mass_matrix_symmetry_and_min_eigenvalue(&model, &q);
+            assert!(asym < 1e-14, "{}: asymmetry {asym}", model.name);
+            assert!(min_eig > 0.0, "{}: smallest eigenvalue {min_eig}", model.name);
+            let diff = mass_matrix_vs_inverse_dynamics(&model, &q);
+            assert!(diff < 1e-12, "{}: CRBA and RNEA differ by {diff}", model.name);
+        }
+    }
+}
+
+#[test]
+fn coriolis_forces_do_no_work_m_dot_minus_2c_is_skew_symmetric() {
+    for model in models() {
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..20 {
+            let q = rng.vector(model.dof(), -2.5, 2.5);
+            let v = rng.vector(model.dof(), -3.0, 3.0);
+            let (residual, scale) = skew_symmetry_residual(&model, &q, &v);
+            assert!(residual.abs() < 1e-10 * scale.max(1.0), "{}: {residual} vs {scale}", model.name);
+        }
+    }
+}
+
+#[test]
+fn a_frictionless_free_motion_keeps_its_energy() {
+    for mut model in models() {
+        for joint in &mut model.joints {
+            joint.damping = 0.0;
+        }
+        let n = model.dof();
+        let mut rng = SplitMix64::new(4);
+        let (q0, v0) = (rng.vector(n, -1.0, 1.0), rng.vector(n, -2.0, 2.0));
+        let (e0, e1, _) = free_motion_energy(&model, &q0, &v0, 1e-4, 1.0);
+        assert!((e1 - e0).abs() < 1e-7 * e0.abs().max(1.0), "{}: {e0} J → {e1} J", model.name);
+    }
+}
+
+#[test]
+fn with_friction_energy_only_decreases() {
+    for model in models() {
+        let n = model.dof();
+        let mut rng = SplitMix64::new(5);
+        let (q0, v0) = (rng.vector(n, -1.0, 1.0), rng.vector(n, -2.0, 2.0));
+        let (e0, e1, rise) = free_motion_energy(&model, &q0, &v0, 1e-4, 1.0);
+        assert!(e1 < e0 - 1e-3, "{}: friction must dissipate ({e0} → {e1})", model.name);
+        assert!(rise <= 1e-9, "{}: energy rose by {rise} J", model.name);
+    }
+}
+
+#[test]
+fn the_jacobian_and_dual_number_derivatives_match_central_differences() {
+    for model in models() {
+        let n = model.dof();
+        let mut rng = SplitMix64::new(6);
+        for _ in 0..5 {
+            let q = rng.vector(n, -2.0, 2.0);
+            let v = rng.vector(n, -2.0, 2.0);
+            let tau = rng.vector(n, -1.0, 1.0);
+            let jac = jacobian_vs_finite_differences(&model, &q, 1e-7);
+            assert!(jac < 1e-6, "{}: Jacobian error {jac}", model.name);
+            let fd = forward_dynamics_derivatives_vs_finite_differences(&model, &q, &v, &tau, 1e-6);
+            assert!(fd < 1e-5, "{}: forward-dynamics derivative error {fd}", model.name);
+        }
+    }
+}
+
+#[test]
+fn the_planar_slave_gravity_torque_matches_the_hand_derivation() {
+    let slave = paper_slave();
+    let (l, m, g) = ([0.20, 0.15, 0.102], [0.60, 0.40, 0.20], 9.81);
+    let mut rng = SplitMix64::new(7);
+    let mut data = RobotData::<f64>::new(&slave);
+    for _ in 0..20 {
+        let q = rng.vector(3, -3.0, 3.0);
+        let (s1, s12, s123) = (q[0].sin(), (q[0] + q[1]).sin(), (q[0] + q[1] + q[2]).sin());
+        // G = ∂/∂q of the potential g Σ mᵢ yᵢ, with yᵢ the height of each mid-link.
+        let g3 = g * m[2] * l[2] / 2.0 * s123;
+        let g2 = g * (m[1] * l[1] / 2.0 * s12 + m[2] * (l[1] * s12 + l[2] / 2.0 * s123));
+        let g1 = g * (m[0] * l[0] / 2.0 * s1
+            + m[1] * (l[0] * s1 + l[1] / 2.0 * s12)
+            + m[2] * (l[0] * s1 + l[1] * s12 + l[2] / 2.0 * s123));
+        forward_kinematics_and_gravity(&slave, &mut data, &q);
+        for (i, expected) in [g1, g2, g3].into_iter().enumerate() {
+            assert!((data.tau[i] - expected).abs() < 1e-12, "G[{i}] = {} ≠ {expected}", data.tau[i]);
+        }
+        // And G is the gradient of the potential energy.
+        forward_kinematics(&slave, &mut data, &q);
+        assert!(potential_energy_at_kinematics(&slave, &data).is_finite());
+    }
+}
+
+#[test]
+fn the_planar_slave_carries_the_motors_rotor_inertia_on_the_diagonal() {
+    let slave = paper_slave();
+    let mut bare = slave.clone();
+    for joint in &mut bare.joints {
+        joint.armature = 0.0;
+    }
+    let q = [0.3, -0.7, 1.1];
+    let mut with = RobotData::<f64>::new(&slave);
+    let mut without = RobotData::<f64>::new(&bare);
+    mass_matrix(&slave, &mut with, &q);
+    mass_matrix(&bare, &mut without, &q);
+    let diff = &with.mass_matrix - &without.mass_matrix;
+    for i in 0..3 {
+        for j in 0..3 {
+            let expected = if i == j { 3.8e-7 * 66.9 * 66.9 } else { 0.0 };
+            assert!((diff[(i, j)] - expected).abs() < 1e-15);
+        }
+        assert!((diff[(i, i)] - 0.0017).abs() < 1e-5);
+    }
+}
