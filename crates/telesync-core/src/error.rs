@@ -7,11 +7,11 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum ModelError {
     /// A body's mass is not strictly positive and finite.
-    #[error("body of joint `{joint}` has mass {mass} kg; a mass must be positive and finite")]
-    NonPositiveMass { joint: String, mass: f64 },
+    #[error("{body} has mass {mass} kg; a mass must be positive and finite")]
+    NonPositiveMass { body: String, mass: f64 },
     /// A body's inertia tensor about its centre of mass is not symmetric positive definite.
-    #[error("body of joint `{joint}` has an inertia tensor that is not positive definite (eigenvalues {eigenvalues:?} kg·m²)")]
-    InertiaNotPositiveDefinite { joint: String, eigenvalues: [f64; 3] },
+    #[error("{body} has an inertia tensor that is not positive definite (eigenvalues {eigenvalues:?} kg·m²)")]
+    InertiaNotPositiveDefinite { body: String, eigenvalues: [f64; 3] },
     /// A joint axis has zero length or is not finite.
     #[error("joint `{joint}` has axis {axis:?}; an axis must be a non-zero finite vector")]
     BadAxis { joint: String, axis: [f64; 3] },

@@ -23,9 +23,9 @@ impl Inertial {
 
     /// Checks the physics a body must obey: finite non-negative mass and, for a massive body, a
     /// symmetric positive-definite rotational inertia. `joint` names the body in errors.
-    pub fn validate(&self, joint: &str) -> Result<(), ModelError> {
+    pub fn validate(&self, body: &str) -> Result<(), ModelError> {
         if !(self.mass.is_finite() && self.mass >= 0.0) {
-            return Err(ModelError::NonPositiveMass { joint: joint.into(), mass: self.mass });
+            return Err(ModelError::NonPositiveMass { body: body.into(), mass: self.mass });
         }
         if self.mass == 0.0 {
             return Ok(());
@@ -36,7 +36,7 @@ impl Inertial {
         let asymmetric = (self.inertia - self.inertia.transpose()).abs().max()
             > 1e-12 * self.inertia.abs().max().max(1e-300);
         if asymmetric || eigenvalues.iter().any(|&e| !(e.is_finite() && e > 0.0)) {
-            return Err(ModelError::InertiaNotPositiveDefinite { joint: joint.into(), eigenvalues });
+            return Err(ModelError::InertiaNotPositiveDefinite { body: body.into(), eigenvalues });
         }
         Ok(())
     }

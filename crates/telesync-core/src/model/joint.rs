@@ -71,7 +71,7 @@ impl Joint {
         if !(norm.is_finite() && norm > 1e-12) {
             return Err(ModelError::BadAxis { joint: name, axis: [axis.x, axis.y, axis.z] });
         }
-        body.validate(&name)?;
+        body.validate(&format!("the body of joint `{name}`"))?;
         let axis = Unit::new_normalize(axis);
         let r_pj = origin.rotation.to_rotation_matrix().into_inner();
         let aat = axis.into_inner() * axis.transpose();
