@@ -1,0 +1,22 @@
+//! Obstacles as the controller sees them, and the link geometry around them.
+
+use nalgebra::Vector3;
+
+/// One obstacle position as the camera last measured it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleObservation {
+    /// Centre in the slave's world frame (m).
+    pub position: Vector3<f64>,
+    /// Radius of the obstacle (m), for clearances.
+    pub radius: f64,
+    /// Time of the camera frame that saw it (s).
+    pub stamp: f64,
+}
+
+/// Distance (m) from point `p` to the segment from `a` to `b`.
+pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}

@@ -1,0 +1,168 @@
+//! The controller's constant parameters.
+
+use thiserror::Error;
+
+/// Which point of each link the obstacle term measures from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObstacleDistance {
+    /// The far end of each link, the paper's eq (19) (default).
+    LinkEnd,
+    /// The closest point of each link segment to the obstacle.
+    ClosestPoint,
+}
+
+/// Gains and parameters of the controller (Table 2 and section 6 of the paper by default).
+///
+/// m = number of task axes, n = number of joints. Per-axis and per-joint vectors must have
+/// those lengths; [`ControllerParams::validate`] checks it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerParams {
+    /// Task axes: indices (0 = x, 1 = y, 2 = z) of the tool-position coordinates controlled (m).
+    pub task_axes: Vec<usize>,
+    /// Proportional gains K_P (m, N/m).
+    pub kp: Vec<f64>,
+    /// Derivative gains K_D (m, N·s/m).
+    pub kd: Vec<f64>,
+    /// Integral gains K_I (m, N/(m·s)).
+    pub ki: Vec<f64>,
+    /// Gradient-flow gains Γ (n).
+    pub gamma: Vec<f64>,
+    /// Obstacle-potential weights α_i (n, one per link).
+    pub alpha: Vec<f64>,
+    /// Obstacle-potential offsets ρ_i (n, m²).
+    pub rho: Vec<f64>,
+    /// Joint-limit barrier weights μ_i (n).
+    pub mu: Vec<f64>,
+    /// Symmetric joint limits q*_i of the barrier (n, rad).
+    pub joint_limit: Vec<f64>,
+    /// Within this distance of q* (rad) the barrier continues as its second-order Taylor
+    /// polynomial, so that it is finite, convex and pushes inward everywhere, also beyond q*.
+    pub barrier_margin: f64,
+    /// Control period (s).
+    pub period: f64,
+    /// Master → target map: X_target = scale · X_M(axes) + offset.
+    pub master_scale: f64,
+    /// Offset of the master → target map (m entries, m).
+    pub master_offset: Vec<f64>,
+    /// Time constant of the first-order filter on the master's differentiated position (s); 0
+    /// for the raw backward difference.
+    pub master_velocity_filter: f64,
+    /// Point of each link the obstacle term uses.
+    pub obstacle_distance: ObstacleDistance,
+    /// Half-width of the links for clearances (m).
+    pub link_radius: f64,
+    /// Largest |S| entry kept; beyond it S is scaled back and the step reports it.
+    pub sensitivity_limit: f64,
+    /// Whether the optimal term runs (false: τ_O ≡ 0, the PID alone).
+    pub optimal_term: bool,
+}
+
+/// A parameter set that cannot drive the given robot.
+#[derive(Debug, Clone, Error, PartialEq)]
+#[error("controller parameter `{name}`: {message}")]
+pub struct ParamError {
+    pub name: &'static str,
+    pub message: String,
+}
+
+impl ControllerParams {
+    /// The paper's parameters for an n-joint slave writing in the x-y plane: K_P = 1000,
+    /// K_D = 70, K_I = 50, Γ = 0.1, α = 0.002, ρ = 0.001, μ = 0.01, q* = 2.618 rad, 2 ms, master
+    /// scale 0.75 and offset (0.05, −0.1) m.
+    pub fn paper(n: usize) -> Self {
+        Self {
+            task_axes: vec![0, 1],
+            kp: vec![1000.0; 2],
+            kd: vec![70.0; 2],
+            ki: vec![50.0; 2],
+            gamma: vec![0.1; n],
+            alpha: vec![0.002; n],
+            rho: vec![0.001; n],
+            mu: vec![0.01; n],
+            joint_limit: vec![2.618; n],
+            barrier_margin: 0.02,
+            period: 0.002,
+            master_scale: 0.75,
+            master_offset: vec![0.05, -0.1],
+            master_velocity_filter: 0.01,
+            obstacle_distance: ObstacleDistance::LinkEnd,
+            link_radius: 0.01,
+            sensitivity_limit: 1e3,
+            optimal_term: true,
+        }
+    }
+
+    /// Number of task axes m.
+    pub fn task_dim(&self) -> usize {
+        self.task_axes.len()
+    }
+
+    /// Checks sizes and ranges against an n-joint robot; errors name the parameter and both sizes.
+    pub fn validate(&self, n: usize) -> Result<(), ParamError> {
+        let m = self.task_axes.len();
+        let err = |name, message: String| Err(ParamError { name, message });
+        if m == 0 || m > 3 || self.task_axes.iter().any(|&a| a > 2) {
+            return err("task_axes", format!("{:?}: expected 1 to 3 distinct axes among 0, 1, 2", self.task_axes));
+        }
+        for i in 0..m {
+            if self.task_axes[..i].contains(&self.task_axes[i]) {
+                return err("task_axes", format!("{:?} repeats an axis", self.task_axes));
+            }
+        }
+        if m > n {
+            return err("task_axes", format!("{m} task axes need at least {m} joints, the robot has {n}"));
+        }
+        let sized: [(&'static str, &Vec<f64>, usize); 9] = [
+            ("kp", &self.kp, m),
+            ("kd", &self.kd, m),
+            ("ki", &self.ki, m),
+            ("master_offset", &self.master_offset, m),
+            ("gamma", &self.gamma, n),
+            ("alpha", &self.alpha, n),
+            ("rho", &self.rho, n),
+            ("mu", &self.mu, n),
+            ("joint_limit", &self.joint_limit, n),
+        ];
+        for (name, values, required) in sized {
+            if values.len() != required {
+                return err(name, format!("|{name}| = {}, the robot needs {required}", values.len()));
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return err(name, format!("{values:?} has a non-finite entry"));
+            }
+        }
+        let non_negative: [(&'static str, &Vec<f64>); 6] = [
+            ("kp", &self.kp),
+            ("kd", &self.kd),
+            ("ki", &self.ki),
+            ("gamma", &self.gamma),
+            ("alpha", &self.alpha),
+            ("mu", &self.mu),
+        ];
+        for (name, values) in non_negative {
+            if values.iter().any(|&v| v < 0.0) {
+                return err(name, format!("{values:?}: gains must be ≥ 0"));
+            }
+        }
+        if self.rho.iter().any(|&v| v <= 0.0) {
+            return err("rho", format!("{:?}: must be > 0 (it bounds the obstacle potential)", self.rho));
+        }
+        if self.joint_limit.iter().any(|&v| v <= 0.0) {
+            return err("joint_limit", format!("{:?}: q* must be > 0", self.joint_limit));
+        }
+        let scalars: [(&'static str, f64, bool); 6] = [
+            ("period", self.period, self.period > 0.0),
+            ("barrier_margin", self.barrier_margin, self.barrier_margin > 0.0 && self.joint_limit.iter().all(|&l| self.barrier_margin < l)),
+            ("master_scale", self.master_scale, self.master_scale.is_finite()),
+            ("master_velocity_filter", self.master_velocity_filter, self.master_velocity_filter >= 0.0),
+            ("link_radius", self.link_radius, self.link_radius >= 0.0),
+            ("sensitivity_limit", self.sensitivity_limit, self.sensitivity_limit > 0.0),
+        ];
+        for (name, value, ok) in scalars {
+            if !(value.is_finite() && ok) {
+                return err(name, format!("{value} is out of range"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,114 @@
+//! On-line integration of the sensitivity equation (13), Ṡ = A S + B, S = ∂ξ/∂τ_O.
+//!
+//! The equation is stiff: it inherits the closed loop's fastest mode (|λ| ≈ 385 rad/s for the
+//! paper's slave with rotor inertia, |λ| dt ≈ 0.8 at 2 ms) beside a slow null-space mode. The
+//! step is the implicit trapezoid rule, A-stable and second order, with A and B frozen at the
+//! measured state over the step:
+//!
+//! (I − h/2 A) S⁺ = (I + h/2 A) S + h B.
+//!
+//! A's structure ([[0, I, 0], [A_qq, A_qv, A_qi], [−J, 0, 0]], B = [0; M⁻¹; 0]) reduces the
+//! (2n + m)-square solve to one n × n solve for the velocity rows:
+//!
+//! (I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J) S_v⁺ = R_v + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q),
+//! S_q⁺ = R_q + h/2 S_v⁺, S_I⁺ = R_I − h/2 J S_q⁺,
+//!
+//! with R = (I + h/2 A) S + h B split into rows R_q, R_v, R_I.
+
+use nalgebra::DMatrix;
+
+use super::linalg::solve_in_place;
+use super::Linearization;
+
+/// S = ∂ξ/∂τ_O ((2n + m) × n) and the scratch its step needs.
+#[derive(Debug, Clone)]
+pub struct SensitivityIntegrator {
+    /// The sensitivities: rows 0..n ∂q/∂τ_O, n..2n ∂q̇/∂τ_O, 2n.. ∂q_I/∂τ_O.
+    pub s: DMatrix<f64>,
+    n: usize,
+    m: usize,
+    r_q: DMatrix<f64>,
+    r_v: DMatrix<f64>,
+    r_i: DMatrix<f64>,
+    lhs: DMatrix<f64>,
+    tmp_mn: DMatrix<f64>,
+}
+
+impl SensitivityIntegrator {
+    /// S(0) = 0 for n joints and m task axes.
+    pub fn new(n: usize, m: usize) -> Self {
+        Self {
+            s: DMatrix::zeros(2 * n + m, n),
+            n,
+            m,
+            r_q: DMatrix::zeros(n, n),
+            r_v: DMatrix::zeros(n, n),
+            r_i: DMatrix::zeros(m, n),
+            lhs: DMatrix::zeros(n, n),
+            tmp_mn: DMatrix::zeros(m, n),
+        }
+    }
+
+    /// Resets S to zero.
+    pub fn reset(&mut self) {
+        self.s.fill(0.0);
+    }
+
+    /// Largest |S| entry.
+    pub fn max_abs(&self) -> f64 {
+        self.s.amax()
+    }
+
+    /// Advances S by one step of `h` seconds with A and B from `lin`. Fails if the step matrix
+    /// is singular (S is then left unchanged).
+    pub fn step(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
+        let (n, m) = (self.n, self.m);
+        let half = 0.5 * h;
+        let s_q = self.s.rows(0, n);
+        let s_v = self.s.rows(n, n);
+        let s_i = self.s.rows(2 * n, m);
+        // R_q = S_q + h/2 S_v
+        self.r_q.copy_from(&s_q);
+        self.r_q.zip_apply(&s_v, |r, sv| *r += half * sv);
+        // R_v = S_v + h/2 (A_qq S_q + A_qv S_v + A_qi S_I) + h M⁻¹
+        self.r_v.copy_from(&s_v);
+        self.r_v.gemm(half, &lin.dqdd_dq, &s_q, 1.0);
+        self.r_v.gemm(half, &lin.dqdd_dv, &s_v, 1.0);
+        self.r_v.gemm(half, &lin.dqdd_dqi, &s_i, 1.0);
+        self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
+        // R_I = S_I − h/2 J S_q
+        self.r_i.copy_from(&s_i);
+        self.r_i.gemm(-half, &lin.task_jacobian, &s_q, 1.0);
+        // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
+        self.lhs.fill_with_identity();
+        self.lhs.zip_apply(&lin.dqdd_dv, |l, a| *l -= half * a);
+        self.lhs.zip_apply(&lin.dqdd_dq, |l, a| *l -= half * half * a);
+        self.lhs.gemm(half * half * half, &lin.dqdd_dqi, &lin.task_jacobian, 1.0);
+        // Right side, built in r_v: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
+        self.r_v.gemm(half, &lin.dqdd_dq, &self.r_q, 1.0);
+        self.tmp_mn.copy_from(&self.r_i);
+        self.tmp_mn.gemm(-half, &lin.task_jacobian, &self.r_q, 1.0);
+        self.r_v.gemm(half, &lin.dqdd_dqi, &self.tmp_mn, 1.0);
+        solve_in_place(&mut self.lhs, &mut self.r_v)?;
+        // Back-substitution into S.
+        let (mut rows_q, mut rest) = self.s.rows_range_pair_mut(0..n, n..2 * n + m);
+        rows_q.copy_from(&self.r_q);
+        rows_q.zip_apply(&self.r_v, |s, sv| *s += half * sv);
+        rest.rows_mut(0, n).copy_from(&self.r_v);
+        let mut rows_i = rest.rows_mut(n, m);
+        rows_i.copy_from(&self.r_i);
+        rows_i.gemm(-half, &lin.task_jacobian, &rows_q, 1.0);
+        Ok(())
+    }
+
+    /// Scales S so that its largest entry is at most `limit`; returns whether it had to.
+    pub fn clamp(&mut self, limit: f64) -> bool {
+        let max = self.max_abs();
+        if max > limit {
+            self.s *= limit / max;
+            true
+        } else {
+            false
+        }
+    }
+}

@@ -1,0 +1,50 @@
+//! A control step allocates nothing on the heap (counted by a global allocator in this test).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::Vector3;
+use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::PantographMaster;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn a_controller_step_allocates_nothing() {
+    for slave in [paper_slave(), uniform_chain(14)] {
+        let n = slave.dof();
+        let mut ctrl = Controller::new(slave, Box::new(PantographMaster::default()), ControllerParams::paper(n)).unwrap();
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+        let v = vec![0.01; n];
+        let master = [0.0, 1.5, 0.1];
+        let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.2, 0.0), radius: 0.02, stamp: 0.0 }];
+        let mut input = StepInput { time: 0.0, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        ctrl.step(&input).unwrap();
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for k in 1..200 {
+            input.time = k as f64 * 0.002;
+            ctrl.step(&input).unwrap();
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{n} joints: {} allocations in 199 steps", after - before);
+    }
+}
