@@ -51,3 +51,25 @@ pub(crate) fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Resu
     }
     Ok(())
 }
+
+/// C ← C + α A B for small dense matrices, without the packing buffers nalgebra's `gemm` (via
+/// matrixmultiply) allocates above a size threshold.
+pub(crate) fn gemm_acc(
+    mut c: nalgebra::DMatrixViewMut<f64>,
+    alpha: f64,
+    a: nalgebra::DMatrixView<f64>,
+    b: nalgebra::DMatrixView<f64>,
+) {
+    debug_assert!(a.ncols() == b.nrows() && c.nrows() == a.nrows() && c.ncols() == b.ncols());
+    for j in 0..b.ncols() {
+        for k in 0..a.ncols() {
+            let bkj = alpha * b[(k, j)];
+            if bkj == 0.0 {
+                continue;
+            }
+            for i in 0..a.nrows() {
+                c[(i, j)] += a[(i, k)] * bkj;
+            }
+        }
+    }
+}
