@@ -1,0 +1,107 @@
+//! Benchmarks of the numerical kernels: dynamics in f64 and with dual directions, the controller
+//! step and its parts. `cargo bench -p telesync-core`; divan reports allocations per iteration.
+
+use std::hint::black_box;
+
+use nalgebra::Vector3;
+use telesync_core::control::{ClosedLoop, Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::dynamics::forward_dynamics;
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::scalar::{seeded, Dual};
+use telesync_core::{PantographMaster, RobotData, RobotModel};
+
+#[global_allocator]
+static ALLOC: divan::AllocProfiler = divan::AllocProfiler::system();
+
+fn main() {
+    divan::main();
+}
+
+fn state(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let q = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
+    let v = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
+    let tau = (0..n).map(|i| 0.5 - 0.1 * i as f64).collect();
+    (q, v, tau)
+}
+
+fn dual_state<const N: usize>(x: &[f64]) -> Vec<Dual<N>> {
+    x.iter()
+        .enumerate()
+        .map(|(i, &xi)| {
+            let mut e = [0.0; N];
+            e[i % N] = 1.0;
+            seeded(xi, e)
+        })
+        .collect()
+}
+
+#[divan::bench]
+fn planar3_forward_dynamics_f64(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<f64>::new(&model);
+    let (q, v, tau) = state(3);
+    bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+}
+
+#[divan::bench]
+fn planar3_forward_dynamics_dual3(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<Dual<3>>::new(&model);
+    let (q, v, tau) = state(3);
+    let (q, v, tau) = (dual_state::<3>(&q), dual_state::<3>(&v), dual_state::<3>(&tau));
+    bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+}
+
+#[divan::bench]
+fn planar3_kinematics_dual8(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<Dual<8>>::new(&model);
+    let (q, _, _) = state(3);
+    let q = dual_state::<8>(&q);
+    bencher.bench_local(|| forward_kinematics(&model, &mut data, black_box(&q)));
+}
+
+fn controller_for(model: RobotModel, params: ControllerParams) -> Controller {
+    Controller::new(model, Box::new(PantographMaster::default()), params).unwrap()
+}
+
+fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerParams) {
+    let n = model.dof();
+    let mut ctrl = controller_for(model, params);
+    let (q, v, _) = state(n);
+    let master = [0.0, 1.5, 0.1];
+    let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.2, 0.0), radius: 0.02, stamp: 0.0 }];
+    let mut t = 0.0;
+    bencher.bench_local(|| {
+        t += 0.002;
+        let input = StepInput { time: t, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        ctrl.step(black_box(&input)).unwrap().tau[0]
+    });
+}
+
+#[divan::bench]
+fn planar3_controller_step(bencher: divan::Bencher) {
+    bench_step(bencher, paper_slave(), ControllerParams::paper(3));
+}
+
+#[divan::bench]
+fn planar3_controller_step_pid_only(bencher: divan::Bencher) {
+    let mut params = ControllerParams::paper(3);
+    params.optimal_term = false;
+    bench_step(bencher, paper_slave(), params);
+}
+
+#[divan::bench]
+fn planar3_linearize(bencher: divan::Bencher) {
+    let mut cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
+    let (q, v, _) = state(3);
+    bencher.bench_local(|| {
+        cl.linearize(&[0.2, -0.3, 0.0], &[0.0; 3], black_box(&q), &v, &[0.0, 0.0], &[0.0; 3]).unwrap().qdd[0]
+    });
+}
+
+#[divan::bench(args = [3, 7, 14, 28])]
+fn planar_chain_controller_step(bencher: divan::Bencher, n: usize) {
+    bench_step(bencher, uniform_chain(n), ControllerParams::paper(n));
+}

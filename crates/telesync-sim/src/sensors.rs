@@ -1,0 +1,149 @@
+//! Sensors: joint encoders sampled at the control rate, and the obstacle camera.
+
+use std::collections::VecDeque;
+
+use nalgebra::{DVector, Vector3};
+use telesync_core::control::ObstacleObservation;
+
+use crate::stats::Gaussian;
+
+/// Joint encoders: optional quantization (counts per revolution) and Gaussian noise (rad).
+#[derive(Debug, Clone)]
+pub struct Encoders {
+    pub counts_per_rev: u32,
+    pub noise: f64,
+    gaussian: Gaussian,
+    reading: DVector<f64>,
+}
+
+impl Encoders {
+    pub fn new(n: usize, counts_per_rev: u32, noise: f64, seed: u64) -> Self {
+        Self { counts_per_rev, noise, gaussian: Gaussian::new(seed), reading: DVector::zeros(n) }
+    }
+
+    /// Samples the true joint positions.
+    pub fn read(&mut self, q: &DVector<f64>) -> &[f64] {
+        let step = if self.counts_per_rev > 0 {
+            2.0 * std::f64::consts::PI / self.counts_per_rev as f64
+        } else {
+            0.0
+        };
+        for i in 0..q.len() {
+            let mut x = q[i];
+            if step > 0.0 {
+                x = (x / step).round() * step;
+            }
+            if self.noise > 0.0 {
+                x += self.noise * self.gaussian.sample();
+            }
+            self.reading[i] = x;
+        }
+        self.reading.as_slice()
+    }
+}
+
+/// What the camera looks at: the true obstacles and the slave's links.
+#[derive(Debug, Clone, Copy)]
+pub struct SceneView<'a> {
+    /// Time of the frame (s).
+    pub time: f64,
+    /// Obstacle centres (m) and radii (m).
+    pub obstacles: &'a [(Vector3<f64>, f64)],
+    /// Link segments of the slave (start, end) in its world frame (m).
+    pub links: &'a [(Vector3<f64>, Vector3<f64>)],
+    /// Half-width of the links (m).
+    pub link_radius: f64,
+}
+
+/// A camera that turns a scene into obstacle observations stamped with the frame time.
+pub trait ObstacleCamera {
+    /// Short name for logs and summaries.
+    fn name(&self) -> &str;
+    /// Measures the obstacles of one frame into `out` (cleared first).
+    fn capture(&mut self, scene: &SceneView, out: &mut Vec<ObstacleObservation>) -> Result<(), String>;
+}
+
+/// The obstacles' true positions, with optional Gaussian noise (m): the camera before vision.
+#[derive(Debug, Clone)]
+pub struct TruePositionCamera {
+    pub noise: f64,
+    gaussian: Gaussian,
+}
+
+impl TruePositionCamera {
+    pub fn new(noise: f64, seed: u64) -> Self {
+        Self { noise, gaussian: Gaussian::new(seed) }
+    }
+}
+
+impl ObstacleCamera for TruePositionCamera {
+    fn name(&self) -> &str {
+        "true_position"
+    }
+
+    fn capture(&mut self, scene: &SceneView, out: &mut Vec<ObstacleObservation>) -> Result<(), String> {
+        out.clear();
+        for &(p, radius) in scene.obstacles {
+            let mut position = p;
+            if self.noise > 0.0 {
+                position.x += self.noise * self.gaussian.sample();
+                position.y += self.noise * self.gaussian.sample();
+            }
+            out.push(ObstacleObservation { position, radius, stamp: scene.time });
+        }
+        Ok(())
+    }
+}
+
+/// Frames at a fixed rate, each delivered after a latency and held until the next arrives.
+#[derive(Debug, Clone)]
+pub struct FrameSchedule {
+    pub rate_hz: f64,
+    pub latency: f64,
+    next_frame: u64,
+    in_flight: VecDeque<(f64, Vec<ObstacleObservation>)>,
+    spare: Vec<Vec<ObstacleObservation>>,
+    /// The observations the controller currently holds.
+    pub held: Vec<ObstacleObservation>,
+}
+
+impl FrameSchedule {
+    pub fn new(rate_hz: f64, latency: f64) -> Self {
+        Self {
+            rate_hz,
+            latency,
+            next_frame: 0,
+            in_flight: VecDeque::with_capacity(8),
+            spare: Vec::new(),
+            held: Vec::with_capacity(8),
+        }
+    }
+
+    /// Time of the next frame to capture (s).
+    pub fn next_frame_time(&self) -> f64 {
+        self.next_frame as f64 / self.rate_hz
+    }
+
+    /// Whether a frame is due at time t.
+    pub fn frame_due(&self, t: f64) -> bool {
+        t + 1e-9 >= self.next_frame_time()
+    }
+
+    /// Captures a frame with `camera` (call when [`FrameSchedule::frame_due`]).
+    pub fn capture(&mut self, camera: &mut dyn ObstacleCamera, scene: &SceneView) -> Result<(), String> {
+        let mut frame = self.spare.pop().unwrap_or_default();
+        camera.capture(scene, &mut frame)?;
+        self.in_flight.push_back((scene.time + self.latency, frame));
+        self.next_frame += 1;
+        Ok(())
+    }
+
+    /// Delivers the frames whose latency has passed at time t; the newest becomes `held`.
+    pub fn deliver(&mut self, t: f64) {
+        while self.in_flight.front().is_some_and(|(ready, _)| *ready <= t + 1e-9) {
+            let (_, frame) = self.in_flight.pop_front().unwrap();
+            let old = std::mem::replace(&mut self.held, frame);
+            self.spare.push(old);
+        }
+    }
+}
