@@ -81,6 +81,13 @@ pub struct ClosedLoop {
     pub torque: DVector<f64>,
     residual_jacobian: DMatrix<f64>,
     linearization: Linearization,
+    /// Dual-number inputs of a linearization pass (n each; q_i: m).
+    dual_q: Vec<Chunk>,
+    dual_v: Vec<Chunk>,
+    dual_qdd: Vec<Chunk>,
+    dual_q_i: Vec<Chunk>,
+    dual_tau_o: Vec<Chunk>,
+    dual_tau_c: Vec<Chunk>,
 }
 
 /// The control torque τ_c = Jᵀ F + τ_O into `tau` (n), from kinematics and Jacobian in `data`.
@@ -133,6 +140,12 @@ impl ClosedLoop {
             torque: DVector::zeros(n),
             residual_jacobian: DMatrix::zeros(n, 2 * n),
             linearization: Linearization::new(n, m),
+            dual_q: vec![Chunk::constant(0.0); n],
+            dual_v: vec![Chunk::constant(0.0); n],
+            dual_qdd: vec![Chunk::constant(0.0); n],
+            dual_q_i: vec![Chunk::constant(0.0); m],
+            dual_tau_o: vec![Chunk::constant(0.0); n],
+            dual_tau_c: vec![Chunk::constant(0.0); n],
             model,
             params,
         })
@@ -225,48 +238,42 @@ impl ClosedLoop {
             }
         }
         // ∂r/∂(q, q̇) by dual numbers, DERIVATIVE_CHUNK directions per pass.
-        let zero = Chunk::from(0.0);
-        let mut qd = [zero; MAX_DOF];
-        let mut vd = [zero; MAX_DOF];
-        let mut qdd = [zero; MAX_DOF];
-        let mut qid = [zero; 3];
-        let mut tod = [zero; MAX_DOF];
-        let mut tau_c = [zero; MAX_DOF];
         for k in 0..m {
-            qid[k] = Chunk::from(q_i[k]);
+            self.dual_q_i[k] = Chunk::constant(q_i[k]);
         }
         for j in 0..n {
-            qdd[j] = Chunk::from(lin.qdd[j]);
-            tod[j] = Chunk::from(tau_o[j]);
+            self.dual_qdd[j] = Chunk::constant(lin.qdd[j]);
+            self.dual_tau_o[j] = Chunk::constant(tau_o[j]);
         }
         for start in (0..2 * n).step_by(DERIVATIVE_CHUNK) {
+            let window = start..start + DERIVATIVE_CHUNK;
             for j in 0..n {
                 let mut eq = [0.0; DERIVATIVE_CHUNK];
                 let mut ev = [0.0; DERIVATIVE_CHUNK];
-                if (start..start + DERIVATIVE_CHUNK).contains(&j) {
+                if window.contains(&j) {
                     eq[j - start] = 1.0;
                 }
-                if (start..start + DERIVATIVE_CHUNK).contains(&(n + j)) {
+                if window.contains(&(n + j)) {
                     ev[n + j - start] = 1.0;
                 }
-                qd[j] = seeded(q[j], eq);
-                vd[j] = seeded(v[j], ev);
+                self.dual_q[j] = seeded(q[j], eq);
+                self.dual_v[j] = seeded(v[j], ev);
             }
-            forward_kinematics(&self.model, &mut self.dual, &qd[..n]);
+            forward_kinematics(&self.model, &mut self.dual, &self.dual_q);
             tool_jacobian(&self.model, &mut self.dual);
             control_torque(
                 &self.params,
                 &self.dual,
                 target,
                 target_velocity,
-                &vd[..n],
-                &qid[..m],
-                &tod[..n],
-                &mut tau_c[..n],
+                &self.dual_v,
+                &self.dual_q_i,
+                &self.dual_tau_o,
+                &mut self.dual_tau_c,
             );
-            rnea_at_kinematics(&self.model, &mut self.dual, &vd[..n], &qdd[..n], true);
+            rnea_at_kinematics(&self.model, &mut self.dual, &self.dual_v, &self.dual_qdd, true);
             for i in 0..n {
-                let r = self.dual.tau[i] - tau_c[i];
+                let r = self.dual.tau[i] - self.dual_tau_c[i];
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {
                     self.residual_jacobian[(i, start + d)] = -derivative(&r, d);
                 }

@@ -3,7 +3,6 @@
 use nalgebra::DVector;
 use thiserror::Error;
 
-use super::closed_loop::MAX_DOF;
 use super::objective::objective_terms;
 use super::{
     segment_distance, ClosedLoop, ControllerParams, MasterMap, ObstacleObservation, ParamError,
@@ -107,6 +106,7 @@ pub struct Controller {
     state: ControllerState,
     sensitivity: SensitivityIntegrator,
     dual: RobotData<Dual<DERIVATIVE_CHUNK>>,
+    dual_q: Vec<Dual<DERIVATIVE_CHUNK>>,
     f64_data: RobotData<f64>,
     obstacles: Vec<ObstacleObservation>,
     report: StepReport,
@@ -143,6 +143,7 @@ impl Controller {
             },
             sensitivity: SensitivityIntegrator::new(n, m),
             dual,
+            dual_q: vec![Dual::constant(0.0); n],
             f64_data,
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
             report: StepReport {
@@ -296,31 +297,31 @@ impl Controller {
         }
         self.report.tau_o.copy_from(&self.state.tau_o);
 
-        // Objective and its gradient along S: one pass per chunk of S_q's columns.
+        // Objective and, with the optimal term, its gradient along S: one dual-number pass per
+        // chunk of S_q's columns (q seeded with those columns).
         let params = self.closed_loop.params();
-        let zero = Dual::<DERIVATIVE_CHUNK>::from(0.0);
-        let mut qd = [zero; MAX_DOF];
-        let mut objective = 0.0;
-        for start in (0..n).step_by(DERIVATIVE_CHUNK) {
-            for i in 0..n {
-                let mut eps = [0.0; DERIVATIVE_CHUNK];
-                if optimal {
-                    for d in 0..DERIVATIVE_CHUNK.min(n - start) {
+        let objective = if optimal {
+            let mut objective = 0.0;
+            for start in (0..n).step_by(DERIVATIVE_CHUNK) {
+                let width = DERIVATIVE_CHUNK.min(n - start);
+                for i in 0..n {
+                    let mut eps = [0.0; DERIVATIVE_CHUNK];
+                    for d in 0..width {
                         eps[d] = self.sensitivity.s[(i, start + d)];
                     }
+                    self.dual_q[i] = seeded(input.q[i], eps);
                 }
-                qd[i] = seeded(input.q[i], eps);
+                forward_kinematics(self.closed_loop.model(), &mut self.dual, &self.dual_q);
+                let value = objective_terms(params, &self.dual, &self.dual_q, &target, &self.obstacles).total();
+                objective = value.re;
+                for d in 0..width {
+                    self.report.gradient[start + d] = derivative(&value, d);
+                }
             }
-            forward_kinematics(self.closed_loop.model(), &mut self.dual, &qd[..n]);
-            let value = objective_terms(params, &self.dual, &qd[..n], &target, &self.obstacles).total();
-            objective = value.re;
-            for d in 0..DERIVATIVE_CHUNK.min(n - start) {
-                self.report.gradient[start + d] = if optimal { derivative(&value, d) } else { 0.0 };
-            }
-            if !optimal {
-                break;
-            }
-        }
+            objective
+        } else {
+            objective_terms(params, &self.f64_data, input.q, &target, &self.obstacles).total()
+        };
 
         // Sensitivities and the gradient flow.
         let mut clamped = false;
