@@ -1,1 +1,70 @@
-fn main() {}
+//! `telesync`: master/slave teleoperation in which the slave keeps itself safe.
+
+mod bench;
+mod calibrate;
+mod detect;
+mod log;
+mod model;
+mod run;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "telesync", version, about = "Master/slave robot synchronization with on-line obstacle avoidance (Portillo-Vélez et al.)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (the paper's writing experiment by default): logs, summary.json and figures.
+    Run {
+        /// Scenario TOML; the embedded paper experiment if omitted.
+        scenario: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Print the embedded default scenario (the paper's experiment), to copy and edit.
+    Scenario,
+    /// Kinematics and dynamics of a URDF chain at one state, as JSON.
+    Model(model::ModelArgs),
+    /// Find obstacles in an image or a folder of frames.
+    Detect(detect::DetectArgs),
+    /// Write a camera calibration (pixel → workspace homography) as TOML.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Measure the speed of the controller, the dynamics, the vision and the whole experiment.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, out, no_figures, quiet } => run::run(scenario.as_deref(), &out, !no_figures, quiet),
+        Command::Scenario => {
+            print!("{}", telesync_sim::scenario::PAPER_SCENARIO);
+            Ok(())
+        }
+        Command::Model(args) => model::model(&args),
+        Command::Detect(args) => detect::detect(&args),
+        Command::Calibrate(args) => calibrate::calibrate(&args),
+        Command::Bench(args) => bench::bench(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("telesync: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -80,7 +80,7 @@ impl Experiment {
         let mut plant = Plant::new(s.slave.clone(), &s.slave_q0);
         let mut encoders = Encoders::new(n, s.encoders.counts_per_rev, s.encoders.noise_rad, s.encoders.seed);
         let mut schedule = FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s);
-        let mut summary = SummaryAccumulator::new(n, ticks, s.transient);
+        let mut summary = SummaryAccumulator::new(n, ticks, s.transient, &s.params.joint_center);
         let mut truth: Vec<(Vector3<f64>, f64)> = s.obstacles.iter().map(|o| (o.position(0.0), o.radius)).collect();
         let mut links = vec![(Vector3::zeros(), Vector3::zeros()); n];
         let mut clearance = vec![f64::INFINITY; n];

@@ -82,6 +82,9 @@ pub struct ControllerSection {
     pub rho: PerJoint,
     pub mu: PerJoint,
     pub joint_limit_rad: PerJoint,
+    /// Centres of the joint ranges (rad); 0 (symmetric limits) if absent.
+    #[serde(default)]
+    pub joint_center_rad: Option<PerJoint>,
     pub barrier_margin_rad: f64,
     pub master_scale: f64,
     pub master_offset_m: Vec<f64>,
@@ -301,6 +304,10 @@ impl Scenario {
             rho: per_joint("rho", &c.rho)?,
             mu: per_joint("mu", &c.mu)?,
             joint_limit: per_joint("joint_limit_rad", &c.joint_limit_rad)?,
+            joint_center: match &c.joint_center_rad {
+                Some(v) => per_joint("joint_center_rad", v)?,
+                None => vec![0.0; n],
+            },
             barrier_margin: c.barrier_margin_rad,
             period: c.period_s,
             master_scale: c.master_scale,
@@ -318,6 +325,7 @@ impl Scenario {
         params.validate(n).map_err(|e| {
             let key = match e.name {
                 "joint_limit" => "joint_limit_rad",
+                "joint_center" => "joint_center_rad",
                 "master_offset" => "master_offset_m",
                 "period" => "period_s",
                 "barrier_margin" => "barrier_margin_rad",

@@ -59,6 +59,8 @@ pub struct SummaryAccumulator {
     first_collision: Option<f64>,
     collided_links: Vec<bool>,
     max_abs_q: Vec<f64>,
+    joint_center: Vec<f64>,
+    max_abs_q_from_center: Vec<f64>,
     max_abs_tau: f64,
     max_abs_tau_o: f64,
     max_abs_sensitivity: f64,
@@ -70,7 +72,8 @@ pub struct SummaryAccumulator {
 }
 
 impl SummaryAccumulator {
-    pub fn new(n: usize, ticks: usize, transient: f64) -> Self {
+    /// For n joints whose ranges are centred at `joint_center` (rad).
+    pub fn new(n: usize, ticks: usize, transient: f64, joint_center: &[f64]) -> Self {
         Self {
             transient,
             max_error: 0.0,
@@ -81,6 +84,8 @@ impl SummaryAccumulator {
             first_collision: None,
             collided_links: vec![false; n],
             max_abs_q: vec![0.0; n],
+            joint_center: joint_center.to_vec(),
+            max_abs_q_from_center: vec![0.0; n],
             max_abs_tau: 0.0,
             max_abs_tau_o: 0.0,
             max_abs_sensitivity: 0.0,
@@ -123,8 +128,9 @@ impl SummaryAccumulator {
                 self.first_collision.get_or_insert(t);
             }
         }
-        for (m, x) in self.max_abs_q.iter_mut().zip(q) {
-            *m = m.max(x.abs());
+        for (i, x) in q.iter().enumerate() {
+            self.max_abs_q[i] = self.max_abs_q[i].max(x.abs());
+            self.max_abs_q_from_center[i] = self.max_abs_q_from_center[i].max((x - self.joint_center[i]).abs());
         }
         self.max_abs_tau = tau.iter().fold(self.max_abs_tau, |m, x| m.max(x.abs()));
         self.max_abs_tau_o = tau_o.iter().fold(self.max_abs_tau_o, |m, x| m.max(x.abs()));
@@ -138,7 +144,7 @@ impl SummaryAccumulator {
     }
 
     pub fn finish(mut self, optimal_term: bool, camera: &str, duration: f64, joint_limit: &[f64], wall_s: f64) -> RunSummary {
-        let respected = self.max_abs_q.iter().zip(joint_limit).all(|(q, l)| q < l);
+        let respected = self.max_abs_q_from_center.iter().zip(joint_limit).all(|(q, l)| q < l);
         let p50 = percentile(&mut self.step_ns, 50.0);
         let p99 = percentile(&mut self.step_ns, 99.0);
         let max = self.step_ns.last().copied().unwrap_or(f64::NAN);

@@ -85,7 +85,7 @@ pub struct StepReport {
     pub clearance: DVector<f64>,
     /// Joints whose torque was cut to the effort limit in this step.
     pub saturated_joints: usize,
-    /// Whether some |q_i| ≥ q*_i (the barrier is then on its quadratic continuation).
+    /// Whether some |q_i − center_i| ≥ q*_i (the barrier is then on its quadratic continuation).
     pub limit_violation: bool,
     /// Largest |S| entry after the step.
     pub max_abs_sensitivity: f64,
@@ -363,8 +363,8 @@ impl Controller {
             }
             self.report.clearance[i] = c;
         }
-        let limit_violation =
-            input.q.iter().zip(&params.joint_limit).any(|(q, limit)| q.abs() >= *limit);
+        let limit_violation = (0..n)
+            .any(|i| (input.q[i] - params.joint_center[i]).abs() >= params.joint_limit[i]);
 
         self.state.estimator = estimator;
         self.state.previous_error = Some((error, input.time));

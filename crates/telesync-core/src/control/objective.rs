@@ -101,8 +101,12 @@ pub fn objective_terms<T: Real>(
     }
     let mut joint_limits = T::zero();
     for (i, &qi) in q.iter().enumerate() {
-        joint_limits +=
-            joint_limit_barrier(qi, params.mu[i], params.joint_limit[i], params.barrier_margin);
+        joint_limits += joint_limit_barrier(
+            qi - params.joint_center[i],
+            params.mu[i],
+            params.joint_limit[i],
+            params.barrier_margin,
+        );
     }
     ObjectiveTerms { tracking, obstacles: obstacle_term, joint_limits }
 }

@@ -33,8 +33,11 @@ pub struct ControllerParams {
     pub rho: Vec<f64>,
     /// Joint-limit barrier weights μ_i (n).
     pub mu: Vec<f64>,
-    /// Symmetric joint limits q*_i of the barrier (n, rad).
+    /// Half-ranges q*_i of the joint-limit barrier (n, rad): joint i is kept inside
+    /// center_i ± q*_i. The paper's limits are symmetric (center 0).
     pub joint_limit: Vec<f64>,
+    /// Centres of the joint ranges (n, rad); zeros for the paper's symmetric limits.
+    pub joint_center: Vec<f64>,
     /// Within this distance of q* (rad) the barrier continues as its second-order Taylor
     /// polynomial, so that it is finite, convex and pushes inward everywhere, also beyond q*.
     pub barrier_margin: f64,
@@ -80,6 +83,7 @@ impl ControllerParams {
             rho: vec![0.001; n],
             mu: vec![0.01; n],
             joint_limit: vec![2.618; n],
+            joint_center: vec![0.0; n],
             barrier_margin: 0.02,
             period: 0.002,
             master_scale: 0.75,
@@ -112,7 +116,8 @@ impl ControllerParams {
         if m > n {
             return err("task_axes", format!("{m} task axes need at least {m} joints, the robot has {n}"));
         }
-        let sized: [(&'static str, &Vec<f64>, usize); 9] = [
+        let sized: [(&'static str, &Vec<f64>, usize); 10] = [
+            ("joint_center", &self.joint_center, n),
             ("kp", &self.kp, m),
             ("kd", &self.kd, m),
             ("ki", &self.ki, m),

@@ -1,0 +1,208 @@
+//! `telesync bench`: the speed goals, measured on this machine.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use nalgebra::Vector3;
+use serde_json::json;
+use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::dynamics::forward_dynamics;
+use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::scalar::{seeded, Dual};
+use telesync_core::{PantographMaster, RobotData, RobotModel};
+use telesync_sim::scenario::ARM7_URDF;
+use telesync_sim::sensors::{ObstacleCamera, SceneView, TruePositionCamera};
+use telesync_sim::{Experiment, Scenario};
+use telesync_urdf::LoadOptions;
+use telesync_vision::VisionCamera;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Fewer iterations (a quick check, less stable numbers).
+    #[arg(long)]
+    quick: bool,
+}
+
+/// The 7-DOF arm with a 3-D task, its limits from the URDF, in the Panda's ready pose.
+pub fn arm7() -> (RobotModel, ControllerParams, Vec<f64>) {
+    let model = telesync_urdf::load_str(ARM7_URDF, Path::new("builtin:arm7"), &LoadOptions::tool("panda_link8"))
+        .expect("the embedded arm7 loads");
+    let n = model.dof();
+    let mut params = ControllerParams::paper(n);
+    params.task_axes = vec![0, 1, 2];
+    params.kp = vec![1000.0; 3];
+    params.kd = vec![70.0; 3];
+    params.ki = vec![50.0; 3];
+    params.master_offset = vec![0.1, 0.2, 0.59];
+    params.joint_limit = model.joints.iter().map(|j| 0.5 * (j.limits.upper - j.limits.lower)).collect();
+    params.joint_center = model.joints.iter().map(|j| 0.5 * (j.limits.upper + j.limits.lower)).collect();
+    let ready = vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    (model, params, ready)
+}
+
+fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
+    samples.sort_by(|a, b| a.total_cmp(b));
+    let at = |p: f64| samples[((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
+    (at(0.5), at(0.99))
+}
+
+/// Controller step times (ns) over `iterations` steps after a warm-up, state held still.
+fn step_times(model: RobotModel, params: ControllerParams, q: Vec<f64>, iterations: usize) -> (f64, f64) {
+    let n = model.dof();
+    let mut ctrl = Controller::new(model, Box::new(PantographMaster::default()), params).expect("valid parameters");
+    let v = vec![0.05; n];
+    let master = [0.0, 1.5, 0.1];
+    let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.28, 0.0), radius: 0.02, stamp: 0.0 }];
+    let mut samples = Vec::with_capacity(iterations);
+    for k in 0..iterations + iterations / 10 {
+        let input = StepInput { time: k as f64 * 0.002, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        let start = Instant::now();
+        black_box(ctrl.step(black_box(&input)).expect("a finite step"));
+        let ns = start.elapsed().as_nanos() as f64;
+        if k >= iterations / 10 {
+            samples.push(ns);
+        }
+    }
+    percentiles(samples)
+}
+
+/// Median time (ns) of `f`, timed in batches of `batch` calls.
+fn median_ns(batches: usize, batch: usize, mut f: impl FnMut()) -> f64 {
+    for _ in 0..batch {
+        f();
+    }
+    let mut samples = Vec::with_capacity(batches);
+    for _ in 0..batches {
+        let start = Instant::now();
+        for _ in 0..batch {
+            f();
+        }
+        samples.push(start.elapsed().as_nanos() as f64 / batch as f64);
+    }
+    percentiles(samples).0
+}
+
+fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f64, f64) {
+    let n = model.dof();
+    let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
+    let tau: Vec<f64> = (0..n).map(|i| 0.5 - 0.1 * i as f64).collect();
+    let mut data = RobotData::<f64>::new(model);
+    let f64_ns = median_ns(batches, 1000, || forward_dynamics(model, &mut data, black_box(&q), &v, &tau).unwrap());
+    let dual = |x: &[f64], offset: usize| -> Vec<Dual<N>> {
+        x.iter()
+            .enumerate()
+            .map(|(i, &xi)| {
+                let mut e = [0.0; N];
+                e[(i + offset) % N] = 1.0;
+                seeded(xi, e)
+            })
+            .collect()
+    };
+    let (qd, vd, td) = (dual(&q, 0), dual(&v, 1), dual(&tau, 2));
+    let mut dual_data = RobotData::<Dual<N>>::new(model);
+    let dual_ns = median_ns(batches, 200, || forward_dynamics(model, &mut dual_data, black_box(&qd), &vd, &td).unwrap());
+    (f64_ns, dual_ns)
+}
+
+/// Both runs of the paper's experiment (no logs, no figures): wall seconds.
+fn paper_runs(vision: bool) -> Result<(f64, f64)> {
+    let experiment = Experiment::new(Scenario::paper().build()?);
+    let start = Instant::now();
+    for optimal in [true, false] {
+        let mut camera: Box<dyn ObstacleCamera> = if vision {
+            Box::new(VisionCamera::from_scenario(&experiment.setup.camera))
+        } else {
+            Box::new(TruePositionCamera::new(0.0, 1))
+        };
+        experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
+    }
+    Ok((start.elapsed().as_secs_f64(), 2.0 * experiment.setup.duration))
+}
+
+fn vision_frame_ms(frames: usize) -> f64 {
+    let experiment = Experiment::new(Scenario::paper().build().expect("the paper scenario builds"));
+    let mut camera = VisionCamera::from_scenario(&experiment.setup.camera);
+    let obstacles = [(Vector3::new(-0.05, -0.28, 0.0), 0.02)];
+    let links = [
+        (Vector3::zeros(), Vector3::new(0.1, -0.17, 0.0)),
+        (Vector3::new(0.1, -0.17, 0.0), Vector3::new(0.2, -0.28, 0.0)),
+        (Vector3::new(0.2, -0.28, 0.0), Vector3::new(0.24, -0.3, 0.0)),
+    ];
+    let scene = SceneView { time: 0.0, obstacles: &obstacles, links: &links, link_radius: 0.01 };
+    let mut out = Vec::new();
+    median_ns(frames, 1, || camera.capture(&scene, &mut out).unwrap()) / 1e6
+}
+
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    let (steps, batches, frames) = if args.quick { (2_000, 20, 20) } else { (50_000, 200, 300) };
+    let say = |text: String| {
+        if !args.json {
+            eprintln!("{text}");
+        }
+    };
+    say("measuring controller steps…".into());
+    let slave = paper_slave();
+    let planar3 = step_times(slave.clone(), ControllerParams::paper(3), vec![0.3, 0.9, 1.1], steps);
+    let (arm, arm_params, ready) = arm7();
+    let arm7_step = step_times(arm.clone(), arm_params, ready, steps / 5);
+    say("measuring forward dynamics…".into());
+    let (p3_f64, p3_dual) = forward_dynamics_ns::<3>(&slave, batches);
+    let (a7_f64, a7_dual) = forward_dynamics_ns::<7>(&arm, batches);
+    say("running the paper's experiment twice, with each camera…".into());
+    let (wall, simulated) = paper_runs(false)?;
+    let (wall_camera, _) = paper_runs(true)?;
+    say("measuring the vision pipeline and the scaling with joints…".into());
+    let frame_ms = vision_frame_ms(frames);
+    let mut scaling = Vec::new();
+    for n in [3usize, 7, 14, 28] {
+        let q: Vec<f64> = (0..n).map(|i| 0.9 / n as f64 + 0.01 * i as f64).collect();
+        let (p50, _) = step_times(uniform_chain(n), ControllerParams::paper(n), q, (steps / n).max(200));
+        scaling.push((n, p50));
+    }
+    let exponent = {
+        let (a, b) = (scaling[1], scaling[3]);
+        (b.1 / a.1).ln() / (b.0 as f64 / a.0 as f64).ln()
+    };
+    let realtime = simulated / wall;
+    let realtime_camera = simulated / wall_camera;
+    let out = json!({
+        "controller_step_ns": {
+            "planar3": { "p50": planar3.0, "p99": planar3.1 },
+            "arm7": { "p50": arm7_step.0, "p99": arm7_step.1 },
+        },
+        "forward_dynamics_ns": {
+            "planar3_f64": p3_f64, "planar3_dual": p3_dual, "arm7_f64": a7_f64, "arm7_dual": a7_dual,
+        },
+        "paper_run": {
+            "wall_s": wall, "realtime_factor": realtime,
+            "wall_s_with_camera": wall_camera, "realtime_factor_with_camera": realtime_camera,
+            "runs": 2, "simulated_s": simulated,
+        },
+        "vision_frame_ms": frame_ms,
+        "scaling": scaling.iter().map(|(n, p50)| json!({ "dof": n, "controller_step_ns_p50": p50 })).collect::<Vec<_>>(),
+        "scaling_exponent_7_to_28": exponent,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs)", planar3.0, planar3.1);
+    println!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs)", arm7_step.0, arm7_step.1);
+    println!("forward dynamics, planar3: f64 {p3_f64:.0} ns, 3 dual directions {p3_dual:.0} ns   (goals 200 ns, 1 µs)");
+    println!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
+    println!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
+    println!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
+    println!("one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)");
+    for (n, p50) in &scaling {
+        println!("controller step, planar chain of {n:>2} joints: p50 {p50:>10.0} ns");
+    }
+    println!("cost growth from 7 to 28 joints: n^{exponent:.2} (goal: no worse than cubic)");
+    Ok(())
+}

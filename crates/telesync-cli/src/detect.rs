@@ -1,0 +1,75 @@
+//! `telesync detect`: obstacles in image files through a calibration.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use serde_json::json;
+use telesync_vision::{detect as find, load_gray, Calibration, DetectorConfig, Threshold, VisionError};
+
+#[derive(Args)]
+pub struct DetectArgs {
+    /// An image file, or a folder of PNG/JPEG frames (taken in name order).
+    path: PathBuf,
+    /// Calibration TOML (see `telesync calibrate`).
+    #[arg(long)]
+    calibration: PathBuf,
+    /// Fixed threshold 0-255; Otsu's if omitted.
+    #[arg(long)]
+    threshold: Option<u8>,
+    /// Smallest blob kept (pixels).
+    #[arg(long, default_value_t = 20)]
+    min_area: u32,
+    /// One JSON object per frame instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+fn frames(path: &Path) -> Result<Vec<PathBuf>, VisionError> {
+    if !path.is_dir() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let entries = std::fs::read_dir(path).map_err(|e| VisionError::Io { path: path.into(), message: e.to_string() })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(VisionError::NoFrames { path: path.into() });
+    }
+    Ok(files)
+}
+
+pub fn detect(args: &DetectArgs) -> Result<()> {
+    let calibration = Calibration::load(&args.calibration)?;
+    let config = DetectorConfig {
+        threshold: args.threshold.map_or(Threshold::Otsu, Threshold::Fixed),
+        min_area: args.min_area,
+    };
+    for file in frames(&args.path)? {
+        let frame = load_gray(&file).with_context(|| "detection stopped")?;
+        let detections = find(&frame, &config);
+        if args.json {
+            let list: Vec<_> = detections
+                .iter()
+                .map(|d| json!({ "workspace_m": calibration.to_workspace(d.pixel), "pixel": d.pixel, "area_px": d.area }))
+                .collect();
+            println!("{}", json!({ "file": file.display().to_string(), "detections": list }));
+        } else {
+            println!("{}: {} obstacle(s)", file.display(), detections.len());
+            for d in &detections {
+                let w = calibration.to_workspace(d.pixel);
+                println!(
+                    "  workspace ({:+.4}, {:+.4}) m  pixel ({:.2}, {:.2})  area {} px",
+                    w[0], w[1], d.pixel[0], d.pixel[1], d.area
+                );
+            }
+        }
+    }
+    Ok(())
+}
