@@ -123,7 +123,7 @@ macro_rules! figure {
 figure!(fig4_trajectories, "Figure 4: the master's target path and the slave's tool paths.", |root, optimal: &RunSeries, pid: Option<&RunSeries>| {
     let all = optimal.target.iter().chain(&optimal.tool).chain(pid.iter().flat_map(|p| p.tool.iter())).copied();
     let (lo, hi) = bounds(all, 0.08);
-    let (lo, hi) = equal_aspect(lo, hi, 1.35);
+    let (lo, hi) = equal_aspect(lo, hi, 1.55);
     let mut chart = ChartBuilder::on(root)
         .caption("Fig. 4 — master/slave Cartesian trajectories", (FONT, 26))
         .margin(20)
@@ -223,7 +223,7 @@ figure!(fig6_configurations, "Figure 6: the arm and the obstacle at the closest 
     let configs: Vec<&Configuration> = optimal.closest.iter().chain(pid.and_then(|p| p.closest.as_ref())).collect();
     let pts = configs.iter().flat_map(|c| c.chain.iter().copied().chain(c.obstacles.iter().flat_map(|(p, r)| [[p[0] - r, p[1] - r], [p[0] + r, p[1] + r]])));
     let (lo, hi) = bounds(pts.chain(std::iter::once([0.0, 0.0])), 0.1);
-    let (lo, hi) = equal_aspect(lo, hi, 1.35);
+    let (lo, hi) = equal_aspect(lo, hi, 1.55);
     let mut chart = ChartBuilder::on(root)
         .caption("Fig. 6 — slave configurations at the closest approach", (FONT, 26))
         .margin(20)
@@ -271,6 +271,6 @@ figure!(fig7_joints, "Figure 7: joint angles against time with the ±q* limits."
         .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
         .label(format!("±q* = {limit} rad (dashed black); dashed colours: {}", pid.map_or("—".to_string(), |p| p.label.clone())))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-    chart.configure_series_labels().label_font((FONT, 15)).background_style(WHITE.mix(0.9)).border_style(BLACK).draw()?;
+    chart.configure_series_labels().position(SeriesLabelPosition::UpperMiddle).label_font((FONT, 15)).background_style(WHITE.mix(0.9)).border_style(BLACK).draw()?;
     Ok(())
 });
