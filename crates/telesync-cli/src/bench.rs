@@ -31,8 +31,12 @@ pub struct BenchArgs {
 
 /// The 7-DOF arm with a 3-D task, its limits from the URDF, in the Panda's ready pose.
 pub fn arm7() -> (RobotModel, ControllerParams, Vec<f64>) {
-    let model = telesync_urdf::load_str(ARM7_URDF, Path::new("builtin:arm7"), &LoadOptions::tool("panda_link8"))
-        .expect("the embedded arm7 loads");
+    let model = telesync_urdf::load_str(
+        ARM7_URDF,
+        Path::new("builtin:arm7"),
+        &LoadOptions::tool("panda_link8"),
+    )
+    .expect("the embedded arm7 loads");
     let n = model.dof();
     let mut params = ControllerParams::paper(n);
     params.task_axes = vec![0, 1, 2];
@@ -40,28 +44,54 @@ pub fn arm7() -> (RobotModel, ControllerParams, Vec<f64>) {
     params.kd = vec![70.0; 3];
     params.ki = vec![50.0; 3];
     params.master_offset = vec![0.1, 0.2, 0.59];
-    params.joint_limit = model.joints.iter().map(|j| 0.5 * (j.limits.upper - j.limits.lower)).collect();
-    params.joint_center = model.joints.iter().map(|j| 0.5 * (j.limits.upper + j.limits.lower)).collect();
+    params.gravity_compensation = true;
+    params.joint_limit = model
+        .joints
+        .iter()
+        .map(|j| 0.5 * (j.limits.upper - j.limits.lower))
+        .collect();
+    params.joint_center = model
+        .joints
+        .iter()
+        .map(|j| 0.5 * (j.limits.upper + j.limits.lower))
+        .collect();
     let ready = vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
     (model, params, ready)
 }
 
 fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
     samples.sort_by(|a, b| a.total_cmp(b));
-    let at = |p: f64| samples[((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
+    let at =
+        |p: f64| samples[((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
     (at(0.5), at(0.99))
 }
 
 /// Controller step times (ns) over `iterations` steps after a warm-up, state held still.
-fn step_times(model: RobotModel, params: ControllerParams, q: Vec<f64>, iterations: usize) -> (f64, f64) {
+fn step_times(
+    model: RobotModel,
+    params: ControllerParams,
+    q: Vec<f64>,
+    iterations: usize,
+) -> (f64, f64) {
     let n = model.dof();
-    let mut ctrl = Controller::new(model, Box::new(PantographMaster::default()), params).expect("valid parameters");
+    let mut ctrl = Controller::new(model, Box::new(PantographMaster::default()), params)
+        .expect("valid parameters");
     let v = vec![0.05; n];
     let master = [0.0, 1.5, 0.1];
-    let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.28, 0.0), radius: 0.02, stamp: 0.0 }];
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(0.05, -0.28, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
     let mut samples = Vec::with_capacity(iterations);
     for k in 0..iterations + iterations / 10 {
-        let input = StepInput { time: k as f64 * 0.002, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        let input = StepInput {
+            time: k as f64 * 0.002,
+            q: &q,
+            v: &v,
+            master_q: &master,
+            obstacles: &obstacles,
+        };
         let start = Instant::now();
         black_box(ctrl.step(black_box(&input)).expect("a finite step"));
         let ns = start.elapsed().as_nanos() as f64;
@@ -94,7 +124,9 @@ fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f
     let v: Vec<f64> = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
     let tau: Vec<f64> = (0..n).map(|i| 0.5 - 0.1 * i as f64).collect();
     let mut data = RobotData::<f64>::new(model);
-    let f64_ns = median_ns(batches, 1000, || forward_dynamics(model, &mut data, black_box(&q), &v, &tau).unwrap());
+    let f64_ns = median_ns(batches, 1000, || {
+        forward_dynamics(model, &mut data, black_box(&q), &v, &tau).unwrap()
+    });
     let dual = |x: &[f64], offset: usize| -> Vec<Dual<N>> {
         x.iter()
             .enumerate()
@@ -107,7 +139,9 @@ fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f
     };
     let (qd, vd, td) = (dual(&q, 0), dual(&v, 1), dual(&tau, 2));
     let mut dual_data = RobotData::<Dual<N>>::new(model);
-    let dual_ns = median_ns(batches, 200, || forward_dynamics(model, &mut dual_data, black_box(&qd), &vd, &td).unwrap());
+    let dual_ns = median_ns(batches, 200, || {
+        forward_dynamics(model, &mut dual_data, black_box(&qd), &vd, &td).unwrap()
+    });
     (f64_ns, dual_ns)
 }
 
@@ -123,11 +157,18 @@ fn paper_runs(vision: bool) -> Result<(f64, f64)> {
         };
         experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
     }
-    Ok((start.elapsed().as_secs_f64(), 2.0 * experiment.setup.duration))
+    Ok((
+        start.elapsed().as_secs_f64(),
+        2.0 * experiment.setup.duration,
+    ))
 }
 
 fn vision_frame_ms(frames: usize) -> f64 {
-    let experiment = Experiment::new(Scenario::paper().build().expect("the paper scenario builds"));
+    let experiment = Experiment::new(
+        Scenario::paper()
+            .build()
+            .expect("the paper scenario builds"),
+    );
     let mut camera = VisionCamera::from_scenario(&experiment.setup.camera);
     let obstacles = [(Vector3::new(-0.05, -0.28, 0.0), 0.02)];
     let links = [
@@ -135,13 +176,22 @@ fn vision_frame_ms(frames: usize) -> f64 {
         (Vector3::new(0.1, -0.17, 0.0), Vector3::new(0.2, -0.28, 0.0)),
         (Vector3::new(0.2, -0.28, 0.0), Vector3::new(0.24, -0.3, 0.0)),
     ];
-    let scene = SceneView { time: 0.0, obstacles: &obstacles, links: &links, link_radius: 0.01 };
+    let scene = SceneView {
+        time: 0.0,
+        obstacles: &obstacles,
+        links: &links,
+        link_radius: 0.01,
+    };
     let mut out = Vec::new();
     median_ns(frames, 1, || camera.capture(&scene, &mut out).unwrap()) / 1e6
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {
-    let (steps, batches, frames) = if args.quick { (2_000, 20, 20) } else { (50_000, 200, 300) };
+    let (steps, batches, frames) = if args.quick {
+        (2_000, 20, 20)
+    } else {
+        (50_000, 200, 300)
+    };
     let say = |text: String| {
         if !args.json {
             eprintln!("{text}");
@@ -149,7 +199,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     };
     say("measuring controller steps…".into());
     let slave = paper_slave();
-    let planar3 = step_times(slave.clone(), ControllerParams::paper(3), vec![0.3, 0.9, 1.1], steps);
+    let planar3 = step_times(
+        slave.clone(),
+        ControllerParams::paper(3),
+        vec![0.3, 0.9, 1.1],
+        steps,
+    );
     let (arm, arm_params, ready) = arm7();
     let arm7_step = step_times(arm.clone(), arm_params, ready, steps / 5);
     say("measuring forward dynamics…".into());
@@ -163,7 +218,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let mut scaling = Vec::new();
     for n in [3usize, 7, 14, 28] {
         let q: Vec<f64> = (0..n).map(|i| 0.9 / n as f64 + 0.01 * i as f64).collect();
-        let (p50, _) = step_times(uniform_chain(n), ControllerParams::paper(n), q, (steps / n).max(200));
+        let (p50, _) = step_times(
+            uniform_chain(n),
+            ControllerParams::paper(n),
+            q,
+            (steps / n).max(200),
+        );
         scaling.push((n, p50));
     }
     let exponent = {

@@ -36,11 +36,15 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
             if p.len() != 4 {
                 bail!("--point {} ({text:?}): expected u,v,x,y", i + 1);
             }
-            pairs.push(PointPair { pixel: [p[0], p[1]], workspace: [p[2], p[3]] });
+            pairs.push(PointPair {
+                pixel: [p[0], p[1]],
+                workspace: [p[2], p[3]],
+            });
         }
         Calibration::from_points(&pairs).map_err(anyhow::Error::msg)?
     };
-    std::fs::write(&args.out, calibration.to_toml()).with_context(|| format!("cannot write {}", args.out.display()))?;
+    std::fs::write(&args.out, calibration.to_toml())
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

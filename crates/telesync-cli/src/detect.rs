@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use serde_json::json;
-use telesync_vision::{detect as find, load_gray, Calibration, DetectorConfig, Threshold, VisionError};
+use telesync_vision::{
+    detect as find, load_gray, Calibration, DetectorConfig, Threshold, VisionError,
+};
 
 #[derive(Args)]
 pub struct DetectArgs {
@@ -29,7 +31,10 @@ fn frames(path: &Path) -> Result<Vec<PathBuf>, VisionError> {
     if !path.is_dir() {
         return Ok(vec![path.to_path_buf()]);
     }
-    let entries = std::fs::read_dir(path).map_err(|e| VisionError::Io { path: path.into(), message: e.to_string() })?;
+    let entries = std::fs::read_dir(path).map_err(|e| VisionError::Io {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
@@ -59,7 +64,10 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
                 .iter()
                 .map(|d| json!({ "workspace_m": calibration.to_workspace(d.pixel), "pixel": d.pixel, "area_px": d.area }))
                 .collect();
-            println!("{}", json!({ "file": file.display().to_string(), "detections": list }));
+            println!(
+                "{}",
+                json!({ "file": file.display().to_string(), "detections": list })
+            );
         } else {
             println!("{}: {} obstacle(s)", file.display(), detections.len());
             for d in &detections {

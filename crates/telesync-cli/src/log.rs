@@ -22,7 +22,8 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 impl CsvLog {
     /// Creates the file and writes the header for n joints, the task axes and k obstacles.
     pub fn create(path: &Path, n: usize, task_axes: &[usize], obstacles: usize) -> Result<Self> {
-        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file =
+            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut header = String::from("t");
         let joints = |h: &mut String, name: &str| {
             for i in 1..=n {
@@ -43,7 +44,12 @@ impl CsvLog {
         }
         joints(&mut header, "clearance");
         header.push_str(",objective\n");
-        let mut log = Self { path: path.to_path_buf(), file, buffer: String::with_capacity(1 << 17), obstacles };
+        let mut log = Self {
+            path: path.to_path_buf(),
+            file,
+            buffer: String::with_capacity(1 << 17),
+            obstacles,
+        };
         log.buffer.push_str(&header);
         Ok(log)
     }
@@ -61,7 +67,9 @@ impl CsvLog {
         for k in 0..self.obstacles {
             let truth = r.truth.get(k).map(|(p, _)| *p);
             let measured = truth.and_then(|p| {
-                r.measured.iter().min_by(|a, c| (a.position - p).norm().total_cmp(&(c.position - p).norm()))
+                r.measured
+                    .iter()
+                    .min_by(|a, c| (a.position - p).norm().total_cmp(&(c.position - p).norm()))
             });
             match measured {
                 Some(m) => {
@@ -87,7 +95,9 @@ impl CsvLog {
     }
 
     fn flush(&mut self) -> Result<()> {
-        self.file.write_all(self.buffer.as_bytes()).with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.file
+            .write_all(self.buffer.as_bytes())
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.buffer.clear();
         Ok(())
     }

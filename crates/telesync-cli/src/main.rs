@@ -13,7 +13,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "telesync", version, about = "Master/slave robot synchronization with on-line obstacle avoidance (Portillo-Vélez et al.)")]
+#[command(
+    name = "telesync",
+    version,
+    about = "Master/slave robot synchronization with on-line obstacle avoidance (Portillo-Vélez et al.)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -50,7 +54,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out, no_figures, quiet } => run::run(scenario.as_deref(), &out, !no_figures, quiet),
+        Command::Run {
+            scenario,
+            out,
+            no_figures,
+            quiet,
+        } => run::run(scenario.as_deref(), &out, !no_figures, quiet),
         Command::Scenario => {
             print!("{}", telesync_sim::scenario::PAPER_SCENARIO);
             Ok(())

@@ -44,12 +44,17 @@ pub fn parse_list(option: &str, text: &str) -> Result<Vec<f64>> {
         .map(|s| s.trim())
         .filter(|s| !s.is_empty())
         .enumerate()
-        .map(|(i, s)| s.parse::<f64>().with_context(|| format!("--{option}: entry {} ({s:?}) is not a number", i + 1)))
+        .map(|(i, s)| {
+            s.parse::<f64>()
+                .with_context(|| format!("--{option}: entry {} ({s:?}) is not a number", i + 1))
+        })
         .collect()
 }
 
 fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|r| m.row(r).iter().copied().collect())
+        .collect()
 }
 
 pub fn model(args: &ModelArgs) -> Result<()> {
@@ -57,7 +62,11 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     if gravity.len() != 3 {
         bail!("--gravity needs 3 numbers, got {}", gravity.len());
     }
-    let options = LoadOptions { base: args.base.clone(), tool: args.tool.clone(), gravity: Vector3::new(gravity[0], gravity[1], gravity[2]) };
+    let options = LoadOptions {
+        base: args.base.clone(),
+        tool: args.tool.clone(),
+        gravity: Vector3::new(gravity[0], gravity[1], gravity[2]),
+    };
     let model = telesync_urdf::load_file(&args.urdf, &options)?;
     let n = model.dof();
     let q = parse_list("q", &args.q)?;
@@ -75,7 +84,9 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     let mut data = RobotData::<f64>::new(&model);
     forward_kinematics(&model, &mut data, &q);
     tool_jacobian(&model, &mut data);
-    let jacobian: Vec<Vec<f64>> = (0..3).map(|r| data.jacobian.row(r).iter().copied().collect()).collect();
+    let jacobian: Vec<Vec<f64>> = (0..3)
+        .map(|r| data.jacobian.row(r).iter().copied().collect())
+        .collect();
     gravity_at_kinematics(&model, &mut data);
     let gravity_torque: Vec<f64> = data.tau.iter().copied().collect();
     bias_at_kinematics(&model, &mut data, &v);

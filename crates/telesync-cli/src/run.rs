@@ -28,19 +28,35 @@ pub fn camera_for(experiment: &Experiment) -> Box<dyn ObstacleCamera> {
 }
 
 /// Runs one pass of the experiment into `log_path`, collecting the figures' series.
-fn run_once(experiment: &Experiment, optimal: bool, log_path: &Path, label: &str, quiet: bool) -> Result<(RunSummary, RunSeries)> {
+fn run_once(
+    experiment: &Experiment,
+    optimal: bool,
+    log_path: &Path,
+    label: &str,
+    quiet: bool,
+) -> Result<(RunSummary, RunSeries)> {
     let setup = &experiment.setup;
     let n = setup.slave.dof();
     let mut log = CsvLog::create(log_path, n, &setup.params.task_axes, setup.obstacles.len())?;
-    let mut series = RunSeries { label: label.to_string(), q: vec![Vec::new(); n], ..Default::default() };
+    let mut series = RunSeries {
+        label: label.to_string(),
+        q: vec![Vec::new(); n],
+        ..Default::default()
+    };
     let mut data = RobotData::<f64>::new(&setup.slave);
     let mut best = f64::INFINITY;
     let mut tick = 0usize;
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1000)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{prefix:>22} [{bar:40}] {percent:>3}% {elapsed_precise} {msg}")
-            .expect("a valid progress template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix:>22} [{bar:40}] {percent:>3}% {elapsed_precise} {msg}",
+        )
+        .expect("a valid progress template")
+        .progress_chars("=> "),
     );
     bar.set_prefix(format!("{} ({label})", setup.name));
     let mut camera = camera_for(experiment);
@@ -50,17 +66,30 @@ fn run_once(experiment: &Experiment, optimal: bool, log_path: &Path, label: &str
             camera.as_mut(),
             &mut |r| {
                 log.row(r).map_err(|e| format!("{e:#}"))?;
-                if tick % FIGURE_DECIMATION == 0 {
+                if tick.is_multiple_of(FIGURE_DECIMATION) {
                     series.t.push(r.t);
-                    series.target.push([r.target[0], r.target.get(1).copied().unwrap_or(0.0)]);
-                    series.tool.push([r.tool[0], r.tool.get(1).copied().unwrap_or(0.0)]);
-                    series.error.push([r.error[0], r.error.get(1).copied().unwrap_or(0.0)]);
+                    series
+                        .target
+                        .push([r.target[0], r.target.get(1).copied().unwrap_or(0.0)]);
+                    series
+                        .tool
+                        .push([r.tool[0], r.tool.get(1).copied().unwrap_or(0.0)]);
+                    series
+                        .error
+                        .push([r.error[0], r.error.get(1).copied().unwrap_or(0.0)]);
                     for (i, q) in r.q.iter().enumerate() {
                         series.q[i].push(*q);
                     }
                 }
                 tick += 1;
-                let (link, clearance) = r.clearance.iter().enumerate().fold((0, f64::INFINITY), |b, (i, &c)| if c < b.1 { (i, c) } else { b });
+                let (link, clearance) =
+                    r.clearance
+                        .iter()
+                        .enumerate()
+                        .fold(
+                            (0, f64::INFINITY),
+                            |b, (i, &c)| if c < b.1 { (i, c) } else { b },
+                        );
                 if clearance < best {
                     best = clearance;
                     forward_kinematics(&setup.slave, &mut data, r.q);
@@ -69,7 +98,11 @@ fn run_once(experiment: &Experiment, optimal: bool, log_path: &Path, label: &str
                     series.closest = Some(Configuration {
                         t: r.t,
                         chain,
-                        obstacles: r.truth.iter().map(|(p, radius)| ([p.x, p.y], *radius)).collect(),
+                        obstacles: r
+                            .truth
+                            .iter()
+                            .map(|(p, radius)| ([p.x, p.y], *radius))
+                            .collect(),
                         clearance,
                         link: link + 1,
                     });
@@ -85,7 +118,11 @@ fn run_once(experiment: &Experiment, optimal: bool, log_path: &Path, label: &str
 }
 
 fn print_summary(name: &str, label: &str, s: &RunSummary) {
-    let clearances: Vec<String> = s.min_clearance_m.iter().map(|c| format!("{:+.1}", 1e3 * c)).collect();
+    let clearances: Vec<String> = s
+        .min_clearance_m
+        .iter()
+        .map(|c| format!("{:+.1}", 1e3 * c))
+        .collect();
     println!(
         "{name} [{label}, camera {}]: max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); max |τ_O| {:.3} N·m; max |S| {:.2}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
         s.camera,
@@ -113,7 +150,8 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
         None => Scenario::paper(),
     };
     let experiment = Experiment::new(scenario.build()?);
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     let name = experiment.setup.name.clone();
     let mut written: Vec<PathBuf> = Vec::new();
 
@@ -137,29 +175,84 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
     let error_ok = |s: &RunSummary| s.max_error_m_after_transient < 0.01;
     outcomes.insert("optimal_error_below_10mm".into(), json!(error_ok(&optimal)));
     outcomes.insert("optimal_no_collision".into(), json!(!optimal.collided));
-    outcomes.insert("optimal_joint_limits_respected".into(), json!(optimal.joint_limits_respected));
+    outcomes.insert(
+        "optimal_joint_limits_respected".into(),
+        json!(optimal.joint_limits_respected),
+    );
     if let Some((p, _)) = &pid {
         outcomes.insert("pid_only_error_below_10mm".into(), json!(error_ok(p)));
-        outcomes.insert("pid_only_link2_collides".into(), json!(p.collision_links.contains(&2)));
-        outcomes.insert("pid_only_joint_limits_respected".into(), json!(p.joint_limits_respected));
+        outcomes.insert(
+            "pid_only_link2_collides".into(),
+            json!(p.collision_links.contains(&2)),
+        );
+        outcomes.insert(
+            "pid_only_joint_limits_respected".into(),
+            json!(p.joint_limits_respected),
+        );
     }
     let summary = json!({ "scenario": name, "runs": runs, "paper_outcomes": outcomes });
     let summary_path = out.join("summary.json");
-    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)? + "\n")
-        .with_context(|| format!("cannot write {}", summary_path.display()))?;
+    std::fs::write(
+        &summary_path,
+        serde_json::to_string_pretty(&summary)? + "\n",
+    )
+    .with_context(|| format!("cannot write {}", summary_path.display()))?;
     written.push(summary_path);
     println!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
 
     if figures {
         let pid_series = pid.as_ref().map(|(_, s)| s);
         let transient = experiment.setup.transient;
-        let limit = experiment.setup.params.joint_limit.iter().copied().fold(f64::INFINITY, f64::min);
+        let limit = experiment
+            .setup
+            .params
+            .joint_limit
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let plot = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure failed: {e}");
-        written.extend(telesync_plot::fig4_trajectories(&out.join("fig4_trajectories"), &optimal_series, pid_series).map_err(plot)?);
-        written.extend(telesync_plot::fig5_errors(&out.join("fig5_errors"), &optimal_series, pid_series, transient).map_err(plot)?);
-        written.extend(telesync_plot::fig6_configurations(&out.join("fig6_configurations"), &optimal_series, pid_series).map_err(plot)?);
-        written.extend(telesync_plot::fig7_joints(&out.join("fig7_joints"), &optimal_series, pid_series, limit).map_err(plot)?);
+        written.extend(
+            telesync_plot::fig4_trajectories(
+                &out.join("fig4_trajectories"),
+                &optimal_series,
+                pid_series,
+            )
+            .map_err(plot)?,
+        );
+        written.extend(
+            telesync_plot::fig5_errors(
+                &out.join("fig5_errors"),
+                &optimal_series,
+                pid_series,
+                transient,
+            )
+            .map_err(plot)?,
+        );
+        written.extend(
+            telesync_plot::fig6_configurations(
+                &out.join("fig6_configurations"),
+                &optimal_series,
+                pid_series,
+            )
+            .map_err(plot)?,
+        );
+        written.extend(
+            telesync_plot::fig7_joints(
+                &out.join("fig7_joints"),
+                &optimal_series,
+                pid_series,
+                limit,
+            )
+            .map_err(plot)?,
+        );
     }
-    println!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+    println!(
+        "wrote {}",
+        written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     Ok(())
 }

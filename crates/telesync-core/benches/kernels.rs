@@ -4,7 +4,9 @@
 use std::hint::black_box;
 
 use nalgebra::Vector3;
-use telesync_core::control::{ClosedLoop, Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::control::{
+    ClosedLoop, Controller, ControllerParams, ObstacleObservation, StepInput,
+};
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::{paper_slave, uniform_chain};
@@ -49,7 +51,11 @@ fn planar3_forward_dynamics_dual3(bencher: divan::Bencher) {
     let model = paper_slave();
     let mut data = RobotData::<Dual<3>>::new(&model);
     let (q, v, tau) = state(3);
-    let (q, v, tau) = (dual_state::<3>(&q), dual_state::<3>(&v), dual_state::<3>(&tau));
+    let (q, v, tau) = (
+        dual_state::<3>(&q),
+        dual_state::<3>(&v),
+        dual_state::<3>(&tau),
+    );
     bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
 }
 
@@ -71,11 +77,21 @@ fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerPara
     let mut ctrl = controller_for(model, params);
     let (q, v, _) = state(n);
     let master = [0.0, 1.5, 0.1];
-    let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.2, 0.0), radius: 0.02, stamp: 0.0 }];
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(0.05, -0.2, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
     let mut t = 0.0;
     bencher.bench_local(|| {
         t += 0.002;
-        let input = StepInput { time: t, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        let input = StepInput {
+            time: t,
+            q: &q,
+            v: &v,
+            master_q: &master,
+            obstacles: &obstacles,
+        };
         ctrl.step(black_box(&input)).unwrap().tau[0]
     });
 }
@@ -97,7 +113,16 @@ fn planar3_linearize(bencher: divan::Bencher) {
     let mut cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
     let (q, v, _) = state(3);
     bencher.bench_local(|| {
-        cl.linearize(&[0.2, -0.3, 0.0], &[0.0; 3], black_box(&q), &v, &[0.0, 0.0], &[0.0; 3]).unwrap().qdd[0]
+        cl.linearize(
+            &[0.2, -0.3, 0.0],
+            &[0.0; 3],
+            black_box(&q),
+            &v,
+            &[0.0, 0.0],
+            &[0.0; 3],
+        )
+        .unwrap()
+        .qdd[0]
     });
 }
 

@@ -5,13 +5,31 @@ use telesync_core::planar::paper_slave;
 use telesync_core::PantographMaster;
 
 fn main() {
-    let iterations: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(200_000);
-    let mut ctrl = Controller::new(paper_slave(), Box::new(PantographMaster::default()), ControllerParams::paper(3)).unwrap();
+    let iterations: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(200_000);
+    let mut ctrl = Controller::new(
+        paper_slave(),
+        Box::new(PantographMaster::default()),
+        ControllerParams::paper(3),
+    )
+    .unwrap();
     let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
-    let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.2, 0.0), radius: 0.02, stamp: 0.0 }];
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(0.05, -0.2, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
     let mut sum = 0.0;
     for k in 0..iterations {
-        let input = StepInput { time: k as f64 * 0.002, q: &q, v: &v, master_q: &[0.0, 1.5, 0.1], obstacles: &obstacles };
+        let input = StepInput {
+            time: k as f64 * 0.002,
+            q: &q,
+            v: &v,
+            master_q: &[0.0, 1.5, 0.1],
+            obstacles: &obstacles,
+        };
         sum += ctrl.step(&input).unwrap().tau[0];
     }
     println!("{sum}");

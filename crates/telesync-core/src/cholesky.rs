@@ -19,7 +19,10 @@ pub fn factor<T: Real>(a: &DMatrix<T>, l: &mut DMatrix<T>) -> Result<(), ModelEr
             d -= l[(j, k)] * l[(j, k)];
         }
         if !(d.value() > 0.0) {
-            return Err(ModelError::NotPositiveDefinite { index: j, pivot: d.value() });
+            return Err(ModelError::NotPositiveDefinite {
+                index: j,
+                pivot: d.value(),
+            });
         }
         let ljj = d.sqrt();
         l[(j, j)] = ljj;

@@ -25,8 +25,11 @@ pub fn rnea_at_kinematics<T: Real>(
     let zero = Vector3::from_element(T::zero());
     let (mut w_p, mut wd_p, mut p_p) = (zero, zero, zero);
     // The base accelerates upward at −g: gravity enters every body as an inertial force.
-    let mut a_p: Vector3<T> =
-        if with_gravity { -lift_vec::<T>(&model.gravity) } else { zero };
+    let mut a_p: Vector3<T> = if with_gravity {
+        -lift_vec::<T>(&model.gravity)
+    } else {
+        zero
+    };
     for (i, joint) in model.joints.iter().enumerate() {
         let r = data.position[i] - p_p;
         let z = data.axis[i];
@@ -97,7 +100,10 @@ pub fn bias_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
     // Zero accelerations, on the stack: a chain longer than this uses the general path.
     const STACK: usize = 64;
     let n = model.dof();
-    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    assert!(
+        n <= STACK,
+        "chains of more than {STACK} joints are not supported"
+    );
     let zeros = [T::zero(); STACK];
     rnea_at_kinematics(model, data, v, &zeros[..n], true);
 }
@@ -106,7 +112,10 @@ pub fn bias_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
 pub fn gravity_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
     const STACK: usize = 64;
     let n = model.dof();
-    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    assert!(
+        n <= STACK,
+        "chains of more than {STACK} joints are not supported"
+    );
     let zeros = [T::zero(); STACK];
     rnea_at_kinematics(model, data, &zeros[..n], &zeros[..n], true);
 }
@@ -123,8 +132,11 @@ pub fn mass_matrix_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotDa
         let i_body = joint.body.inertia.map(T::cst);
         let i_world = mat_mul(&mat_mul(rot, &i_body), &rot.transpose());
         let (mass, com, inertia) = if j + 1 < n {
-            let (m2, c2, i2) =
-                (data.composite_mass[j + 1], data.composite_com[j + 1], data.composite_inertia[j + 1]);
+            let (m2, c2, i2) = (
+                data.composite_mass[j + 1],
+                data.composite_com[j + 1],
+                data.composite_inertia[j + 1],
+            );
             let total = m + m2;
             if total.value() == 0.0 {
                 (total, data.com[j], i_world + i2)
@@ -239,7 +251,11 @@ pub fn potential_energy_at_kinematics<T: Real>(model: &RobotModel, data: &RobotD
 }
 
 /// Forward kinematics at q, then the gravity torque G(q) into `data.tau`.
-pub fn forward_kinematics_and_gravity<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
+pub fn forward_kinematics_and_gravity<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+) {
     forward_kinematics(model, data, q);
     gravity_at_kinematics(model, data);
 }

@@ -17,16 +17,29 @@ pub enum ModelError {
     BadAxis { joint: String, axis: [f64; 3] },
     /// A numeric parameter is not finite or out of its range.
     #[error("joint `{joint}`: {what} is {value}, expected {expected}")]
-    BadParameter { joint: String, what: &'static str, value: f64, expected: &'static str },
+    BadParameter {
+        joint: String,
+        what: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
     /// The model has no moving joint.
     #[error("the chain from `{base}` to `{tool}` has no moving joint")]
     NoJoints { base: String, tool: String },
     /// A vector argument has the wrong length.
     #[error("{what} has {given} entries, the model needs {required}")]
-    SizeMismatch { what: &'static str, given: usize, required: usize },
+    SizeMismatch {
+        what: &'static str,
+        given: usize,
+        required: usize,
+    },
     /// A joint value is not finite.
     #[error("{what}[{index}] is not finite ({value})")]
-    NonFinite { what: &'static str, index: usize, value: f64 },
+    NonFinite {
+        what: &'static str,
+        index: usize,
+        value: f64,
+    },
     /// The mass matrix lost positive definiteness during the Cholesky factorization.
     #[error("mass matrix is not positive definite (pivot {index} is {pivot})")]
     NotPositiveDefinite { index: usize, pivot: f64 },
@@ -35,7 +48,11 @@ pub enum ModelError {
 /// Checks that `x` has `required` entries, all finite.
 pub fn check_vector(what: &'static str, x: &[f64], required: usize) -> Result<(), ModelError> {
     if x.len() != required {
-        return Err(ModelError::SizeMismatch { what, given: x.len(), required });
+        return Err(ModelError::SizeMismatch {
+            what,
+            given: x.len(),
+            required,
+        });
     }
     if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(ModelError::NonFinite { what, index, value });

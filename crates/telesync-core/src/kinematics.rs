@@ -71,7 +71,11 @@ pub(crate) fn mat_vec<T: Real>(a: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
 /// `a × b`.
 #[inline(always)]
 pub(crate) fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
-    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+    Vector3::new(
+        a.y * b.z - a.z * b.y,
+        a.z * b.x - a.x * b.z,
+        a.x * b.y - a.y * b.x,
+    )
 }
 
 /// `a · b`.
@@ -166,4 +170,99 @@ impl Kinematics for RobotModel {
         }
         (pose * self.tool_offset).translation.vector
     }
+}
+
+/// The kinematics in `data` (f64, from [`forward_kinematics`]) lifted into dual numbers whose
+/// derivative parts are their exact directional derivatives along the joint-space directions
+/// `direction(k, i)` (direction k, joint i; k < N).
+///
+/// The tangent of a chain's kinematics along δq is its velocity kinematics with q̇ = δq: body
+/// i turns at ω_i = Σ_{j≤i} z_j δq_j (revolute j) and its origin moves at
+/// v_i = v_{i−1} + ω_{i−1} × (p_i − p_{i−1}) (+ z_i δq_i for a prismatic joint); then
+/// dR_i = [ω_i]× R_i, dz_i = ω_i × z_i and any point c of body i moves at v_i + ω_i × (c − p_i).
+/// One O(n) recursion per direction replaces running the whole forward kinematics in dual
+/// numbers, which costs several times more; the results are identical (tests compare them).
+///
+/// With `points_only` only the link points and the tool position are lifted (what the
+/// objective needs); otherwise also rotations, axes and centres of mass (what dynamics need).
+pub fn lift_kinematics<const N: usize>(
+    model: &RobotModel,
+    data: &RobotData<f64>,
+    direction: impl Fn(usize, usize) -> f64,
+    points_only: bool,
+    out: &mut RobotData<crate::scalar::Jet<N>>,
+) {
+    use crate::scalar::Jet;
+    let n = model.dof();
+    let jet3 = |p: &Vector3<f64>| {
+        Vector3::new(
+            Jet::<N>::constant(p.x),
+            Jet::constant(p.y),
+            Jet::constant(p.z),
+        )
+    };
+    for i in 0..n {
+        out.position[i] = jet3(&data.position[i]);
+        out.link_start[i] = jet3(&data.link_start[i]);
+        if !points_only {
+            out.axis[i] = jet3(&data.axis[i]);
+            out.com[i] = jet3(&data.com[i]);
+            out.rotation[i] = data.rotation[i].map(Jet::constant);
+        }
+    }
+    out.tool_position = jet3(&data.tool_position);
+    if !points_only {
+        out.tool_rotation = data.tool_rotation.map(Jet::constant);
+    }
+    for k in 0..N {
+        let mut omega = Vector3::zeros();
+        let mut velocity = Vector3::zeros();
+        let mut previous = Vector3::zeros();
+        for (i, joint) in model.joints.iter().enumerate() {
+            let dq = direction(k, i);
+            let p = data.position[i];
+            let start_velocity = velocity + omega.cross(&(data.link_start[i] - previous));
+            velocity += omega.cross(&(p - previous));
+            match joint.kind {
+                JointKind::Revolute { .. } => omega += data.axis[i] * dq,
+                JointKind::Prismatic => velocity += data.axis[i] * dq,
+            }
+            let set = |v: &mut Vector3<Jet<N>>, d: Vector3<f64>| {
+                v.x.eps[k] = d.x;
+                v.y.eps[k] = d.y;
+                v.z.eps[k] = d.z;
+            };
+            set(&mut out.position[i], velocity);
+            set(&mut out.link_start[i], start_velocity);
+            if !points_only {
+                set(&mut out.axis[i], omega.cross(&data.axis[i]));
+                set(&mut out.com[i], velocity + omega.cross(&(data.com[i] - p)));
+                let r = &data.rotation[i];
+                for c in 0..3 {
+                    let d = omega.cross(&r.column(c).into_owned());
+                    for row in 0..3 {
+                        out.rotation[i][(row, c)].eps[k] = d[row];
+                    }
+                }
+            }
+            previous = p;
+            if i + 1 == n {
+                let tool = velocity + omega.cross(&(data.tool_position - p));
+                set(&mut out.tool_position, tool);
+                for c in 0..3 {
+                    if points_only {
+                        break;
+                    }
+                    let d = omega.cross(&data.tool_rotation.column(c).into_owned());
+                    for row in 0..3 {
+                        out.tool_rotation[(row, c)].eps[k] = d[row];
+                    }
+                }
+            }
+        }
+    }
+    for i in 0..n - 1 {
+        out.link_end[i] = out.link_start[i + 1];
+    }
+    out.link_end[n - 1] = out.tool_position;
 }

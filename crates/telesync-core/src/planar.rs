@@ -32,8 +32,12 @@ pub const PAPER_JOINT_LIMIT: f64 = 2.618;
 /// effort limits 10 N·m.
 pub fn paper_slave() -> RobotModel {
     let rotor = 3.8e-7 * 66.9 * 66.9;
-    let links = [(0.20, 0.60), (0.15, 0.40), (0.102, 0.20)]
-        .map(|(length, mass)| PlanarLink { length, mass, damping: 0.05, armature: rotor });
+    let links = [(0.20, 0.60), (0.15, 0.40), (0.102, 0.20)].map(|(length, mass)| PlanarLink {
+        length,
+        mass,
+        damping: 0.05,
+        armature: rotor,
+    });
     planar_chain("slave_planar3", &links, PAPER_JOINT_LIMIT, 10.0)
         .expect("the paper's slave parameters are valid")
 }
@@ -42,9 +46,19 @@ pub fn paper_slave() -> RobotModel {
 /// total mass (1.2 kg), for scaling studies.
 pub fn uniform_chain(n: usize) -> RobotModel {
     let rotor = 3.8e-7 * 66.9 * 66.9;
-    let link = PlanarLink { length: 0.452 / n as f64, mass: 1.2 / n as f64, damping: 0.05, armature: rotor };
-    planar_chain(&format!("planar{n}"), &vec![link; n], PAPER_JOINT_LIMIT, 10.0)
-        .expect("uniform chain parameters are valid")
+    let link = PlanarLink {
+        length: 0.452 / n as f64,
+        mass: 1.2 / n as f64,
+        damping: 0.05,
+        armature: rotor,
+    };
+    planar_chain(
+        &format!("planar{n}"),
+        &vec![link; n],
+        PAPER_JOINT_LIMIT,
+        10.0,
+    )
+    .expect("uniform chain parameters are valid")
 }
 
 /// A planar chain from its links; every joint limited to ±`limit` rad and ±`effort` N·m.
@@ -72,7 +86,12 @@ pub fn planar_chain(
         };
         let origin = Isometry3::translation(0.0, -previous_length, 0.0);
         let joint = Joint::revolute(format!("joint{}", i + 1), origin, -Vector3::z(), body)?
-            .with_limits(JointLimits { lower: -limit, upper: limit, effort, velocity: 10.0 })?
+            .with_limits(JointLimits {
+                lower: -limit,
+                upper: limit,
+                effort,
+                velocity: 10.0,
+            })?
             .with_damping(link.damping)?
             .with_armature(link.armature)?;
         joints.push(joint);

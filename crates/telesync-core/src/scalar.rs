@@ -200,7 +200,10 @@ impl<const N: usize> Mul for Jet<N> {
         for k in 0..N {
             eps[k] = self.eps[k] * o.re + self.re * o.eps[k];
         }
-        Self { re: self.re * o.re, eps }
+        Self {
+            re: self.re * o.re,
+            eps,
+        }
     }
 }
 

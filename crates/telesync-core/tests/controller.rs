@@ -28,7 +28,12 @@ struct Plant {
 impl Plant {
     fn new(model: RobotModel, q: Vec<f64>) -> Self {
         let n = model.dof();
-        Self { data: RobotData::new(&model), model, q, v: vec![0.0; n] }
+        Self {
+            data: RobotData::new(&model),
+            model,
+            q,
+            v: vec![0.0; n],
+        }
     }
 
     fn accel(&mut self, q: &[f64], v: &[f64], tau: &[f64]) -> Vec<f64> {
@@ -67,7 +72,13 @@ fn controller(optimal: bool) -> Controller {
 
 /// Runs controller and plant for `duration` s with a still master; returns the objective at
 /// every tick.
-fn run(ctrl: &mut Controller, plant: &mut Plant, t0: f64, duration: f64, obstacles: &[ObstacleObservation]) -> Vec<f64> {
+fn run(
+    ctrl: &mut Controller,
+    plant: &mut Plant,
+    t0: f64,
+    duration: f64,
+    obstacles: &[ObstacleObservation],
+) -> Vec<f64> {
     let period = ctrl.params().period;
     let ticks = (duration / period).round() as usize;
     let mut objective = Vec::with_capacity(ticks);
@@ -97,29 +108,38 @@ fn sensitivities_match_finite_differences_of_the_closed_loop() {
     let p = [0.05, -0.03, 0.02];
     let (dt, duration): (f64, f64) = (5e-5, 0.5);
     let steps = (duration / dt).round() as usize;
-    let integrate = |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
-        let mut xi = xi0.to_vec();
-        let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
-        for _ in 0..steps {
-            if let Some(s) = s.as_deref_mut() {
-                let lin = closed_loop
-                    .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
+    let integrate =
+        |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
+            let mut xi = xi0.to_vec();
+            let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
+            for _ in 0..steps {
+                if let Some(s) = s.as_deref_mut() {
+                    let lin = closed_loop
+                        .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
+                        .unwrap();
+                    s.step(lin, dt).unwrap();
+                }
+                closed_loop
+                    .rate(&target, &target_velocity, &xi, p, &mut k[0])
                     .unwrap();
-                s.step(lin, dt).unwrap();
+                let x2: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[0][i]).collect();
+                closed_loop
+                    .rate(&target, &target_velocity, &x2, p, &mut k[1])
+                    .unwrap();
+                let x3: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[1][i]).collect();
+                closed_loop
+                    .rate(&target, &target_velocity, &x3, p, &mut k[2])
+                    .unwrap();
+                let x4: Vec<f64> = (0..8).map(|i| xi[i] + dt * k[2][i]).collect();
+                closed_loop
+                    .rate(&target, &target_velocity, &x4, p, &mut k[3])
+                    .unwrap();
+                for i in 0..8 {
+                    xi[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+                }
             }
-            closed_loop.rate(&target, &target_velocity, &xi, p, &mut k[0]).unwrap();
-            let x2: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[0][i]).collect();
-            closed_loop.rate(&target, &target_velocity, &x2, p, &mut k[1]).unwrap();
-            let x3: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[1][i]).collect();
-            closed_loop.rate(&target, &target_velocity, &x3, p, &mut k[2]).unwrap();
-            let x4: Vec<f64> = (0..8).map(|i| xi[i] + dt * k[2][i]).collect();
-            closed_loop.rate(&target, &target_velocity, &x4, p, &mut k[3]).unwrap();
-            for i in 0..8 {
-                xi[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
-            }
-        }
-        xi
-    };
+            xi
+        };
     let mut sens = SensitivityIntegrator::new(3, 2);
     integrate(&mut closed_loop, &p, Some(&mut sens));
     let h = 1e-4;
@@ -135,46 +155,72 @@ fn sensitivities_match_finite_differences_of_the_closed_loop() {
         }
     }
     let relative = (&fd - &sens.s).norm() / fd.norm();
-    assert!(fd.norm() > 1e-2, "the sensitivities are not trivial: |S| = {}", fd.norm());
-    assert!(relative < 1e-4, "relative error {relative:e}\nS = {}\nFD = {fd}", sens.s);
+    assert!(
+        fd.norm() > 1e-2,
+        "the sensitivities are not trivial: |S| = {}",
+        fd.norm()
+    );
+    assert!(
+        relative < 1e-4,
+        "relative error {relative:e}\nS = {}\nFD = {fd}",
+        sens.s
+    );
 }
 
 #[test]
 fn the_state_matrix_matches_finite_differences_of_the_closed_loop_rate() {
-    let params = ControllerParams::paper(3);
-    let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
-    let (target, tv) = ([0.2, -0.3, 0.0], [0.01, -0.02, 0.0]);
-    let xi = [0.4, -0.9, 1.0, 0.7, -0.3, 0.2, 0.01, -0.02];
-    let p = [0.05, -0.03, 0.02];
-    let a = closed_loop.linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p).unwrap().state_matrix();
-    let b = closed_loop.linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p).unwrap().dqdd_dtau.clone();
-    let h = 1e-6;
-    let (mut fp, mut fm) = (vec![0.0; 8], vec![0.0; 8]);
-    for j in 0..8 {
-        let (mut xp, mut xm) = (xi, xi);
-        xp[j] += h;
-        xm[j] -= h;
-        closed_loop.rate(&target, &tv, &xp, &p, &mut fp).unwrap();
-        closed_loop.rate(&target, &tv, &xm, &p, &mut fm).unwrap();
-        for i in 0..8 {
-            let fd = (fp[i] - fm[i]) / (2.0 * h);
-            assert!((fd - a[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()), "A[{i},{j}] = {} vs {fd}", a[(i, j)]);
+    for compensation in [false, true] {
+        let mut params = ControllerParams::paper(3);
+        params.gravity_compensation = compensation;
+        let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
+        let (target, tv) = ([0.2, -0.3, 0.0], [0.01, -0.02, 0.0]);
+        let xi = [0.4, -0.9, 1.0, 0.7, -0.3, 0.2, 0.01, -0.02];
+        let p = [0.05, -0.03, 0.02];
+        let a = closed_loop
+            .linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p)
+            .unwrap()
+            .state_matrix();
+        let b = closed_loop
+            .linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p)
+            .unwrap()
+            .dqdd_dtau
+            .clone();
+        let h = 1e-6;
+        let (mut fp, mut fm) = (vec![0.0; 8], vec![0.0; 8]);
+        for j in 0..8 {
+            let (mut xp, mut xm) = (xi, xi);
+            xp[j] += h;
+            xm[j] -= h;
+            closed_loop.rate(&target, &tv, &xp, &p, &mut fp).unwrap();
+            closed_loop.rate(&target, &tv, &xm, &p, &mut fm).unwrap();
+            for i in 0..8 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                assert!(
+                    (fd - a[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "A[{i},{j}] = {} vs {fd}",
+                    a[(i, j)]
+                );
+            }
         }
-    }
-    for j in 0..3 {
-        let (mut pp, mut pm) = (p, p);
-        pp[j] += h;
-        pm[j] -= h;
-        closed_loop.rate(&target, &tv, &xi, &pp, &mut fp).unwrap();
-        closed_loop.rate(&target, &tv, &xi, &pm, &mut fm).unwrap();
-        for i in 0..3 {
-            let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
-            assert!((fd - b[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()));
+        for j in 0..3 {
+            let (mut pp, mut pm) = (p, p);
+            pp[j] += h;
+            pm[j] -= h;
+            closed_loop.rate(&target, &tv, &xi, &pp, &mut fp).unwrap();
+            closed_loop.rate(&target, &tv, &xi, &pm, &mut fm).unwrap();
+            for i in 0..3 {
+                let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
+                assert!((fd - b[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()));
+            }
         }
     }
 }
 
-fn objective_gradient_check(params: &ControllerParams, q: [f64; 3], obstacles: &[ObstacleObservation]) {
+fn objective_gradient_check(
+    params: &ControllerParams,
+    q: [f64; 3],
+    obstacles: &[ObstacleObservation],
+) {
     let slave = paper_slave();
     let target = [0.2, -0.3, 0.0];
     let mut data = RobotData::<f64>::new(&slave);
@@ -199,13 +245,20 @@ fn objective_gradient_check(params: &ControllerParams, q: [f64; 3], obstacles: &
         qm[i] -= h;
         let fd = (value(&qp) - value(&qm)) / (2.0 * h);
         let g = derivative(&ad, i);
-        assert!((fd - g).abs() < 1e-6 * (1.0 + g.abs()), "∂I_a/∂q{i}: AD {g} vs FD {fd} at {q:?}");
+        assert!(
+            (fd - g).abs() < 1e-6 * (1.0 + g.abs()),
+            "∂I_a/∂q{i}: AD {g} vs FD {fd} at {q:?}"
+        );
     }
 }
 
 #[test]
 fn the_objective_gradient_matches_finite_differences_near_an_obstacle_and_a_limit() {
-    let obstacle = |x: f64, y: f64| ObstacleObservation { position: Vector3::new(x, y, 0.0), radius: 0.02, stamp: 0.0 };
+    let obstacle = |x: f64, y: f64| ObstacleObservation {
+        position: Vector3::new(x, y, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    };
     let q = [0.6, 0.9, 1.1];
     let slave = paper_slave();
     let mut data = RobotData::<f64>::new(&slave);
@@ -217,7 +270,11 @@ fn the_objective_gradient_matches_finite_differences_near_an_obstacle_and_a_limi
         params.obstacle_distance = mode;
         // Near an obstacle: 2 cm from link 2's end, and beside its middle.
         objective_gradient_check(&params, q, &[obstacle(elbow.x + 0.02, elbow.y)]);
-        objective_gradient_check(&params, q, &[obstacle(mid.x + 0.01, mid.y - 0.015), obstacle(-0.2, -0.3)]);
+        objective_gradient_check(
+            &params,
+            q,
+            &[obstacle(mid.x + 0.01, mid.y - 0.015), obstacle(-0.2, -0.3)],
+        );
         // Near a limit: inside the barrier, and on its continuation beyond the margin and q*.
         objective_gradient_check(&params, [2.55, -0.3, 0.2], &[]);
         objective_gradient_check(&params, [0.1, -2.61, 0.2], &[]);
@@ -229,15 +286,31 @@ fn the_objective_gradient_matches_finite_differences_near_an_obstacle_and_a_limi
 fn the_barrier_is_never_evaluated_outside_its_domain() {
     let (mu, q_star, margin) = (0.01, 2.618, 0.02);
     let b = |q: f64| joint_limit_barrier(q, mu, q_star, margin);
-    let slope = |q: f64| derivative(&joint_limit_barrier(seeded(q, [1.0]), mu, q_star, margin), 0);
+    let slope = |q: f64| {
+        derivative(
+            &joint_limit_barrier(seeded(q, [1.0]), mu, q_star, margin),
+            0,
+        )
+    };
     // Inside: the paper's 2μq*/(q*² − q²).
     assert!((b(1.0) - 2.0 * mu * q_star / (q_star * q_star - 1.0)).abs() < 1e-15);
     // At and beyond q* it stays finite, positive, and keeps pushing the joint back inside.
-    for q in [q_star - margin, q_star - 1e-9, q_star, q_star + 0.1, 4.0, 10.0] {
+    for q in [
+        q_star - margin,
+        q_star - 1e-9,
+        q_star,
+        q_star + 0.1,
+        4.0,
+        10.0,
+    ] {
         for s in [1.0, -1.0] {
             let value = b(s * q);
             assert!(value.is_finite() && value > 0.0, "b({}) = {value}", s * q);
-            assert!(slope(s * q) * s > 0.0, "the barrier's slope at {} points outward", s * q);
+            assert!(
+                slope(s * q) * s > 0.0,
+                "the barrier's slope at {} points outward",
+                s * q
+            );
         }
     }
     // Continuous in value and slope across the margin.
@@ -252,10 +325,20 @@ fn the_pid_alone_brings_the_slave_to_a_still_target() {
     let mut plant = Plant::new(paper_slave(), vec![0.0; 3]);
     run(&mut ctrl, &mut plant, 0.0, 150.0, &[]);
     let report = ctrl
-        .step(&StepInput { time: 150.0, q: &plant.q, v: &plant.v, master_q: &MASTER_START, obstacles: &[] })
+        .step(&StepInput {
+            time: 150.0,
+            q: &plant.q,
+            v: &plant.v,
+            master_q: &MASTER_START,
+            obstacles: &[],
+        })
         .unwrap();
     assert!((report.target[0] - 0.245).abs() < 1e-12 && (report.target[1] + 0.2875).abs() < 1e-12);
-    assert!(report.error_norm < 1e-4, "final error {} m", report.error_norm);
+    assert!(
+        report.error_norm < 1e-4,
+        "final error {} m",
+        report.error_norm
+    );
 }
 
 #[test]
@@ -268,7 +351,11 @@ fn theorem_1_the_objective_never_rises_with_master_and_obstacle_still() {
     run(&mut ctrl, &mut plant, 0.0, 30.0, &[]);
     forward_kinematics(&slave, &mut data, &plant.q);
     let elbow = data.link_end[1];
-    let obstacles = [ObstacleObservation { position: Vector3::new(elbow.x - 0.035, elbow.y, 0.0), radius: 0.02, stamp: 0.0 }];
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(elbow.x - 0.035, elbow.y, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
     run(&mut ctrl, &mut plant, 30.0, 5.0, &obstacles);
     ctrl.set_optimal_term(true);
     let objective = run(&mut ctrl, &mut plant, 35.0, 20.0, &obstacles);
@@ -280,8 +367,14 @@ fn theorem_1_the_objective_never_rises_with_master_and_obstacle_still() {
         lowest = lowest.min(value);
         worst_rise = worst_rise.max(value - lowest);
     }
-    assert!(worst_rise < 1e-6 * first, "I_a rose by {worst_rise} (from {first})");
-    assert!(first - last > 0.05 * first, "I_a went from {first} to {last}: not clearly lower");
+    assert!(
+        worst_rise < 1e-6 * first,
+        "I_a rose by {worst_rise} (from {first})"
+    );
+    assert!(
+        first - last > 0.05 * first,
+        "I_a went from {first} to {last}: not clearly lower"
+    );
 }
 
 #[test]
@@ -289,24 +382,72 @@ fn non_finite_readings_never_reach_the_torque_output() {
     let mut ctrl = controller(true);
     let q = [0.1, 0.2, 0.3];
     let v = [0.0; 3];
-    let ok = StepInput { time: 0.0, q: &q, v: &v, master_q: &MASTER_START, obstacles: &[] };
+    let ok = StepInput {
+        time: 0.0,
+        q: &q,
+        v: &v,
+        master_q: &MASTER_START,
+        obstacles: &[],
+    };
     ctrl.step(&ok).unwrap();
     let ticks = ctrl.state().ticks;
     let bad_q = [0.1, f64::NAN, 0.3];
-    let error = ctrl.step(&StepInput { q: &bad_q, time: 0.002, ..ok }).unwrap_err();
-    assert!(matches!(error, StepError::NonFiniteInput { what: "slave q", index: 1, .. }), "{error}");
+    let error = ctrl
+        .step(&StepInput {
+            q: &bad_q,
+            time: 0.002,
+            ..ok
+        })
+        .unwrap_err();
+    assert!(
+        matches!(
+            error,
+            StepError::NonFiniteInput {
+                what: "slave q",
+                index: 1,
+                ..
+            }
+        ),
+        "{error}"
+    );
     let bad_master = [0.0, f64::INFINITY, 0.0];
     assert!(matches!(
-        ctrl.step(&StepInput { master_q: &bad_master, time: 0.002, ..ok }),
-        Err(StepError::NonFiniteInput { what: "master q", index: 1, .. })
+        ctrl.step(&StepInput {
+            master_q: &bad_master,
+            time: 0.002,
+            ..ok
+        }),
+        Err(StepError::NonFiniteInput {
+            what: "master q",
+            index: 1,
+            ..
+        })
     ));
-    assert_eq!(ctrl.state().ticks, ticks, "a rejected step leaves the state unchanged");
+    assert_eq!(
+        ctrl.state().ticks,
+        ticks,
+        "a rejected step leaves the state unchanged"
+    );
     // A non-finite obstacle is dropped, counted, and the torque stays finite.
     let obstacles = [
-        ObstacleObservation { position: Vector3::new(f64::NAN, 0.0, 0.0), radius: 0.02, stamp: 0.0 },
-        ObstacleObservation { position: Vector3::new(0.1, -0.2, 0.0), radius: 0.02, stamp: 0.0 },
+        ObstacleObservation {
+            position: Vector3::new(f64::NAN, 0.0, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        },
+        ObstacleObservation {
+            position: Vector3::new(0.1, -0.2, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        },
     ];
-    let report = ctrl.step(&StepInput { obstacles: &obstacles, time: 0.002, ..ok }).unwrap();
+    let report = ctrl
+        .step(&StepInput {
+            obstacles: &obstacles,
+            time: 0.002,
+            ..ok
+        })
+        .unwrap();
     assert_eq!((report.obstacles_used, report.obstacles_rejected), (1, 1));
     assert!(report.tau.iter().all(|t| t.is_finite()));
     // Torques respect the effort limits (10 N·m): the first step's PID force is ~300 N.

@@ -8,7 +8,9 @@ use telesync_core::dynamics::{
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::verify::*;
-use telesync_core::{Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel};
+use telesync_core::{
+    Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel,
+};
 
 /// A 4-joint spatial chain: yaw, tilted pitch, a prismatic slide, a skewed revolute.
 fn spatial_chain() -> RobotModel {
@@ -24,12 +26,51 @@ fn spatial_chain() -> RobotModel {
         )
     };
     let joints = vec![
-        Joint::revolute("yaw", pose([0.0, 0.0, 0.1], [0.0, 0.0, 0.0]), Vector3::z(), body(2.0, [0.01, 0.0, 0.1], [0.02, 0.025, 0.01], 0.001)).unwrap(),
-        Joint::revolute("pitch", pose([0.0, 0.05, 0.2], [0.3, -0.2, 0.1]), Vector3::y(), body(1.5, [0.0, 0.02, 0.15], [0.015, 0.012, 0.004], 0.0005)).unwrap().with_damping(0.1).unwrap(),
-        Joint::new("slide", JointKind::Prismatic, pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]), Vector3::new(0.2, 0.1, 1.0), body(0.8, [0.0, 0.01, 0.05], [0.004, 0.004, 0.001], 0.0002)).unwrap().with_damping(2.0).unwrap(),
-        Joint::revolute("wrist", pose([0.02, 0.0, 0.1], [0.0, 0.0, 0.7]), Vector3::new(1.0, 1.0, 0.3), body(0.4, [0.03, 0.0, 0.02], [0.001, 0.0012, 0.0009], 0.0001)).unwrap().with_armature(0.01).unwrap(),
+        Joint::revolute(
+            "yaw",
+            pose([0.0, 0.0, 0.1], [0.0, 0.0, 0.0]),
+            Vector3::z(),
+            body(2.0, [0.01, 0.0, 0.1], [0.02, 0.025, 0.01], 0.001),
+        )
+        .unwrap(),
+        Joint::revolute(
+            "pitch",
+            pose([0.0, 0.05, 0.2], [0.3, -0.2, 0.1]),
+            Vector3::y(),
+            body(1.5, [0.0, 0.02, 0.15], [0.015, 0.012, 0.004], 0.0005),
+        )
+        .unwrap()
+        .with_damping(0.1)
+        .unwrap(),
+        Joint::new(
+            "slide",
+            JointKind::Prismatic,
+            pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
+            Vector3::new(0.2, 0.1, 1.0),
+            body(0.8, [0.0, 0.01, 0.05], [0.004, 0.004, 0.001], 0.0002),
+        )
+        .unwrap()
+        .with_damping(2.0)
+        .unwrap(),
+        Joint::revolute(
+            "wrist",
+            pose([0.02, 0.0, 0.1], [0.0, 0.0, 0.7]),
+            Vector3::new(1.0, 1.0, 0.3),
+            body(0.4, [0.03, 0.0, 0.02], [0.001, 0.0012, 0.0009], 0.0001),
+        )
+        .unwrap()
+        .with_armature(0.01)
+        .unwrap(),
     ];
-    RobotModel::new("spatial4", "base", "tool", joints, Isometry3::translation(0.05, 0.0, 0.08), Vector3::new(0.0, 0.0, -9.81)).unwrap()
+    RobotModel::new(
+        "spatial4",
+        "base",
+        "tool",
+        joints,
+        Isometry3::translation(0.05, 0.0, 0.08),
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .unwrap()
 }
 
 fn models() -> Vec<RobotModel> {
@@ -80,9 +121,17 @@ fn the_mass_matrix_is_symmetric_positive_definite_and_matches_inverse_dynamics()
             let q = rng.vector(model.dof(), -2.5, 2.5);
             let (asym, min_eig) = mass_matrix_symmetry_and_min_eigenvalue(&model, &q);
             assert!(asym < 1e-14, "{}: asymmetry {asym}", model.name);
-            assert!(min_eig > 0.0, "{}: smallest eigenvalue {min_eig}", model.name);
+            assert!(
+                min_eig > 0.0,
+                "{}: smallest eigenvalue {min_eig}",
+                model.name
+            );
             let diff = mass_matrix_vs_inverse_dynamics(&model, &q);
-            assert!(diff < 1e-12, "{}: CRBA and RNEA differ by {diff}", model.name);
+            assert!(
+                diff < 1e-12,
+                "{}: CRBA and RNEA differ by {diff}",
+                model.name
+            );
         }
     }
 }
@@ -95,7 +144,11 @@ fn coriolis_forces_do_no_work_m_dot_minus_2c_is_skew_symmetric() {
             let q = rng.vector(model.dof(), -2.5, 2.5);
             let v = rng.vector(model.dof(), -3.0, 3.0);
             let (residual, scale) = skew_symmetry_residual(&model, &q, &v);
-            assert!(residual.abs() < 1e-10 * scale.max(1.0), "{}: {residual} vs {scale}", model.name);
+            assert!(
+                residual.abs() < 1e-10 * scale.max(1.0),
+                "{}: {residual} vs {scale}",
+                model.name
+            );
         }
     }
 }
@@ -110,7 +163,11 @@ fn a_frictionless_free_motion_keeps_its_energy() {
         let mut rng = SplitMix64::new(4);
         let (q0, v0) = (rng.vector(n, -1.0, 1.0), rng.vector(n, -2.0, 2.0));
         let (e0, e1, _) = free_motion_energy(&model, &q0, &v0, 1e-4, 1.0);
-        assert!((e1 - e0).abs() < 1e-7 * e0.abs().max(1.0), "{}: {e0} J → {e1} J", model.name);
+        assert!(
+            (e1 - e0).abs() < 1e-7 * e0.abs().max(1.0),
+            "{}: {e0} J → {e1} J",
+            model.name
+        );
     }
 }
 
@@ -121,7 +178,11 @@ fn with_friction_energy_only_decreases() {
         let mut rng = SplitMix64::new(5);
         let (q0, v0) = (rng.vector(n, -1.0, 1.0), rng.vector(n, -2.0, 2.0));
         let (e0, e1, rise) = free_motion_energy(&model, &q0, &v0, 1e-4, 1.0);
-        assert!(e1 < e0 - 1e-3, "{}: friction must dissipate ({e0} → {e1})", model.name);
+        assert!(
+            e1 < e0 - 1e-3,
+            "{}: friction must dissipate ({e0} → {e1})",
+            model.name
+        );
         assert!(rise <= 1e-9, "{}: energy rose by {rise} J", model.name);
     }
 }
@@ -138,7 +199,11 @@ fn the_jacobian_and_dual_number_derivatives_match_central_differences() {
             let jac = jacobian_vs_finite_differences(&model, &q, 1e-7);
             assert!(jac < 1e-6, "{}: Jacobian error {jac}", model.name);
             let fd = forward_dynamics_derivatives_vs_finite_differences(&model, &q, &v, &tau, 1e-6);
-            assert!(fd < 1e-5, "{}: forward-dynamics derivative error {fd}", model.name);
+            assert!(
+                fd < 1e-5,
+                "{}: forward-dynamics derivative error {fd}",
+                model.name
+            );
         }
     }
 }
@@ -155,12 +220,17 @@ fn the_planar_slave_gravity_torque_matches_the_hand_derivation() {
         // G = ∂/∂q of the potential g Σ mᵢ yᵢ, with yᵢ the height of each mid-link.
         let g3 = g * m[2] * l[2] / 2.0 * s123;
         let g2 = g * (m[1] * l[1] / 2.0 * s12 + m[2] * (l[1] * s12 + l[2] / 2.0 * s123));
-        let g1 = g * (m[0] * l[0] / 2.0 * s1
-            + m[1] * (l[0] * s1 + l[1] / 2.0 * s12)
-            + m[2] * (l[0] * s1 + l[1] * s12 + l[2] / 2.0 * s123));
+        let g1 = g
+            * (m[0] * l[0] / 2.0 * s1
+                + m[1] * (l[0] * s1 + l[1] / 2.0 * s12)
+                + m[2] * (l[0] * s1 + l[1] * s12 + l[2] / 2.0 * s123));
         forward_kinematics_and_gravity(&slave, &mut data, &q);
         for (i, expected) in [g1, g2, g3].into_iter().enumerate() {
-            assert!((data.tau[i] - expected).abs() < 1e-12, "G[{i}] = {} ≠ {expected}", data.tau[i]);
+            assert!(
+                (data.tau[i] - expected).abs() < 1e-12,
+                "G[{i}] = {} ≠ {expected}",
+                data.tau[i]
+            );
         }
         // And G is the gradient of the potential energy.
         forward_kinematics(&slave, &mut data, &q);
@@ -187,5 +257,125 @@ fn the_planar_slave_carries_the_motors_rotor_inertia_on_the_diagonal() {
             assert!((diff[(i, j)] - expected).abs() < 1e-15);
         }
         assert!((diff[(i, i)] - 0.0017).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn lifted_kinematics_equal_dual_number_forward_kinematics() {
+    use telesync_core::kinematics::lift_kinematics;
+    use telesync_core::scalar::{seeded, Jet};
+    for model in models() {
+        let n = model.dof();
+        let mut rng = SplitMix64::new(8);
+        let q = rng.vector(n, -2.0, 2.0);
+        let directions: Vec<Vec<f64>> = (0..4).map(|_| rng.vector(n, -1.0, 1.0)).collect();
+        let qd: Vec<Jet<4>> = (0..n)
+            .map(|i| {
+                seeded(
+                    q[i],
+                    [
+                        directions[0][i],
+                        directions[1][i],
+                        directions[2][i],
+                        directions[3][i],
+                    ],
+                )
+            })
+            .collect();
+        let mut by_dual = RobotData::<Jet<4>>::new(&model);
+        forward_kinematics(&model, &mut by_dual, &qd);
+        let mut data = RobotData::<f64>::new(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let mut lifted = RobotData::<Jet<4>>::new(&model);
+        lift_kinematics(&model, &data, |k, i| directions[k][i], false, &mut lifted);
+        let close = |a: &Jet<4>, b: &Jet<4>| {
+            (a.re - b.re).abs() < 1e-12
+                && a.eps.iter().zip(&b.eps).all(|(x, y)| (x - y).abs() < 1e-12)
+        };
+        for i in 0..n {
+            for k in 0..3 {
+                assert!(
+                    close(&lifted.position[i][k], &by_dual.position[i][k]),
+                    "{}: position {i}",
+                    model.name
+                );
+                assert!(
+                    close(&lifted.com[i][k], &by_dual.com[i][k]),
+                    "{}: com {i}",
+                    model.name
+                );
+                assert!(
+                    close(&lifted.axis[i][k], &by_dual.axis[i][k]),
+                    "{}: axis {i}",
+                    model.name
+                );
+                assert!(
+                    close(&lifted.link_end[i][k], &by_dual.link_end[i][k]),
+                    "{}: link end {i}",
+                    model.name
+                );
+                assert!(
+                    close(&lifted.link_start[i][k], &by_dual.link_start[i][k]),
+                    "{}: link start {i}",
+                    model.name
+                );
+            }
+            for e in 0..9 {
+                assert!(
+                    close(&lifted.rotation[i][e], &by_dual.rotation[i][e]),
+                    "{}: rotation {i}",
+                    model.name
+                );
+            }
+        }
+        for e in 0..9 {
+            assert!(close(&lifted.tool_rotation[e], &by_dual.tool_rotation[e]));
+        }
+    }
+}
+
+#[test]
+fn num_dual_and_telesyncs_jet_give_the_same_derivatives() {
+    use telesync_core::dynamics::forward_dynamics;
+    use telesync_core::scalar::{seeded, Jet};
+    let model = spatial_chain();
+    let n = model.dof();
+    let mut rng = SplitMix64::new(9);
+    let (q, v, tau) = (
+        rng.vector(n, -1.0, 1.0),
+        rng.vector(n, -1.0, 1.0),
+        rng.vector(n, -1.0, 1.0),
+    );
+    let seeds: Vec<[f64; 2]> = (0..n)
+        .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
+        .collect();
+    let jets: Vec<Jet<2>> = (0..n).map(|i| seeded(q[i], seeds[i])).collect();
+    let duals: Vec<num_dual::DualSVec64<2>> = (0..n)
+        .map(|i| {
+            num_dual::DualSVec64::<2>::new(
+                q[i],
+                num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::from(seeds[i])),
+            )
+        })
+        .collect();
+    let lift_j = |x: &[f64]| x.iter().map(|&x| Jet::<2>::constant(x)).collect::<Vec<_>>();
+    let lift_d = |x: &[f64]| {
+        x.iter()
+            .map(|&x| num_dual::DualSVec64::<2>::from(x))
+            .collect::<Vec<_>>()
+    };
+    let mut a = RobotData::<Jet<2>>::new(&model);
+    let mut b = RobotData::<num_dual::DualSVec64<2>>::new(&model);
+    forward_dynamics(&model, &mut a, &jets, &lift_j(&v), &lift_j(&tau)).unwrap();
+    forward_dynamics(&model, &mut b, &duals, &lift_d(&v), &lift_d(&tau)).unwrap();
+    for i in 0..n {
+        let eps = b.qdd[i].eps.0.unwrap();
+        assert!((a.qdd[i].re - b.qdd[i].re).abs() < 1e-12);
+        for k in 0..2 {
+            assert!(
+                (a.qdd[i].eps[k] - eps[k]).abs() < 1e-10,
+                "q̈{i} direction {k}"
+            );
+        }
     }
 }

@@ -32,12 +32,27 @@ static GLOBAL: Counting = Counting;
 fn a_controller_step_allocates_nothing() {
     for slave in [paper_slave(), uniform_chain(14)] {
         let n = slave.dof();
-        let mut ctrl = Controller::new(slave, Box::new(PantographMaster::default()), ControllerParams::paper(n)).unwrap();
+        let mut ctrl = Controller::new(
+            slave,
+            Box::new(PantographMaster::default()),
+            ControllerParams::paper(n),
+        )
+        .unwrap();
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
         let v = vec![0.01; n];
         let master = [0.0, 1.5, 0.1];
-        let obstacles = [ObstacleObservation { position: Vector3::new(0.05, -0.2, 0.0), radius: 0.02, stamp: 0.0 }];
-        let mut input = StepInput { time: 0.0, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        let obstacles = [ObstacleObservation {
+            position: Vector3::new(0.05, -0.2, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        }];
+        let mut input = StepInput {
+            time: 0.0,
+            q: &q,
+            v: &v,
+            master_q: &master,
+            obstacles: &obstacles,
+        };
         ctrl.step(&input).unwrap();
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         for k in 1..200 {
@@ -45,6 +60,11 @@ fn a_controller_step_allocates_nothing() {
             ctrl.step(&input).unwrap();
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "{n} joints: {} allocations in 199 steps", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "{n} joints: {} allocations in 199 steps",
+            after - before
+        );
     }
 }

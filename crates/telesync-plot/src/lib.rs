@@ -88,8 +88,15 @@ fn bounds(points: impl Iterator<Item = [f64; 2]>, margin: f64) -> ([f64; 2], [f6
 fn equal_aspect(lo: [f64; 2], hi: [f64; 2], aspect: f64) -> ([f64; 2], [f64; 2]) {
     let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
     let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
-    let (w, h) = if w / h > aspect { (w, w / aspect) } else { (h * aspect, h) };
-    ([c[0] - w / 2.0, c[1] - h / 2.0], [c[0] + w / 2.0, c[1] + h / 2.0])
+    let (w, h) = if w / h > aspect {
+        (w, w / aspect)
+    } else {
+        (h * aspect, h)
+    };
+    (
+        [c[0] - w / 2.0, c[1] - h / 2.0],
+        [c[0] + w / 2.0, c[1] + h / 2.0],
+    )
 }
 
 macro_rules! figure {
@@ -120,69 +127,137 @@ macro_rules! figure {
     };
 }
 
-figure!(fig4_trajectories, "Figure 4: the master's target path and the slave's tool paths.", |root, optimal: &RunSeries, pid: Option<&RunSeries>| {
-    let all = optimal.target.iter().chain(&optimal.tool).chain(pid.iter().flat_map(|p| p.tool.iter())).copied();
-    let (lo, hi) = bounds(all, 0.08);
-    let (lo, hi) = equal_aspect(lo, hi, 1.55);
-    let mut chart = ChartBuilder::on(root)
-        .caption("Fig. 4 — master/slave Cartesian trajectories", (FONT, 26))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(lo[0]..hi[0], lo[1]..hi[1])?;
-    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").label_style((FONT, 16)).draw()?;
-    chart
-        .draw_series(LineSeries::new(optimal.target.iter().map(|p| (p[0], p[1])), TARGET.stroke_width(3)))?
-        .label("master target (scaled)")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], TARGET.stroke_width(3)));
-    chart
-        .draw_series(LineSeries::new(optimal.tool.iter().map(|p| (p[0], p[1])), OPTIMAL.stroke_width(2)))?
-        .label(format!("slave, {}", optimal.label))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], OPTIMAL.stroke_width(2)));
-    if let Some(pid) = pid {
+figure!(
+    fig4_trajectories,
+    "Figure 4: the master's target path and the slave's tool paths.",
+    |root, optimal: &RunSeries, pid: Option<&RunSeries>| {
+        let all = optimal
+            .target
+            .iter()
+            .chain(&optimal.tool)
+            .chain(pid.iter().flat_map(|p| p.tool.iter()))
+            .copied();
+        let (lo, hi) = bounds(all, 0.08);
+        let (lo, hi) = equal_aspect(lo, hi, 1.55);
+        let mut chart = ChartBuilder::on(root)
+            .caption("Fig. 4 — master/slave Cartesian trajectories", (FONT, 26))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(lo[0]..hi[0], lo[1]..hi[1])?;
         chart
-            .draw_series(DashedLineSeries::new(pid.tool.iter().map(|p| (p[0], p[1])), 6, 4, PID_ONLY.stroke_width(2)))?
-            .label(format!("slave, {}", pid.label))
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], PID_ONLY.stroke_width(2)));
-    }
-    chart.configure_series_labels().label_font((FONT, 16)).background_style(WHITE.mix(0.9)).border_style(BLACK).draw()?;
-    Ok(())
-});
-
-figure!(fig5_errors, "Figure 5: x and y synchronization errors against time.", |root, optimal: &RunSeries, pid: Option<&RunSeries>, transient: f64| {
-    let panels = root.split_evenly((2, 1));
-    for (k, panel) in panels.iter().enumerate() {
-        let axis = ["x", "y"][k];
-        let after = |s: &RunSeries| {
-            s.t.iter().zip(&s.error).filter(|(t, _)| **t >= transient).map(|(_, e)| e[k].abs()).fold(0.0, f64::max)
-        };
-        let span = after(optimal).max(pid.map_or(0.0, after)).max(1e-4) * 1.3;
-        let t_end = *optimal.t.last().unwrap_or(&1.0);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(format!("Fig. 5 — {axis} error (initial transient off scale)"), (FONT, 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..t_end, -span..span)?;
-        chart.configure_mesh().x_desc("t (s)").y_desc(format!("e_{axis} (m)")).label_style((FONT, 15)).draw()?;
-        let clip = |e: f64| e.clamp(-span, span);
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style((FONT, 16))
+            .draw()?;
         chart
-            .draw_series(LineSeries::new(optimal.t.iter().zip(&optimal.error).map(|(t, e)| (*t, clip(e[k]))), OPTIMAL.stroke_width(2)))?
-            .label(optimal.label.clone())
+            .draw_series(LineSeries::new(
+                optimal.target.iter().map(|p| (p[0], p[1])),
+                TARGET.stroke_width(3),
+            ))?
+            .label("master target (scaled)")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], TARGET.stroke_width(3)));
+        chart
+            .draw_series(LineSeries::new(
+                optimal.tool.iter().map(|p| (p[0], p[1])),
+                OPTIMAL.stroke_width(2),
+            ))?
+            .label(format!("slave, {}", optimal.label))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], OPTIMAL.stroke_width(2)));
         if let Some(pid) = pid {
             chart
-                .draw_series(DashedLineSeries::new(pid.t.iter().zip(&pid.error).map(|(t, e)| (*t, clip(e[k]))), 6, 4, PID_ONLY.stroke_width(2)))?
-                .label(pid.label.clone())
+                .draw_series(DashedLineSeries::new(
+                    pid.tool.iter().map(|p| (p[0], p[1])),
+                    6,
+                    4,
+                    PID_ONLY.stroke_width(2),
+                ))?
+                .label(format!("slave, {}", pid.label))
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], PID_ONLY.stroke_width(2)));
         }
-        chart.configure_series_labels().label_font((FONT, 15)).background_style(WHITE.mix(0.9)).border_style(BLACK).draw()?;
+        chart
+            .configure_series_labels()
+            .label_font((FONT, 16))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
     }
-    Ok(())
-});
+);
+
+figure!(
+    fig5_errors,
+    "Figure 5: x and y synchronization errors against time.",
+    |root, optimal: &RunSeries, pid: Option<&RunSeries>, transient: f64| {
+        let panels = root.split_evenly((2, 1));
+        for (k, panel) in panels.iter().enumerate() {
+            let axis = ["x", "y"][k];
+            let after = |s: &RunSeries| {
+                s.t.iter()
+                    .zip(&s.error)
+                    .filter(|(t, _)| **t >= transient)
+                    .map(|(_, e)| e[k].abs())
+                    .fold(0.0, f64::max)
+            };
+            let span = after(optimal).max(pid.map_or(0.0, after)).max(1e-4) * 1.3;
+            let t_end = *optimal.t.last().unwrap_or(&1.0);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!("Fig. 5 — {axis} error (initial transient off scale)"),
+                    (FONT, 22),
+                )
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(80)
+                .build_cartesian_2d(0.0..t_end, -span..span)?;
+            chart
+                .configure_mesh()
+                .x_desc("t (s)")
+                .y_desc(format!("e_{axis} (m)"))
+                .label_style((FONT, 15))
+                .draw()?;
+            let clip = |e: f64| e.clamp(-span, span);
+            chart
+                .draw_series(LineSeries::new(
+                    optimal
+                        .t
+                        .iter()
+                        .zip(&optimal.error)
+                        .map(|(t, e)| (*t, clip(e[k]))),
+                    OPTIMAL.stroke_width(2),
+                ))?
+                .label(optimal.label.clone())
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], OPTIMAL.stroke_width(2)));
+            if let Some(pid) = pid {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        pid.t.iter().zip(&pid.error).map(|(t, e)| (*t, clip(e[k]))),
+                        6,
+                        4,
+                        PID_ONLY.stroke_width(2),
+                    ))?
+                    .label(pid.label.clone())
+                    .legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], PID_ONLY.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .label_font((FONT, 15))
+                .background_style(WHITE.mix(0.9))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        Ok(())
+    }
+);
 
 fn draw_arm<DB: DrawingBackend>(
-    chart: &mut ChartContext<DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    chart: &mut ChartContext<
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
     c: &Configuration,
     color: RGBColor,
     dashed: bool,
@@ -213,8 +288,14 @@ where
                 (centre[0] + radius * a.cos(), centre[1] + radius * a.sin())
             })
             .collect();
-        chart.draw_series(std::iter::once(Polygon::new(circle.clone(), color.mix(0.25).filled())))?;
-        chart.draw_series(std::iter::once(PathElement::new(circle, color.stroke_width(2))))?;
+        chart.draw_series(std::iter::once(Polygon::new(
+            circle.clone(),
+            color.mix(0.25).filled(),
+        )))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            circle,
+            color.stroke_width(2),
+        )))?;
     }
     Ok(())
 }
@@ -243,34 +324,75 @@ figure!(fig6_configurations, "Figure 6: the arm and the obstacle at the closest 
     Ok(())
 });
 
-figure!(fig7_joints, "Figure 7: joint angles against time with the ±q* limits.", |root, optimal: &RunSeries, pid: Option<&RunSeries>, limit: f64| {
-    let t_end = *optimal.t.last().unwrap_or(&1.0);
-    let span = limit * 1.1;
-    let mut chart = ChartBuilder::on(root)
-        .caption("Fig. 7 — joint trajectories of the slave", (FONT, 26))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t_end, -span..span)?;
-    chart.configure_mesh().x_desc("t (s)").y_desc("q (rad)").label_style((FONT, 16)).draw()?;
-    let palette = [RGBColor(0, 90, 181), RGBColor(0, 150, 80), RGBColor(150, 60, 170), RGBColor(200, 120, 0), RGBColor(90, 90, 90), RGBColor(0, 160, 170), RGBColor(170, 30, 90)];
-    for (i, series) in optimal.q.iter().enumerate() {
-        let color = palette[i % palette.len()];
+figure!(
+    fig7_joints,
+    "Figure 7: joint angles against time with the ±q* limits.",
+    |root, optimal: &RunSeries, pid: Option<&RunSeries>, limit: f64| {
+        let t_end = *optimal.t.last().unwrap_or(&1.0);
+        let span = limit * 1.1;
+        let mut chart = ChartBuilder::on(root)
+            .caption("Fig. 7 — joint trajectories of the slave", (FONT, 26))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_end, -span..span)?;
         chart
-            .draw_series(LineSeries::new(optimal.t.iter().copied().zip(series.iter().copied()), color.stroke_width(2)))?
-            .label(format!("q{} ({})", i + 1, optimal.label))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
-        if let Some(pid) = pid {
-            chart.draw_series(DashedLineSeries::new(pid.t.iter().copied().zip(pid.q[i].iter().copied()), 6, 4, color.mix(0.6).stroke_width(1)))?;
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("q (rad)")
+            .label_style((FONT, 16))
+            .draw()?;
+        let palette = [
+            RGBColor(0, 90, 181),
+            RGBColor(0, 150, 80),
+            RGBColor(150, 60, 170),
+            RGBColor(200, 120, 0),
+            RGBColor(90, 90, 90),
+            RGBColor(0, 160, 170),
+            RGBColor(170, 30, 90),
+        ];
+        for (i, series) in optimal.q.iter().enumerate() {
+            let color = palette[i % palette.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    optimal.t.iter().copied().zip(series.iter().copied()),
+                    color.stroke_width(2),
+                ))?
+                .label(format!("q{} ({})", i + 1, optimal.label))
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            if let Some(pid) = pid {
+                chart.draw_series(DashedLineSeries::new(
+                    pid.t.iter().copied().zip(pid.q[i].iter().copied()),
+                    6,
+                    4,
+                    color.mix(0.6).stroke_width(1),
+                ))?;
+            }
         }
+        for l in [limit, -limit] {
+            chart.draw_series(DashedLineSeries::new(
+                [(0.0, l), (t_end, l)],
+                10,
+                6,
+                BLACK.stroke_width(2),
+            ))?;
+        }
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+            .label(format!(
+                "±q* = {limit} rad (dashed black); dashed colours: {}",
+                pid.map_or("—".to_string(), |p| p.label.clone())
+            ))
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperMiddle)
+            .label_font((FONT, 15))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
     }
-    for l in [limit, -limit] {
-        chart.draw_series(DashedLineSeries::new([(0.0, l), (t_end, l)], 10, 6, BLACK.stroke_width(2)))?;
-    }
-    chart
-        .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-        .label(format!("±q* = {limit} rad (dashed black); dashed colours: {}", pid.map_or("—".to_string(), |p| p.label.clone())))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-    chart.configure_series_labels().position(SeriesLabelPosition::UpperMiddle).label_font((FONT, 15)).background_style(WHITE.mix(0.9)).border_style(BLACK).draw()?;
-    Ok(())
-});
+);

@@ -41,7 +41,10 @@ pub enum RunError {
     #[error("the controller could not be built: {0}")]
     Controller(#[from] telesync_core::control::ParamError),
     #[error("the plant failed at t = {t:.3} s: {source}")]
-    Plant { t: f64, source: telesync_core::ModelError },
+    Plant {
+        t: f64,
+        source: telesync_core::ModelError,
+    },
     #[error("the camera failed at t = {t:.3} s: {message}")]
     Camera { t: f64, message: String },
     #[error("the log could not be written at t = {t:.3} s: {message}")]
@@ -78,10 +81,19 @@ impl Experiment {
         let ticks = (s.duration / h).round() as usize;
         let mut controller = Controller::new(s.slave.clone(), Box::new(s.master), params)?;
         let mut plant = Plant::new(s.slave.clone(), &s.slave_q0);
-        let mut encoders = Encoders::new(n, s.encoders.counts_per_rev, s.encoders.noise_rad, s.encoders.seed);
+        let mut encoders = Encoders::new(
+            n,
+            s.encoders.counts_per_rev,
+            s.encoders.noise_rad,
+            s.encoders.seed,
+        );
         let mut schedule = FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s);
         let mut summary = SummaryAccumulator::new(n, ticks, s.transient, &s.params.joint_center);
-        let mut truth: Vec<(Vector3<f64>, f64)> = s.obstacles.iter().map(|o| (o.position(0.0), o.radius)).collect();
+        let mut truth: Vec<(Vector3<f64>, f64)> = s
+            .obstacles
+            .iter()
+            .map(|o| (o.position(0.0), o.radius))
+            .collect();
         let mut links = vec![(Vector3::zeros(), Vector3::zeros()); n];
         let mut clearance = vec![f64::INFINITY; n];
         let mut tau = vec![0.0; n];
@@ -110,15 +122,28 @@ impl Experiment {
             }
             // Sensors.
             if schedule.frame_due(t) {
-                let scene = SceneView { time: t, obstacles: &truth, links: &links, link_radius };
-                schedule.capture(camera, &scene).map_err(|message| RunError::Camera { t, message })?;
+                let scene = SceneView {
+                    time: t,
+                    obstacles: &truth,
+                    links: &links,
+                    link_radius,
+                };
+                schedule
+                    .capture(camera, &scene)
+                    .map_err(|message| RunError::Camera { t, message })?;
             }
             schedule.deliver(t);
             if let Some(q) = s.operator.joints(t) {
                 master_q = q;
             }
             let q_read = encoders.read(&plant.q);
-            let input = StepInput { time: t, q: q_read, v: plant.v.as_slice(), master_q: &master_q, obstacles: &schedule.held };
+            let input = StepInput {
+                time: t,
+                q: q_read,
+                v: plant.v.as_slice(),
+                master_q: &master_q,
+                obstacles: &schedule.held,
+            };
             let started = Instant::now();
             let result = controller.step(&input);
             let step_ns = started.elapsed().as_nanos() as f64;
@@ -130,12 +155,29 @@ impl Experiment {
                     tool = report.tool;
                     error = report.error;
                     objective = report.objective;
-                    (false, report.saturated_joints > 0, report.sensitivity_clamped, report.max_abs_sensitivity)
+                    (
+                        false,
+                        report.saturated_joints > 0,
+                        report.sensitivity_clamped,
+                        report.max_abs_sensitivity,
+                    )
                 }
                 Err(_) => (true, false, false, 0.0),
             };
             let error_norm = error[..m].iter().map(|e| e * e).sum::<f64>().sqrt();
-            summary.tick(t, error_norm, &clearance, plant.q.as_slice(), &tau, &tau_o, sensitivity, saturated, clamped, rejected, step_ns);
+            summary.tick(
+                t,
+                error_norm,
+                &clearance,
+                plant.q.as_slice(),
+                &tau,
+                &tau_o,
+                sensitivity,
+                saturated,
+                clamped,
+                rejected,
+                step_ns,
+            );
             let record = TickRecord {
                 t,
                 q: plant.q.as_slice(),
@@ -151,7 +193,9 @@ impl Experiment {
                 objective,
             };
             on_tick(&record).map_err(|message| RunError::Log { t, message })?;
-            plant.advance(&tau, h, s.substeps).map_err(|source| RunError::Plant { t, source })?;
+            plant
+                .advance(&tau, h, s.substeps)
+                .map_err(|source| RunError::Plant { t, source })?;
             if k * 100 >= next_progress * ticks {
                 progress(k as f64 / ticks as f64);
                 next_progress += 1;
@@ -159,13 +203,21 @@ impl Experiment {
         }
         progress(1.0);
         let camera_name = camera.name().to_string();
-        Ok(summary.finish(optimal, &camera_name, s.duration, &s.params.joint_limit, wall.elapsed().as_secs_f64()))
+        Ok(summary.finish(
+            optimal,
+            &camera_name,
+            s.duration,
+            &s.params.joint_limit,
+            wall.elapsed().as_secs_f64(),
+        ))
     }
 }
 
 impl ExperimentSetup {
     /// The master's joints at t = 0.
     pub fn master_start(&self) -> [f64; 3] {
-        self.operator.joints(0.0).unwrap_or([0.0, std::f64::consts::FRAC_PI_2, 0.0])
+        self.operator
+            .joints(0.0)
+            .unwrap_or([0.0, std::f64::consts::FRAC_PI_2, 0.0])
     }
 }

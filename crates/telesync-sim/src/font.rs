@@ -37,7 +37,10 @@ impl HersheyFont {
             if bytes.len() < 10 {
                 return Err(bad("too short for a glyph"));
             }
-            let count: usize = line[5..8].trim().parse().map_err(|_| bad("bad vertex count"))?;
+            let count: usize = line[5..8]
+                .trim()
+                .parse()
+                .map_err(|_| bad("bad vertex count"))?;
             let data = &bytes[8..];
             if data.len() < 2 * count {
                 return Err(bad("fewer coordinates than the vertex count"));
@@ -48,12 +51,23 @@ impl HersheyFont {
                 if pair == b" R" {
                     strokes.push(Vec::new());
                 } else {
-                    strokes.last_mut().unwrap().push((coord(pair[0]), coord(pair[1])));
+                    strokes
+                        .last_mut()
+                        .unwrap()
+                        .push((coord(pair[0]), coord(pair[1])));
                 }
             }
             strokes.retain(|s| !s.is_empty());
-            let c = char::from_u32(32 + index as u32).ok_or_else(|| bad("past the character range"))?;
-            glyphs.insert(c, Glyph { left, right, strokes });
+            let c =
+                char::from_u32(32 + index as u32).ok_or_else(|| bad("past the character range"))?;
+            glyphs.insert(
+                c,
+                Glyph {
+                    left,
+                    right,
+                    strokes,
+                },
+            );
         }
         Ok(Self { glyphs })
     }
@@ -70,7 +84,11 @@ impl HersheyFont {
     /// The font's x-height (font units): from the baseline up to the top of 'x'.
     pub fn x_height(&self) -> f64 {
         let top = self.glyphs.get(&'x').map_or(-5.0, |g| {
-            g.strokes.iter().flatten().map(|p| p.1).fold(f64::INFINITY, f64::min)
+            g.strokes
+                .iter()
+                .flatten()
+                .map(|p| p.1)
+                .fold(f64::INFINITY, f64::min)
         });
         BASELINE - top
     }

@@ -40,7 +40,10 @@ impl PenPath {
     /// The point at arc length `s` (clamped to the path).
     pub fn at(&self, s: f64) -> [f64; 2] {
         let s = s.clamp(0.0, self.length());
-        let i = self.arc_length.partition_point(|&a| a < s).clamp(1, self.points.len().max(2) - 1);
+        let i = self
+            .arc_length
+            .partition_point(|&a| a < s)
+            .clamp(1, self.points.len().max(2) - 1);
         if self.points.len() < 2 {
             return self.points[0];
         }
@@ -65,9 +68,12 @@ pub fn layout(
     let mut cursor = 0.0;
     let mut points = Vec::new();
     for (position, c) in text.chars().enumerate() {
-        let glyph = font
-            .glyph(c)
-            .ok_or_else(|| format!("character {c:?} (position {}) is not in the script font", position + 1))?;
+        let glyph = font.glyph(c).ok_or_else(|| {
+            format!(
+                "character {c:?} (position {}) is not in the script font",
+                position + 1
+            )
+        })?;
         for stroke in &glyph.strokes {
             for &(x, y) in stroke {
                 let px = cursor + x - glyph.left;
@@ -84,7 +90,10 @@ pub fn layout(
     }
     // Horizontal placement: font units from the text's left end, to metres.
     let left = points.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
-    let right = points.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max);
+    let right = points
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::NEG_INFINITY, f64::max);
     let scale_x = match width {
         Some(w) if right > left => w / (right - left),
         _ => scale,
@@ -121,7 +130,10 @@ impl Operator {
         } else if t < write_start {
             let w = ease((t - self.hold) / self.approach);
             let first = self.path.points[0];
-            [self.start[0] + w * (first[0] - self.start[0]), self.start[1] + w * (first[1] - self.start[1])]
+            [
+                self.start[0] + w * (first[0] - self.start[0]),
+                self.start[1] + w * (first[1] - self.start[1]),
+            ]
         } else {
             let u = ((t - write_start) / (self.write_end - write_start)).clamp(0.0, 1.0);
             self.path.at(u * self.path.length())

@@ -71,11 +71,20 @@ impl Plant {
 
     /// Forward kinematics at the current state, into [`Plant::data`].
     pub fn kinematics(&mut self) {
-        telesync_core::kinematics::forward_kinematics(&self.model, &mut self.data, self.q.as_slice());
+        telesync_core::kinematics::forward_kinematics(
+            &self.model,
+            &mut self.data,
+            self.q.as_slice(),
+        );
     }
 
     /// Advances by `duration` seconds in `substeps` RK4 steps with the torque `tau` held.
-    pub fn advance(&mut self, tau: &[f64], duration: f64, substeps: usize) -> Result<(), ModelError> {
+    pub fn advance(
+        &mut self,
+        tau: &[f64],
+        duration: f64,
+        substeps: usize,
+    ) -> Result<(), ModelError> {
         let h = duration / substeps as f64;
         let n = self.q.len();
         let s = &mut self.stages;

@@ -46,7 +46,10 @@ impl PerJoint {
             PerJoint::One(x) => Ok(vec![*x; n]),
             PerJoint::List(v) if v.len() == 1 => Ok(vec![v[0]; n]),
             PerJoint::List(v) if v.len() == n => Ok(v.clone()),
-            PerJoint::List(v) => Err(format!("has {} values; give 1 or one per joint ({n})", v.len())),
+            PerJoint::List(v) => Err(format!(
+                "has {} values; give 1 or one per joint ({n})",
+                v.len()
+            )),
         }
     }
 }
@@ -92,6 +95,9 @@ pub struct ControllerSection {
     pub obstacle_distance: String,
     pub link_radius_m: f64,
     pub sensitivity_limit: f64,
+    /// Add the model's gravity torque to τ (not in the paper).
+    #[serde(default)]
+    pub gravity_compensation: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -224,8 +230,14 @@ impl Scenario {
     /// Parses a scenario; `source` names it in errors.
     pub fn parse(text: &str, source: &Path) -> Result<Self, ScenarioError> {
         let mut scenario: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|span| text[..span.start].lines().count().max(1));
-            ScenarioError { file: source.to_path_buf(), line, message: e.message().trim().to_string() }
+            let line = e
+                .span()
+                .map(|span| text[..span.start].matches('\n').count() + 1);
+            ScenarioError {
+                file: source.to_path_buf(),
+                line,
+                message: e.message().trim().to_string(),
+            }
         })?;
         scenario.source = source.to_path_buf();
         scenario.text = text.to_string();
@@ -234,7 +246,8 @@ impl Scenario {
 
     /// The embedded paper experiment.
     pub fn paper() -> Self {
-        Self::parse(PAPER_SCENARIO, Path::new("<embedded paper scenario>")).expect("the embedded scenario parses")
+        Self::parse(PAPER_SCENARIO, Path::new("<embedded paper scenario>"))
+            .expect("the embedded scenario parses")
     }
 
     /// Reads a scenario file.
@@ -247,11 +260,25 @@ impl Scenario {
         Self::parse(&text, path)
     }
 
-    fn error(&self, section: &str, index: usize, key: &str, message: impl Into<String>) -> ScenarioError {
+    fn error(
+        &self,
+        section: &str,
+        index: usize,
+        key: &str,
+        message: impl Into<String>,
+    ) -> ScenarioError {
         ScenarioError {
             file: self.source.clone(),
             line: line_of(&self.text, section, index, key),
-            message: format!("{}{key}: {}", if section.is_empty() { String::new() } else { format!("[{section}] ") }, message.into()),
+            message: format!(
+                "{}{key}: {}",
+                if section.is_empty() {
+                    String::new()
+                } else {
+                    format!("[{section}] ")
+                },
+                message.into()
+            ),
         }
     }
 
@@ -263,8 +290,14 @@ impl Scenario {
             gravity: Vector3::from(s.gravity),
         };
         let result = match s.urdf.as_str() {
-            "builtin:slave_planar3" => telesync_urdf::load_str(SLAVE_PLANAR3_URDF, Path::new("builtin:slave_planar3"), &options),
-            "builtin:arm7" => telesync_urdf::load_str(ARM7_URDF, Path::new("builtin:arm7"), &options),
+            "builtin:slave_planar3" => telesync_urdf::load_str(
+                SLAVE_PLANAR3_URDF,
+                Path::new("builtin:slave_planar3"),
+                &options,
+            ),
+            "builtin:arm7" => {
+                telesync_urdf::load_str(ARM7_URDF, Path::new("builtin:arm7"), &options)
+            }
             path => {
                 let base = self.source.parent().unwrap_or(Path::new("."));
                 telesync_urdf::load_file(base.join(path), &options)
@@ -277,7 +310,11 @@ impl Scenario {
     /// parameters. Fails with the file and line of the first bad value.
     pub fn build(&self) -> Result<ExperimentSetup, ScenarioError> {
         let positive = |section: &str, key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(self.error(section, 0, key, format!("{v} must be a positive number"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.error(section, 0, key, format!("{v} must be a positive number")))
+            }
         };
         positive("", "duration_s", self.duration_s)?;
         if !(self.transient_s >= 0.0 && self.transient_s < self.duration_s) {
@@ -286,14 +323,26 @@ impl Scenario {
         let slave = self.load_slave()?;
         let n = slave.dof();
         if self.slave.initial_q.len() != n || self.slave.initial_q.iter().any(|x| !x.is_finite()) {
-            return Err(self.error("slave", 0, "initial_q", format!("expected {n} finite joint positions, got {:?}", self.slave.initial_q)));
+            return Err(self.error(
+                "slave",
+                0,
+                "initial_q",
+                format!(
+                    "expected {n} finite joint positions, got {:?}",
+                    self.slave.initial_q
+                ),
+            ));
         }
-        let master = PantographMaster { l2: self.master.l2_m, l3: self.master.l3_m };
+        let master = PantographMaster {
+            l2: self.master.l2_m,
+            l3: self.master.l3_m,
+        };
         positive("master", "l2_m", master.l2)?;
         positive("master", "l3_m", master.l3)?;
 
         let c = &self.controller;
-        let per_joint = |key: &str, v: &PerJoint| v.expand(n).map_err(|m| self.error("controller", 0, key, m));
+        let per_joint =
+            |key: &str, v: &PerJoint| v.expand(n).map_err(|m| self.error("controller", 0, key, m));
         let params = ControllerParams {
             task_axes: c.task_axes.clone(),
             kp: c.kp.clone(),
@@ -316,11 +365,19 @@ impl Scenario {
             obstacle_distance: match c.obstacle_distance.as_str() {
                 "link_end" => ObstacleDistance::LinkEnd,
                 "closest_point" => ObstacleDistance::ClosestPoint,
-                other => return Err(self.error("controller", 0, "obstacle_distance", format!("{other:?}: expected \"link_end\" or \"closest_point\""))),
+                other => {
+                    return Err(self.error(
+                        "controller",
+                        0,
+                        "obstacle_distance",
+                        format!("{other:?}: expected \"link_end\" or \"closest_point\""),
+                    ))
+                }
             },
             link_radius: c.link_radius_m,
             sensitivity_limit: c.sensitivity_limit,
             optimal_term: true,
+            gravity_compensation: c.gravity_compensation,
         };
         params.validate(n).map_err(|e| {
             let key = match e.name {
@@ -343,11 +400,20 @@ impl Scenario {
         if let Some(w) = o.width_m {
             positive("operator", "width_m", w)?;
         }
-        if !(o.hold_s >= 0.0 && o.hold_s + o.approach_s < o.write_end_s && o.write_end_s <= self.duration_s) {
-            return Err(self.error("operator", 0, "write_end_s", "the times must satisfy 0 ≤ hold_s, hold_s + approach_s < write_end_s ≤ duration_s"));
+        if !(o.hold_s >= 0.0
+            && o.hold_s + o.approach_s < o.write_end_s
+            && o.write_end_s <= self.duration_s)
+        {
+            return Err(self.error(
+                "operator",
+                0,
+                "write_end_s",
+                "the times must satisfy 0 ≤ hold_s, hold_s + approach_s < write_end_s ≤ duration_s",
+            ));
         }
         let font = HersheyFont::script_simplex();
-        let path = layout(&font, &o.text, o.x_height_m, o.width_m, o.origin_m).map_err(|m| self.error("operator", 0, "text", m))?;
+        let path = layout(&font, &o.text, o.x_height_m, o.width_m, o.origin_m)
+            .map_err(|m| self.error("operator", 0, "text", m))?;
         let start = master.tool_position(&self.master.initial_q);
         let operator = Operator {
             master,
@@ -392,16 +458,31 @@ impl Scenario {
                 return Err(self.error("obstacles", k, "radius_m", "must be a positive number"));
             }
             if ob.path.is_empty() || ob.path.iter().any(|w| w.iter().any(|x| !x.is_finite())) {
-                return Err(self.error("obstacles", k, "path", "needs at least one finite waypoint [t, x, y]"));
+                return Err(self.error(
+                    "obstacles",
+                    k,
+                    "path",
+                    "needs at least one finite waypoint [t, x, y]",
+                ));
             }
             if ob.path.windows(2).any(|w| w[1][0] <= w[0][0]) {
-                return Err(self.error("obstacles", k, "path", "waypoint times must increase strictly"));
+                return Err(self.error(
+                    "obstacles",
+                    k,
+                    "path",
+                    "waypoint times must increase strictly",
+                ));
             }
             let scripted = ScriptedObstacle {
                 radius: ob.radius_m,
-                waypoints: ob.path.iter().map(|w| (w[0], Vector3::new(w[1], w[2], 0.0))).collect(),
+                waypoints: ob
+                    .path
+                    .iter()
+                    .map(|w| (w[0], Vector3::new(w[1], w[2], 0.0)))
+                    .collect(),
             };
-            let (closest, when) = scripted.closest_approach(&Vector3::zeros(), self.duration_s, 0.01);
+            let (closest, when) =
+                scripted.closest_approach(&Vector3::zeros(), self.duration_s, 0.01);
             if closest < ob.radius_m + params.link_radius {
                 return Err(self.error("obstacles", k, "path", format!(
                     "the obstacle passes over the slave's base at t = {when:.2} s ({:.3} m from it): no arm configuration can avoid it",
@@ -413,11 +494,20 @@ impl Scenario {
         positive("plant", "substeps", self.plant.substeps as f64)?;
         let cam = &self.camera;
         if cam.mode != "vision" && cam.mode != "true_position" {
-            return Err(self.error("camera", 0, "mode", format!("{:?}: expected \"vision\" or \"true_position\"", cam.mode)));
+            return Err(self.error(
+                "camera",
+                0,
+                "mode",
+                format!("{:?}: expected \"vision\" or \"true_position\"", cam.mode),
+            ));
         }
         positive("camera", "rate_hz", cam.rate_hz)?;
         positive("camera", "pixels_per_m", cam.pixels_per_m)?;
-        if !(cam.latency_s >= 0.0 && cam.noise_m >= 0.0 && cam.pixel_noise >= 0.0 && cam.blur_px >= 0.0) {
+        if !(cam.latency_s >= 0.0
+            && cam.noise_m >= 0.0
+            && cam.pixel_noise >= 0.0
+            && cam.blur_px >= 0.0)
+        {
             return Err(self.error("camera", 0, "latency_s", "latency and noise must be ≥ 0"));
         }
         if cam.threshold > 255 || cam.threshold < -1 {

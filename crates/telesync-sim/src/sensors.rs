@@ -18,7 +18,12 @@ pub struct Encoders {
 
 impl Encoders {
     pub fn new(n: usize, counts_per_rev: u32, noise: f64, seed: u64) -> Self {
-        Self { counts_per_rev, noise, gaussian: Gaussian::new(seed), reading: DVector::zeros(n) }
+        Self {
+            counts_per_rev,
+            noise,
+            gaussian: Gaussian::new(seed),
+            reading: DVector::zeros(n),
+        }
     }
 
     /// Samples the true joint positions.
@@ -60,7 +65,11 @@ pub trait ObstacleCamera {
     /// Short name for logs and summaries.
     fn name(&self) -> &str;
     /// Measures the obstacles of one frame into `out` (cleared first).
-    fn capture(&mut self, scene: &SceneView, out: &mut Vec<ObstacleObservation>) -> Result<(), String>;
+    fn capture(
+        &mut self,
+        scene: &SceneView,
+        out: &mut Vec<ObstacleObservation>,
+    ) -> Result<(), String>;
 }
 
 /// The obstacles' true positions, with optional Gaussian noise (m): the camera before vision.
@@ -72,7 +81,10 @@ pub struct TruePositionCamera {
 
 impl TruePositionCamera {
     pub fn new(noise: f64, seed: u64) -> Self {
-        Self { noise, gaussian: Gaussian::new(seed) }
+        Self {
+            noise,
+            gaussian: Gaussian::new(seed),
+        }
     }
 }
 
@@ -81,7 +93,11 @@ impl ObstacleCamera for TruePositionCamera {
         "true_position"
     }
 
-    fn capture(&mut self, scene: &SceneView, out: &mut Vec<ObstacleObservation>) -> Result<(), String> {
+    fn capture(
+        &mut self,
+        scene: &SceneView,
+        out: &mut Vec<ObstacleObservation>,
+    ) -> Result<(), String> {
         out.clear();
         for &(p, radius) in scene.obstacles {
             let mut position = p;
@@ -89,7 +105,11 @@ impl ObstacleCamera for TruePositionCamera {
                 position.x += self.noise * self.gaussian.sample();
                 position.y += self.noise * self.gaussian.sample();
             }
-            out.push(ObstacleObservation { position, radius, stamp: scene.time });
+            out.push(ObstacleObservation {
+                position,
+                radius,
+                stamp: scene.time,
+            });
         }
         Ok(())
     }
@@ -130,7 +150,11 @@ impl FrameSchedule {
     }
 
     /// Captures a frame with `camera` (call when [`FrameSchedule::frame_due`]).
-    pub fn capture(&mut self, camera: &mut dyn ObstacleCamera, scene: &SceneView) -> Result<(), String> {
+    pub fn capture(
+        &mut self,
+        camera: &mut dyn ObstacleCamera,
+        scene: &SceneView,
+    ) -> Result<(), String> {
         let mut frame = self.spare.pop().unwrap_or_default();
         camera.capture(scene, &mut frame)?;
         self.in_flight.push_back((scene.time + self.latency, frame));
@@ -140,7 +164,11 @@ impl FrameSchedule {
 
     /// Delivers the frames whose latency has passed at time t; the newest becomes `held`.
     pub fn deliver(&mut self, t: f64) {
-        while self.in_flight.front().is_some_and(|(ready, _)| *ready <= t + 1e-9) {
+        while self
+            .in_flight
+            .front()
+            .is_some_and(|(ready, _)| *ready <= t + 1e-9)
+        {
             let (_, frame) = self.in_flight.pop_front().unwrap();
             let old = std::mem::replace(&mut self.held, frame);
             self.spare.push(old);

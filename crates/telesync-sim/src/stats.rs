@@ -11,7 +11,10 @@ pub struct Gaussian {
 
 impl Gaussian {
     pub fn new(seed: u64) -> Self {
-        Self { rng: SplitMix64::new(seed), spare: None }
+        Self {
+            rng: SplitMix64::new(seed),
+            spare: None,
+        }
     }
 
     /// A standard normal deviate.

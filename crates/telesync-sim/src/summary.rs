@@ -130,7 +130,8 @@ impl SummaryAccumulator {
         }
         for (i, x) in q.iter().enumerate() {
             self.max_abs_q[i] = self.max_abs_q[i].max(x.abs());
-            self.max_abs_q_from_center[i] = self.max_abs_q_from_center[i].max((x - self.joint_center[i]).abs());
+            self.max_abs_q_from_center[i] =
+                self.max_abs_q_from_center[i].max((x - self.joint_center[i]).abs());
         }
         self.max_abs_tau = tau.iter().fold(self.max_abs_tau, |m, x| m.max(x.abs()));
         self.max_abs_tau_o = tau_o.iter().fold(self.max_abs_tau_o, |m, x| m.max(x.abs()));
@@ -143,8 +144,19 @@ impl SummaryAccumulator {
         }
     }
 
-    pub fn finish(mut self, optimal_term: bool, camera: &str, duration: f64, joint_limit: &[f64], wall_s: f64) -> RunSummary {
-        let respected = self.max_abs_q_from_center.iter().zip(joint_limit).all(|(q, l)| q < l);
+    pub fn finish(
+        mut self,
+        optimal_term: bool,
+        camera: &str,
+        duration: f64,
+        joint_limit: &[f64],
+        wall_s: f64,
+    ) -> RunSummary {
+        let respected = self
+            .max_abs_q_from_center
+            .iter()
+            .zip(joint_limit)
+            .all(|(q, l)| q < l);
         let p50 = percentile(&mut self.step_ns, 50.0);
         let p99 = percentile(&mut self.step_ns, 99.0);
         let max = self.step_ns.last().copied().unwrap_or(f64::NAN);
@@ -155,7 +167,8 @@ impl SummaryAccumulator {
             ticks: self.ticks,
             transient_s: self.transient,
             max_error_m_after_transient: self.max_error,
-            rms_error_m_after_transient: (self.sum_sq_error / self.error_samples.max(1) as f64).sqrt(),
+            rms_error_m_after_transient: (self.sum_sq_error / self.error_samples.max(1) as f64)
+                .sqrt(),
             min_clearance_m: self.min_clearance,
             min_clearance_time_s: self.min_clearance_time,
             collided: self.first_collision.is_some(),

@@ -24,15 +24,21 @@ pub struct LoadOptions {
 impl LoadOptions {
     /// The chain from the root to `tool` under gravity (0, 0, −9.81).
     pub fn tool(tool: impl Into<String>) -> Self {
-        Self { base: None, tool: tool.into(), gravity: Vector3::new(0.0, 0.0, -9.81) }
+        Self {
+            base: None,
+            tool: tool.into(),
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+        }
     }
 }
 
 /// Loads the chain described by `options` from a URDF file.
 pub fn load_file(path: impl AsRef<Path>, options: &LoadOptions) -> Result<RobotModel, UrdfError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| UrdfError::Io { file: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
     load_str(&text, path, options)
 }
 
@@ -49,7 +55,12 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
     let file_buf: PathBuf = file.to_path_buf();
     let doc = roxmltree::Document::parse(text).map_err(|e| {
         let pos = e.pos();
-        UrdfError::Xml { file: file_buf.clone(), line: pos.row, column: pos.col, message: e.to_string() }
+        UrdfError::Xml {
+            file: file_buf.clone(),
+            line: pos.row,
+            column: pos.col,
+            message: e.to_string(),
+        }
     })?;
     let source = Source { doc };
     if !source.doc.root_element().has_tag_name("robot") {
@@ -60,10 +71,15 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
             message: "expected the root element <robot>".into(),
         });
     }
-    let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| UrdfError::Urdf { file: file_buf.clone(), message: e.to_string() })?;
-    let actuators = transmission::read(&source)
-        .map_err(|(line, message)| UrdfError::Chain { file: file_buf.clone(), line, message })?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Urdf {
+        file: file_buf.clone(),
+        message: e.to_string(),
+    })?;
+    let actuators = transmission::read(&source).map_err(|(line, message)| UrdfError::Chain {
+        file: file_buf.clone(),
+        line,
+        message,
+    })?;
 
     let links: HashMap<&str, &urdf_rs::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
@@ -71,7 +87,12 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
         file: file_buf.clone(),
         link: link.to_string(),
         role,
-        available: robot.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", "),
+        available: robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     if !links.contains_key(options.tool.as_str()) {
         return Err(missing(&options.tool, "tool"));
@@ -89,7 +110,10 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
                 return Err(UrdfError::Chain {
                     file: file_buf.clone(),
                     line: source.line_of("joint", &joint.name, &[role]),
-                    message: format!("joint `{}` names {role} link `{link}`, which does not exist", joint.name),
+                    message: format!(
+                        "joint `{}` names {role} link `{link}`, which does not exist",
+                        joint.name
+                    ),
                 });
             }
         }
@@ -154,12 +178,21 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
         if !(mass.is_finite() && mass > 0.0) {
             return Err(model_error(
                 &["inertial", "mass"],
-                ModelError::NonPositiveMass { body: format!("link `{link_name}`"), mass },
+                ModelError::NonPositiveMass {
+                    body: format!("link `{link_name}`"),
+                    mass,
+                },
             ));
         }
         let i = &inertial.inertia;
-        let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
-        let body = Inertial { mass, com: Vector3::zeros(), inertia: tensor };
+        let tensor = Matrix3::new(
+            i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+        );
+        let body = Inertial {
+            mass,
+            com: Vector3::zeros(),
+            inertia: tensor,
+        };
         body.validate(&format!("link `{link_name}`"))
             .map_err(|e| model_error(&["inertial", "inertia"], e))?;
         Ok(body.expressed_in(&pose(&inertial.origin)))
@@ -176,7 +209,9 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
             JointType::Fixed => {
                 pending = origin;
                 if let Some(body) = joints.last_mut() {
-                    let merged = body.body.merged(&inertial_of(child)?.expressed_in(&pending));
+                    let merged = body
+                        .body
+                        .merged(&inertial_of(child)?.expressed_in(&pending));
                     body.body = merged;
                 }
                 continue;
@@ -196,10 +231,14 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
                 });
             }
         };
-        let model_error = |e: ModelError| UrdfError::Model { file: file_buf.clone(), line, source: e };
+        let model_error = |e: ModelError| UrdfError::Model {
+            file: file_buf.clone(),
+            line,
+            source: e,
+        };
         let axis = Vector3::from(urdf_joint.axis.xyz.0);
-        let mut joint =
-            Joint::new(&urdf_joint.name, kind, origin, axis, inertial_of(child)?).map_err(model_error)?;
+        let mut joint = Joint::new(&urdf_joint.name, kind, origin, axis, inertial_of(child)?)
+            .map_err(model_error)?;
         let limit = &urdf_joint.limit;
         let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
         let has_limit = source.has_child("joint", &urdf_joint.name, "limit");
@@ -209,34 +248,57 @@ pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotM
             _ => (f64::NEG_INFINITY, f64::INFINITY),
         };
         let (effort, velocity) = if has_limit {
-            (positive_or_inf(limit.effort), positive_or_inf(limit.velocity))
+            (
+                positive_or_inf(limit.effort),
+                positive_or_inf(limit.velocity),
+            )
         } else {
             (f64::INFINITY, f64::INFINITY)
         };
         joint = joint
-            .with_limits(JointLimits { lower, upper, effort, velocity })
+            .with_limits(JointLimits {
+                lower,
+                upper,
+                effort,
+                velocity,
+            })
             .map_err(|e| UrdfError::Model {
                 file: file_buf.clone(),
                 line: source.line_of("joint", &urdf_joint.name, &["limit"]),
                 source: e,
             })?;
         if let Some(dynamics) = &urdf_joint.dynamics {
-            joint = joint.with_damping(dynamics.damping).map_err(|e| UrdfError::Model {
-                file: file_buf.clone(),
-                line: source.line_of("joint", &urdf_joint.name, &["dynamics"]),
-                source: e,
-            })?;
+            joint = joint
+                .with_damping(dynamics.damping)
+                .map_err(|e| UrdfError::Model {
+                    file: file_buf.clone(),
+                    line: source.line_of("joint", &urdf_joint.name, &["dynamics"]),
+                    source: e,
+                })?;
         }
         if let Some(actuator) = actuators.get(&urdf_joint.name) {
-            joint = joint.with_armature(actuator.armature()).map_err(|e| UrdfError::Model {
-                file: file_buf.clone(),
-                line: actuator.line,
-                source: e,
-            })?;
+            joint = joint
+                .with_armature(actuator.armature())
+                .map_err(|e| UrdfError::Model {
+                    file: file_buf.clone(),
+                    line: actuator.line,
+                    source: e,
+                })?;
         }
         joints.push(joint);
         pending = Isometry3::identity();
     }
-    RobotModel::new(robot.name.clone(), base_name, options.tool.clone(), joints, pending, options.gravity)
-        .map_err(|e| UrdfError::Model { file: file_buf.clone(), line: 1, source: e })
+    RobotModel::new(
+        robot.name.clone(),
+        base_name,
+        options.tool.clone(),
+        joints,
+        pending,
+        options.gravity,
+    )
+    .map_err(|e| UrdfError::Model {
+        file: file_buf.clone(),
+        line: 1,
+        source: e,
+    })
 }

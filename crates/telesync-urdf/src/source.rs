@@ -23,7 +23,9 @@ impl<'a> Source<'a> {
 
     /// Line of `<tag name=…>` and, when `path` is given, of its descendant along `path`.
     pub fn line_of(&self, tag: &str, name: &str, path: &[&str]) -> u32 {
-        let Some(mut node) = self.named(tag, name) else { return 1 };
+        let Some(mut node) = self.named(tag, name) else {
+            return 1;
+        };
         for step in path {
             match node.children().find(|c| c.has_tag_name(*step)) {
                 Some(child) => node = child,

@@ -23,21 +23,37 @@ impl Actuator {
 /// error naming its line.
 pub(crate) fn read(source: &Source) -> Result<HashMap<String, Actuator>, (u32, String)> {
     let mut actuators = HashMap::new();
-    for tr in source.doc.root_element().children().filter(|n| n.has_tag_name("transmission")) {
-        let Some(joint) = tr.children().find(|c| c.has_tag_name("joint")) else { continue };
-        let Some(joint_name) = joint.attribute("name") else {
-            return Err((source.line(joint), "<joint> in <transmission> needs a name".into()));
+    for tr in source
+        .doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("transmission"))
+    {
+        let Some(joint) = tr.children().find(|c| c.has_tag_name("joint")) else {
+            continue;
         };
-        let Some(actuator) = tr.children().find(|c| c.has_tag_name("actuator")) else { continue };
+        let Some(joint_name) = joint.attribute("name") else {
+            return Err((
+                source.line(joint),
+                "<joint> in <transmission> needs a name".into(),
+            ));
+        };
+        let Some(actuator) = tr.children().find(|c| c.has_tag_name("actuator")) else {
+            continue;
+        };
         let value = |local: &str, default: f64| -> Result<f64, (u32, String)> {
             match actuator.children().find(|c| c.tag_name().name() == local) {
                 None => Ok(default),
                 Some(node) => {
                     let text = node.attribute("value").unwrap_or("");
-                    text.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0).ok_or((
-                        source.line(node),
-                        format!("<{local} value=\"{text}\">: expected a finite number ≥ 0"),
-                    ))
+                    text.trim()
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite() && *v >= 0.0)
+                        .ok_or((
+                            source.line(node),
+                            format!("<{local} value=\"{text}\">: expected a finite number ≥ 0"),
+                        ))
                 }
             }
         };

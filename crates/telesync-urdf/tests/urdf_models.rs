@@ -14,12 +14,20 @@ fn models_dir() -> PathBuf {
 }
 
 fn slave() -> RobotModel {
-    let options = LoadOptions { base: Some("base".into()), tool: "tool".into(), gravity: Vector3::new(0.0, -9.81, 0.0) };
+    let options = LoadOptions {
+        base: Some("base".into()),
+        tool: "tool".into(),
+        gravity: Vector3::new(0.0, -9.81, 0.0),
+    };
     load_file(models_dir().join("slave_planar3.urdf"), &options).unwrap()
 }
 
 fn arm7() -> RobotModel {
-    load_file(models_dir().join("arm7.urdf"), &LoadOptions::tool("panda_link8")).unwrap()
+    load_file(
+        models_dir().join("arm7.urdf"),
+        &LoadOptions::tool("panda_link8"),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -27,7 +35,10 @@ fn the_slave_urdf_is_the_papers_slave() {
     let (from_urdf, built_in) = (slave(), paper_slave());
     assert_eq!(from_urdf.dof(), 3);
     let mut rng = SplitMix64::new(11);
-    let (mut a, mut b) = (RobotData::<f64>::new(&from_urdf), RobotData::<f64>::new(&built_in));
+    let (mut a, mut b) = (
+        RobotData::<f64>::new(&from_urdf),
+        RobotData::<f64>::new(&built_in),
+    );
     for _ in 0..10 {
         let q = rng.vector(3, -2.5, 2.5);
         assert!((from_urdf.tool_position(&q) - built_in.tool_position(&q)).norm() < 1e-12);
@@ -36,7 +47,10 @@ fn the_slave_urdf_is_the_papers_slave() {
         assert!((&a.mass_matrix - &b.mass_matrix).abs().max() < 1e-12);
     }
     for joint in &from_urdf.joints {
-        assert!((joint.armature - 3.8e-7 * 66.9 * 66.9).abs() < 1e-15, "rotor inertia from the transmission");
+        assert!(
+            (joint.armature - 3.8e-7 * 66.9 * 66.9).abs() < 1e-15,
+            "rotor inertia from the transmission"
+        );
         assert_eq!(joint.damping, 0.05);
         assert_eq!((joint.limits.lower, joint.limits.upper), (-2.618, 2.618));
     }
@@ -46,10 +60,17 @@ fn the_slave_urdf_is_the_papers_slave() {
 fn arm7_obeys_the_same_physics() {
     let arm = arm7();
     assert_eq!(arm.dof(), 7);
-    assert!((arm.total_mass() - 16.06).abs() < 0.1, "Panda links weigh {} kg", arm.total_mass());
+    assert!(
+        (arm.total_mass() - 16.06).abs() < 0.1,
+        "Panda links weigh {} kg",
+        arm.total_mass()
+    );
     // The flange stands 0.333 + 0.316 + 0.384 − 0.107 m... at q = 0: straight up, offset by a7.
     let p0 = arm.tool_position(&[0.0; 7]);
-    assert!((p0 - Vector3::new(0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107)).norm() < 1e-9, "{p0}");
+    assert!(
+        (p0 - Vector3::new(0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107)).norm() < 1e-9,
+        "{p0}"
+    );
     let mut rng = SplitMix64::new(12);
     for _ in 0..10 {
         let q = rng.vector(7, -1.5, 1.5);
@@ -61,7 +82,9 @@ fn arm7_obeys_the_same_physics() {
         let (skew, scale) = skew_symmetry_residual(&arm, &q, &v);
         assert!(skew.abs() < 1e-10 * scale.max(1.0));
         assert!(jacobian_vs_finite_differences(&arm, &q, 1e-7) < 1e-6);
-        assert!(forward_dynamics_derivatives_vs_finite_differences(&arm, &q, &v, &tau, 1e-6) < 1e-5);
+        assert!(
+            forward_dynamics_derivatives_vs_finite_differences(&arm, &q, &v, &tau, 1e-6) < 1e-5
+        );
     }
     let mut frictionless = arm.clone();
     for joint in &mut frictionless.joints {
@@ -70,9 +93,15 @@ fn arm7_obeys_the_same_physics() {
     let q0 = rng.vector(7, -1.0, 1.0);
     let v0 = rng.vector(7, -1.0, 1.0);
     let (e0, e1, _) = free_motion_energy(&frictionless, &q0, &v0, 1e-4, 0.5);
-    assert!((e1 - e0).abs() < 1e-7 * e0.abs().max(1.0), "energy {e0} → {e1}");
+    assert!(
+        (e1 - e0).abs() < 1e-7 * e0.abs().max(1.0),
+        "energy {e0} → {e1}"
+    );
     let (e0, e1, rise) = free_motion_energy(&arm, &q0, &v0, 1e-4, 0.5);
-    assert!(e1 < e0 && rise <= 1e-9, "friction dissipates: {e0} → {e1}, rise {rise}");
+    assert!(
+        e1 < e0 && rise <= 1e-9,
+        "friction dissipates: {e0} → {e1}, rise {rise}"
+    );
 }
 
 const SMALL: &str = r#"<?xml version="1.0"?>
@@ -103,7 +132,10 @@ fn a_chain_with_prismatic_and_fixed_joints_loads_and_ignores_side_branches() {
     let model = load(&small("1.0", "0.01"), "tip").unwrap();
     assert_eq!(model.dof(), 2);
     assert_eq!(model.base, "base");
-    assert!(matches!(model.joints[1].kind, telesync_core::JointKind::Prismatic));
+    assert!(matches!(
+        model.joints[1].kind,
+        telesync_core::JointKind::Prismatic
+    ));
     assert!((model.joints[1].limits.effort - 50.0).abs() < 1e-12);
     assert!((model.tool_offset.translation.vector.z - 0.05).abs() < 1e-12);
     let (asym, min_eig) = mass_matrix_symmetry_and_min_eigenvalue(&model, &[0.3, 0.05]);
@@ -125,15 +157,32 @@ fn malformed_xml_names_the_file_and_line() {
 #[test]
 fn a_missing_tool_link_is_named() {
     let message = error_text(load(&small("1.0", "0.01"), "gripper"));
-    assert!(message.contains("no link named `gripper` (the tool link)"), "{message}");
+    assert!(
+        message.contains("no link named `gripper` (the tool link)"),
+        "{message}"
+    );
 }
 
 #[test]
 fn a_tool_on_another_branch_breaks_the_chain() {
-    let options = LoadOptions { base: Some("b".into()), tool: "side".into(), gravity: Vector3::zeros() };
-    let message = error_text(load_str(&small("1.0", "0.01"), Path::new("small.urdf"), &options));
-    assert!(message.contains("no chain from base `b` to tool `side`"), "{message}");
-    assert!(message.starts_with("small.urdf:3:"), "line of the link where the walk ends: {message}");
+    let options = LoadOptions {
+        base: Some("b".into()),
+        tool: "side".into(),
+        gravity: Vector3::zeros(),
+    };
+    let message = error_text(load_str(
+        &small("1.0", "0.01"),
+        Path::new("small.urdf"),
+        &options,
+    ));
+    assert!(
+        message.contains("no chain from base `b` to tool `side`"),
+        "{message}"
+    );
+    assert!(
+        message.starts_with("small.urdf:3:"),
+        "line of the link where the walk ends: {message}"
+    );
 }
 
 #[test]
@@ -143,7 +192,10 @@ fn a_link_with_two_parents_is_not_a_chain() {
         "<joint name=\"again\" type=\"fixed\"><parent link=\"base\"/><child link=\"b\"/></joint>\n  <joint name=\"j3\"",
     );
     let message = error_text(load(&text, "tip"));
-    assert!(message.contains("child of both `j2` and `again`"), "{message}");
+    assert!(
+        message.contains("child of both `j2` and `again`"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -165,7 +217,19 @@ fn an_inertia_that_is_not_positive_definite_is_rejected() {
 #[test]
 fn non_finite_joint_positions_are_refused() {
     let model = slave();
-    let error = model.check_joint_vector("q", &[0.0, f64::NAN, 0.0]).unwrap_err();
-    assert!(matches!(error, ModelError::NonFinite { what: "q", index: 1, .. }), "{error}");
+    let error = model
+        .check_joint_vector("q", &[0.0, f64::NAN, 0.0])
+        .unwrap_err();
+    assert!(
+        matches!(
+            error,
+            ModelError::NonFinite {
+                what: "q",
+                index: 1,
+                ..
+            }
+        ),
+        "{error}"
+    );
     assert_eq!(error.to_string(), "q[1] is not finite (NaN)");
 }

@@ -26,12 +26,24 @@ impl VisionCamera {
     /// A camera whose calibration is exactly its view.
     pub fn new(render: RenderConfig, detector: DetectorConfig, seed: u64) -> Self {
         let frame = GrayImage::new(render.width, render.height);
-        Self { calibration: render.view.clone(), render, detector, noise: Gaussian::new(seed), frame, frames: 0 }
+        Self {
+            calibration: render.view.clone(),
+            render,
+            detector,
+            noise: Gaussian::new(seed),
+            frame,
+            frames: 0,
+        }
     }
 
     /// The camera a scenario describes.
     pub fn from_scenario(camera: &CameraSection) -> Self {
-        let view = Calibration::for_view(camera.width_px, camera.height_px, camera.view_center_m, camera.pixels_per_m);
+        let view = Calibration::for_view(
+            camera.width_px,
+            camera.height_px,
+            camera.view_center_m,
+            camera.pixels_per_m,
+        );
         let render = RenderConfig {
             width: camera.width_px,
             height: camera.height_px,
@@ -40,8 +52,19 @@ impl VisionCamera {
             pixel_noise: camera.pixel_noise,
             blur: camera.blur_px,
         };
-        let threshold = if camera.threshold < 0 { Threshold::Otsu } else { Threshold::Fixed(camera.threshold as u8) };
-        Self::new(render, DetectorConfig { threshold, min_area: camera.min_area_px }, camera.seed)
+        let threshold = if camera.threshold < 0 {
+            Threshold::Otsu
+        } else {
+            Threshold::Fixed(camera.threshold as u8)
+        };
+        Self::new(
+            render,
+            DetectorConfig {
+                threshold,
+                min_area: camera.min_area_px,
+            },
+            camera.seed,
+        )
     }
 
     /// The last frame rendered.
@@ -55,7 +78,11 @@ impl ObstacleCamera for VisionCamera {
         "vision"
     }
 
-    fn capture(&mut self, scene: &SceneView, out: &mut Vec<ObstacleObservation>) -> Result<(), String> {
+    fn capture(
+        &mut self,
+        scene: &SceneView,
+        out: &mut Vec<ObstacleObservation>,
+    ) -> Result<(), String> {
         crate::render_scene(scene, &self.render, &mut self.noise, &mut self.frame);
         self.frames += 1;
         out.clear();
@@ -65,7 +92,11 @@ impl ObstacleCamera for VisionCamera {
         for d in detect(&self.frame, &self.detector) {
             let [x, y] = self.calibration.to_workspace(d.pixel);
             let radius = (d.area as f64 / std::f64::consts::PI).sqrt() * metres_per_pixel;
-            out.push(ObstacleObservation { position: Vector3::new(x, y, 0.0), radius, stamp: scene.time });
+            out.push(ObstacleObservation {
+                position: Vector3::new(x, y, 0.0),
+                radius,
+                stamp: scene.time,
+            });
         }
         Ok(())
     }

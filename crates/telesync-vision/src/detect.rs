@@ -25,7 +25,10 @@ pub struct DetectorConfig {
 
 impl Default for DetectorConfig {
     fn default() -> Self {
-        Self { threshold: Threshold::Otsu, min_area: 20 }
+        Self {
+            threshold: Threshold::Otsu,
+            min_area: 20,
+        }
     }
 }
 
@@ -40,10 +43,17 @@ pub struct Detection {
 
 /// Reads an image file as 8-bit grayscale; an unreadable or empty image is an error.
 pub fn load_gray(path: &Path) -> Result<GrayImage, VisionError> {
-    let image = image::open(path).map_err(|e| VisionError::Image { file: path.into(), message: e.to_string() })?;
+    let image = image::open(path).map_err(|e| VisionError::Image {
+        file: path.into(),
+        message: e.to_string(),
+    })?;
     let gray = image.to_luma8();
     if gray.width() == 0 || gray.height() == 0 {
-        return Err(VisionError::EmptyImage { file: path.into(), width: gray.width(), height: gray.height() });
+        return Err(VisionError::EmptyImage {
+            file: path.into(),
+            width: gray.width(),
+            height: gray.height(),
+        });
     }
     Ok(gray)
 }
@@ -98,7 +108,11 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
                 while x < w as usize && row[x] > level {
                     x += 1;
                 }
-                let run = Run { y, x0: x0 as u32, x1: (x - 1) as u32 };
+                let run = Run {
+                    y,
+                    x0: x0 as u32,
+                    x1: (x - 1) as u32,
+                };
                 let id = runs.len();
                 runs.push(run);
                 parent.push(id);
@@ -135,7 +149,16 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
         let root = find(&mut parent, i);
         if blob_of_root[root] == usize::MAX {
             blob_of_root[root] = blobs.len();
-            blobs.push(Blob { area: 0, x0: u32::MAX, y0: u32::MAX, x1: 0, y1: 0, sw: 0.0, su: 0.0, sv: 0.0 });
+            blobs.push(Blob {
+                area: 0,
+                x0: u32::MAX,
+                y0: u32::MAX,
+                x1: 0,
+                y1: 0,
+                sw: 0.0,
+                su: 0.0,
+                sv: 0.0,
+            });
         }
         let b = &mut blobs[blob_of_root[root]];
         let r = runs[i];
@@ -167,7 +190,10 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
             }
         }
         if b.sw > 0.0 {
-            detections.push(Detection { pixel: [b.su / b.sw, b.sv / b.sw], area: b.area });
+            detections.push(Detection {
+                pixel: [b.su / b.sw, b.sv / b.sw],
+                area: b.area,
+            });
         }
     }
     detections

@@ -34,7 +34,10 @@ fn disk_coverage(x: u32, y: u32, c: [f64; 2], r: f64) -> f64 {
     let mut inside = 0;
     for i in 0..4 {
         for j in 0..4 {
-            let (sx, sy) = (x as f64 + (i as f64 + 0.5) / 4.0, y as f64 + (j as f64 + 0.5) / 4.0);
+            let (sx, sy) = (
+                x as f64 + (i as f64 + 0.5) / 4.0,
+                y as f64 + (j as f64 + 0.5) / 4.0,
+            );
             if (sx - c[0]).powi(2) + (sy - c[1]).powi(2) <= r * r {
                 inside += 1;
             }
@@ -45,7 +48,12 @@ fn disk_coverage(x: u32, y: u32, c: [f64; 2], r: f64) -> f64 {
 
 /// Draws `scene` into `frame` (resized to the configured size if needed): black background,
 /// links in `link_level`, white anti-aliased obstacle disks in front, then noise and blur.
-pub fn render_scene(scene: &SceneView, config: &RenderConfig, noise: &mut Gaussian, frame: &mut GrayImage) {
+pub fn render_scene(
+    scene: &SceneView,
+    config: &RenderConfig,
+    noise: &mut Gaussian,
+    frame: &mut GrayImage,
+) {
     if frame.dimensions() != (config.width, config.height) {
         *frame = GrayImage::new(config.width, config.height);
     }
@@ -55,9 +63,13 @@ pub fn render_scene(scene: &SceneView, config: &RenderConfig, noise: &mut Gaussi
     let p0 = config.view.to_pixel([0.0, 0.0]);
     let p1 = config.view.to_pixel([1.0, 0.0]);
     let scale = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
-    let clip = |lo: f64, hi: f64, n: i64| ((lo.floor() as i64).max(0), (hi.ceil() as i64).min(n - 1));
+    let clip =
+        |lo: f64, hi: f64, n: i64| ((lo.floor() as i64).max(0), (hi.ceil() as i64).min(n - 1));
     for (a, b) in scene.links {
-        let (pa, pb) = (config.view.to_pixel([a.x, a.y]), config.view.to_pixel([b.x, b.y]));
+        let (pa, pb) = (
+            config.view.to_pixel([a.x, a.y]),
+            config.view.to_pixel([b.x, b.y]),
+        );
         let half = scene.link_radius * scale;
         let (x0, x1) = clip(pa[0].min(pb[0]) - half, pa[0].max(pb[0]) + half, w);
         let (y0, y1) = clip(pa[1].min(pb[1]) - half, pa[1].max(pb[1]) + half, h);
@@ -66,7 +78,11 @@ pub fn render_scene(scene: &SceneView, config: &RenderConfig, noise: &mut Gaussi
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                let t = if len2 > 0.0 { (((px - pa[0]) * dx + (py - pa[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let t = if len2 > 0.0 {
+                    (((px - pa[0]) * dx + (py - pa[1]) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let (ex, ey) = (px - pa[0] - t * dx, py - pa[1] - t * dy);
                 if ex * ex + ey * ey <= half * half {
                     frame.put_pixel(x as u32, y as u32, image::Luma([config.link_level]));

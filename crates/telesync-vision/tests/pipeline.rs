@@ -12,10 +12,25 @@ fn view() -> Calibration {
 }
 
 fn frame_with(disks: &[([f64; 2], f64)], noise: f64, seed: u64) -> image::GrayImage {
-    let obstacles: Vec<(Vector3<f64>, f64)> = disks.iter().map(|(p, r)| (Vector3::new(p[0], p[1], 0.0), *r)).collect();
+    let obstacles: Vec<(Vector3<f64>, f64)> = disks
+        .iter()
+        .map(|(p, r)| (Vector3::new(p[0], p[1], 0.0), *r))
+        .collect();
     let links = [(Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.1, -0.2, 0.0))];
-    let scene = SceneView { time: 0.0, obstacles: &obstacles, links: &links, link_radius: 0.01 };
-    let config = RenderConfig { width: 640, height: 480, view: view(), link_level: 40, pixel_noise: noise, blur: 0.0 };
+    let scene = SceneView {
+        time: 0.0,
+        obstacles: &obstacles,
+        links: &links,
+        link_radius: 0.01,
+    };
+    let config = RenderConfig {
+        width: 640,
+        height: 480,
+        view: view(),
+        link_level: 40,
+        pixel_noise: noise,
+        blur: 0.0,
+    };
     let mut frame = image::GrayImage::new(1, 1);
     render_scene(&scene, &config, &mut Gaussian::new(seed), &mut frame);
     frame
@@ -28,10 +43,18 @@ fn centroid_errors(noise: f64, threshold: Threshold) -> f64 {
         // Sub-pixel positions spread over the image, 20 mm disks (12.8 px radius).
         let p = [-0.3 + 0.0137 * k as f64, -0.35 + 0.00731 * k as f64];
         let frame = frame_with(&[(p, 0.02)], noise, k);
-        let found = detect(&frame, &DetectorConfig { threshold, min_area: 20 });
+        let found = detect(
+            &frame,
+            &DetectorConfig {
+                threshold,
+                min_area: 20,
+            },
+        );
         assert_eq!(found.len(), 1, "one disk, one detection (k = {k})");
         let expected = calibration.to_pixel(p);
-        let e = ((found[0].pixel[0] - expected[0]).powi(2) + (found[0].pixel[1] - expected[1]).powi(2)).sqrt();
+        let e = ((found[0].pixel[0] - expected[0]).powi(2)
+            + (found[0].pixel[1] - expected[1]).powi(2))
+        .sqrt();
         worst = worst.max(e);
     }
     worst
@@ -44,38 +67,63 @@ fn a_disk_is_found_at_its_sub_pixel_centre() {
     let otsu = centroid_errors(0.0, Threshold::Otsu);
     assert!(otsu < 0.2, "centroid error {otsu} px with Otsu's threshold");
     let noisy = centroid_errors(10.0, Threshold::Fixed(128));
-    assert!(noisy < 0.5, "centroid error {noisy} px with σ = 10 grey levels");
+    assert!(
+        noisy < 0.5,
+        "centroid error {noisy} px with σ = 10 grey levels"
+    );
 }
 
 #[test]
 fn the_calibration_round_trips_between_pixels_and_workspace() {
     // Estimated from four pairs of a tilted, perspective view.
-    let truth = nalgebra::Matrix3::new(1.6e-3, 2.0e-4, -0.5, -1.0e-4, -1.5e-3, 0.1, 1.0e-5, 2.0e-5, 1.0);
+    let truth = nalgebra::Matrix3::new(
+        1.6e-3, 2.0e-4, -0.5, -1.0e-4, -1.5e-3, 0.1, 1.0e-5, 2.0e-5, 1.0,
+    );
     let truth = Calibration::from_homography(truth, vec![]).unwrap();
-    let pairs: Vec<PointPair> = [[10.0, 20.0], [600.0, 30.0], [620.0, 450.0], [40.0, 470.0], [320.0, 240.0]]
-        .into_iter()
-        .map(|pixel| PointPair { pixel, workspace: truth.to_workspace(pixel) })
-        .collect();
+    let pairs: Vec<PointPair> = [
+        [10.0, 20.0],
+        [600.0, 30.0],
+        [620.0, 450.0],
+        [40.0, 470.0],
+        [320.0, 240.0],
+    ]
+    .into_iter()
+    .map(|pixel| PointPair {
+        pixel,
+        workspace: truth.to_workspace(pixel),
+    })
+    .collect();
     let estimated = Calibration::from_points(&pairs).unwrap();
     for u in (0..640).step_by(64) {
         for v in (0..480).step_by(48) {
             let p = [u as f64 + 0.3, v as f64 + 0.7];
             let w = estimated.to_workspace(p);
             let t = truth.to_workspace(p);
-            assert!(((w[0] - t[0]).powi(2) + (w[1] - t[1]).powi(2)).sqrt() < 1e-6, "workspace error at {p:?}");
+            assert!(
+                ((w[0] - t[0]).powi(2) + (w[1] - t[1]).powi(2)).sqrt() < 1e-6,
+                "workspace error at {p:?}"
+            );
             let back = estimated.to_pixel(w);
             assert!(((back[0] - p[0]).powi(2) + (back[1] - p[1]).powi(2)).sqrt() < 1e-6);
         }
     }
     // And it survives its TOML file.
     let reread = Calibration::parse(&estimated.to_toml(), Path::new("calib.toml")).unwrap();
-    assert!((reread.pixel_to_workspace - estimated.pixel_to_workspace).abs().max() < 1e-12);
+    assert!(
+        (reread.pixel_to_workspace - estimated.pixel_to_workspace)
+            .abs()
+            .max()
+            < 1e-12
+    );
 }
 
 #[test]
 fn detected_obstacles_land_within_half_a_millimetre_of_the_truth() {
     let calibration = Calibration::from_points(&view().points).unwrap();
-    for (k, p) in [[-0.12, -0.28], [0.0314, -0.2711], [0.2, -0.4]].into_iter().enumerate() {
+    for (k, p) in [[-0.12, -0.28], [0.0314, -0.2711], [0.2, -0.4]]
+        .into_iter()
+        .enumerate()
+    {
         let frame = frame_with(&[(p, 0.02)], 0.0, k as u64);
         let found = detect(&frame, &DetectorConfig::default());
         let w = calibration.to_workspace(found[0].pixel);
@@ -87,9 +135,22 @@ fn detected_obstacles_land_within_half_a_millimetre_of_the_truth() {
 #[test]
 fn no_obstacle_gives_no_detection_and_two_give_two() {
     let none = frame_with(&[], 0.0, 1);
-    assert!(detect(&none, &DetectorConfig { threshold: Threshold::Fixed(128), min_area: 20 }).is_empty());
+    assert!(detect(
+        &none,
+        &DetectorConfig {
+            threshold: Threshold::Fixed(128),
+            min_area: 20
+        }
+    )
+    .is_empty());
     let two = frame_with(&[([-0.2, -0.3], 0.02), ([0.15, -0.1], 0.025)], 10.0, 2);
-    let found = detect(&two, &DetectorConfig { threshold: Threshold::Fixed(128), min_area: 20 });
+    let found = detect(
+        &two,
+        &DetectorConfig {
+            threshold: Threshold::Fixed(128),
+            min_area: 20,
+        },
+    );
     assert_eq!(found.len(), 2);
     // The robot's dark links are never an obstacle, even with Otsu's threshold on a busy frame.
     let found = detect(&two, &DetectorConfig::default());
@@ -103,7 +164,10 @@ fn unreadable_or_empty_images_are_clear_errors() {
     let garbage = dir.join("garbage.png");
     std::fs::write(&garbage, b"not a png").unwrap();
     let message = load_gray(&garbage).unwrap_err().to_string();
-    assert!(message.contains("garbage.png") && message.contains("cannot read the image"), "{message}");
+    assert!(
+        message.contains("garbage.png") && message.contains("cannot read the image"),
+        "{message}"
+    );
     let missing = load_gray(&dir.join("missing.png")).unwrap_err().to_string();
     assert!(missing.contains("missing.png"), "{missing}");
     let empty = dir.join("empty.png");

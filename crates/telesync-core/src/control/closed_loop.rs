@@ -16,8 +16,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::ControllerParams;
 use crate::cholesky;
-use crate::dynamics::{forward_dynamics_at_kinematics, rnea_at_kinematics};
-use crate::kinematics::{forward_kinematics, tool_jacobian};
+use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics, rnea_at_kinematics};
+use crate::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{ModelError, Real, RobotData, RobotModel};
 
@@ -65,7 +65,8 @@ impl Linearization {
         a.view_mut((n, 0), (n, n)).copy_from(&self.dqdd_dq);
         a.view_mut((n, n), (n, n)).copy_from(&self.dqdd_dv);
         a.view_mut((n, 2 * n), (n, m)).copy_from(&self.dqdd_dqi);
-        a.view_mut((2 * n, 0), (m, n)).copy_from(&(-&self.task_jacobian));
+        a.view_mut((2 * n, 0), (m, n))
+            .copy_from(&(-&self.task_jacobian));
         a
     }
 }
@@ -191,6 +192,10 @@ impl ClosedLoop {
             tau_o,
             self.torque.as_mut_slice(),
         );
+        if self.params.gravity_compensation {
+            gravity_at_kinematics(&self.model, &mut self.data);
+            self.torque += &self.data.tau;
+        }
     }
 
     /// ξ̇ = f(ξ, τ_O) into `xi_dot` (2n + m), ξ = [q, q̇, q_I].
@@ -259,7 +264,14 @@ impl ClosedLoop {
                 self.dual_q[j] = seeded(q[j], eq);
                 self.dual_v[j] = seeded(v[j], ev);
             }
-            forward_kinematics(&self.model, &mut self.dual, &self.dual_q);
+            // Kinematics and their exact tangents along the seeded q directions.
+            lift_kinematics(
+                &self.model,
+                &self.data,
+                |k, i| if start + k == i { 1.0 } else { 0.0 },
+                false,
+                &mut self.dual,
+            );
             tool_jacobian(&self.model, &mut self.dual);
             control_torque(
                 &self.params,
@@ -271,7 +283,15 @@ impl ClosedLoop {
                 &self.dual_tau_o,
                 &mut self.dual_tau_c,
             );
-            rnea_at_kinematics(&self.model, &mut self.dual, &self.dual_v, &self.dual_qdd, true);
+            // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
+            let gravity = !self.params.gravity_compensation;
+            rnea_at_kinematics(
+                &self.model,
+                &mut self.dual,
+                &self.dual_v,
+                &self.dual_qdd,
+                gravity,
+            );
             for i in 0..n {
                 let r = self.dual.tau[i] - self.dual_tau_c[i];
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {

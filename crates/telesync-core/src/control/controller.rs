@@ -8,7 +8,7 @@ use super::{
     segment_distance, ClosedLoop, ControllerParams, MasterMap, ObstacleObservation, ParamError,
     SensitivityIntegrator, VelocityEstimator, DERIVATIVE_CHUNK,
 };
-use crate::kinematics::forward_kinematics;
+use crate::kinematics::{forward_kinematics, lift_kinematics};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{Kinematics, ModelError, RobotData, RobotModel};
 
@@ -32,9 +32,17 @@ pub struct StepInput<'a> {
 #[non_exhaustive]
 pub enum StepError {
     #[error("{what}: expected {required} entries, got {given}")]
-    SizeMismatch { what: &'static str, given: usize, required: usize },
+    SizeMismatch {
+        what: &'static str,
+        given: usize,
+        required: usize,
+    },
     #[error("{what}[{index}] is not finite ({value}); the reading is rejected")]
-    NonFiniteInput { what: &'static str, index: usize, value: f64 },
+    NonFiniteInput {
+        what: &'static str,
+        index: usize,
+        value: f64,
+    },
     #[error("the model failed at this state: {0}")]
     Model(#[from] ModelError),
     #[error("the sensitivity step matrix is singular (column {0})")]
@@ -210,10 +218,18 @@ impl Controller {
 
     fn check(what: &'static str, x: &[f64], required: usize) -> Result<(), StepError> {
         if x.len() != required {
-            return Err(StepError::SizeMismatch { what, given: x.len(), required });
+            return Err(StepError::SizeMismatch {
+                what,
+                given: x.len(),
+                required,
+            });
         }
         match x.iter().position(|v| !v.is_finite()) {
-            Some(index) => Err(StepError::NonFiniteInput { what, index, value: x[index] }),
+            Some(index) => Err(StepError::NonFiniteInput {
+                what,
+                index,
+                value: x[index],
+            }),
             None => Ok(()),
         }
     }
@@ -231,7 +247,11 @@ impl Controller {
         Self::check("slave v", input.v, n)?;
         Self::check("master q", input.master_q, self.master.dof())?;
         if !input.time.is_finite() {
-            return Err(StepError::NonFiniteInput { what: "time", index: 0, value: input.time });
+            return Err(StepError::NonFiniteInput {
+                what: "time",
+                index: 0,
+                value: input.time,
+            });
         }
         let m = self.map.dim;
         let h = self.closed_loop.params().period;
@@ -242,7 +262,9 @@ impl Controller {
         let mut rejected = 0;
         let mut oldest: f64 = 0.0;
         for o in input.obstacles {
-            let finite = o.position.iter().all(|x| x.is_finite()) && o.radius.is_finite() && o.stamp.is_finite();
+            let finite = o.position.iter().all(|x| x.is_finite())
+                && o.radius.is_finite()
+                && o.stamp.is_finite();
             if finite && self.obstacles.len() < MAX_OBSTACLES {
                 oldest = oldest.max(input.time - o.stamp);
                 self.obstacles.push(*o);
@@ -252,7 +274,9 @@ impl Controller {
         }
 
         // Master side.
-        let target = self.map.target_from_joints(self.master.as_ref(), input.master_q);
+        let target = self
+            .map
+            .target_from_joints(self.master.as_ref(), input.master_q);
         let mut estimator = self.state.estimator;
         let target_velocity = estimator.update(input.time, &target);
 
@@ -311,8 +335,17 @@ impl Controller {
                     }
                     self.dual_q[i] = seeded(input.q[i], eps);
                 }
-                forward_kinematics(self.closed_loop.model(), &mut self.dual, &self.dual_q);
-                let value = objective_terms(params, &self.dual, &self.dual_q, &target, &self.obstacles).total();
+                let s = &self.sensitivity.s;
+                lift_kinematics(
+                    self.closed_loop.model(),
+                    &self.f64_data,
+                    |k, i| if k < width { s[(i, start + k)] } else { 0.0 },
+                    true,
+                    &mut self.dual,
+                );
+                let value =
+                    objective_terms(params, &self.dual, &self.dual_q, &target, &self.obstacles)
+                        .total();
                 objective = value.re;
                 for d in 0..width {
                     self.report.gradient[start + d] = derivative(&value, d);
@@ -363,8 +396,8 @@ impl Controller {
             }
             self.report.clearance[i] = c;
         }
-        let limit_violation = (0..n)
-            .any(|i| (input.q[i] - params.joint_center[i]).abs() >= params.joint_limit[i]);
+        let limit_violation =
+            (0..n).any(|i| (input.q[i] - params.joint_center[i]).abs() >= params.joint_limit[i]);
 
         self.state.estimator = estimator;
         self.state.previous_error = Some((error, input.time));

@@ -23,7 +23,12 @@ impl MasterMap {
             axes[k] = a;
             offset[k] = params.master_offset[k];
         }
-        Self { axes, dim: params.task_dim(), scale: params.master_scale, offset }
+        Self {
+            axes,
+            dim: params.task_dim(),
+            scale: params.master_scale,
+            offset,
+        }
     }
 
     /// The slave's target (first `dim` entries, m) for the master's tool position.
@@ -54,7 +59,11 @@ pub struct VelocityEstimator {
 
 impl VelocityEstimator {
     pub fn new(filter: f64) -> Self {
-        Self { filter, previous: None, velocity: [0.0; 3] }
+        Self {
+            filter,
+            previous: None,
+            velocity: [0.0; 3],
+        }
     }
 
     /// Takes a reading at time `t` (s) and returns the velocity estimate (m/s).

@@ -108,5 +108,9 @@ pub fn objective_terms<T: Real>(
             params.barrier_margin,
         );
     }
-    ObjectiveTerms { tracking, obstacles: obstacle_term, joint_limits }
+    ObjectiveTerms {
+        tracking,
+        obstacles: obstacle_term,
+        joint_limits,
+    }
 }

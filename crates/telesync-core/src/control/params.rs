@@ -58,6 +58,9 @@ pub struct ControllerParams {
     pub sensitivity_limit: f64,
     /// Whether the optimal term runs (false: τ_O ≡ 0, the PID alone).
     pub optimal_term: bool,
+    /// Adds the model's gravity torque G(q) to τ (not in the paper, whose planar slave holds
+    /// itself up through the PID; a spatial arm such as `arm7` needs it).
+    pub gravity_compensation: bool,
 }
 
 /// A parameter set that cannot drive the given robot.
@@ -93,6 +96,7 @@ impl ControllerParams {
             link_radius: 0.01,
             sensitivity_limit: 1e3,
             optimal_term: true,
+            gravity_compensation: false,
         }
     }
 
@@ -106,7 +110,13 @@ impl ControllerParams {
         let m = self.task_axes.len();
         let err = |name, message: String| Err(ParamError { name, message });
         if m == 0 || m > 3 || self.task_axes.iter().any(|&a| a > 2) {
-            return err("task_axes", format!("{:?}: expected 1 to 3 distinct axes among 0, 1, 2", self.task_axes));
+            return err(
+                "task_axes",
+                format!(
+                    "{:?}: expected 1 to 3 distinct axes among 0, 1, 2",
+                    self.task_axes
+                ),
+            );
         }
         for i in 0..m {
             if self.task_axes[..i].contains(&self.task_axes[i]) {
@@ -114,7 +124,10 @@ impl ControllerParams {
             }
         }
         if m > n {
-            return err("task_axes", format!("{m} task axes need at least {m} joints, the robot has {n}"));
+            return err(
+                "task_axes",
+                format!("{m} task axes need at least {m} joints, the robot has {n}"),
+            );
         }
         let sized: [(&'static str, &Vec<f64>, usize); 10] = [
             ("joint_center", &self.joint_center, n),
@@ -130,7 +143,10 @@ impl ControllerParams {
         ];
         for (name, values, required) in sized {
             if values.len() != required {
-                return err(name, format!("|{name}| = {}, the robot needs {required}", values.len()));
+                return err(
+                    name,
+                    format!("|{name}| = {}, the robot needs {required}", values.len()),
+                );
             }
             if values.iter().any(|v| !v.is_finite()) {
                 return err(name, format!("{values:?} has a non-finite entry"));
@@ -150,18 +166,44 @@ impl ControllerParams {
             }
         }
         if self.rho.iter().any(|&v| v <= 0.0) {
-            return err("rho", format!("{:?}: must be > 0 (it bounds the obstacle potential)", self.rho));
+            return err(
+                "rho",
+                format!(
+                    "{:?}: must be > 0 (it bounds the obstacle potential)",
+                    self.rho
+                ),
+            );
         }
         if self.joint_limit.iter().any(|&v| v <= 0.0) {
-            return err("joint_limit", format!("{:?}: q* must be > 0", self.joint_limit));
+            return err(
+                "joint_limit",
+                format!("{:?}: q* must be > 0", self.joint_limit),
+            );
         }
         let scalars: [(&'static str, f64, bool); 6] = [
             ("period", self.period, self.period > 0.0),
-            ("barrier_margin", self.barrier_margin, self.barrier_margin > 0.0 && self.joint_limit.iter().all(|&l| self.barrier_margin < l)),
-            ("master_scale", self.master_scale, self.master_scale.is_finite()),
-            ("master_velocity_filter", self.master_velocity_filter, self.master_velocity_filter >= 0.0),
+            (
+                "barrier_margin",
+                self.barrier_margin,
+                self.barrier_margin > 0.0
+                    && self.joint_limit.iter().all(|&l| self.barrier_margin < l),
+            ),
+            (
+                "master_scale",
+                self.master_scale,
+                self.master_scale.is_finite(),
+            ),
+            (
+                "master_velocity_filter",
+                self.master_velocity_filter,
+                self.master_velocity_filter >= 0.0,
+            ),
             ("link_radius", self.link_radius, self.link_radius >= 0.0),
-            ("sensitivity_limit", self.sensitivity_limit, self.sensitivity_limit > 0.0),
+            (
+                "sensitivity_limit",
+                self.sensitivity_limit,
+                self.sensitivity_limit > 0.0,
+            ),
         ];
         for (name, value, ok) in scalars {
             if !(value.is_finite() && ok) {

@@ -72,23 +72,64 @@ impl SensitivityIntegrator {
         self.r_q.zip_apply(&s_v, |r, sv| *r += half * sv);
         // R_v = S_v + h/2 (A_qq S_q + A_qv S_v + A_qi S_I) + h M⁻¹
         self.r_v.copy_from(&s_v);
-        gemm_acc(self.r_v.as_view_mut(), half, lin.dqdd_dq.as_view(), s_q.as_view());
-        gemm_acc(self.r_v.as_view_mut(), half, lin.dqdd_dv.as_view(), s_v.as_view());
-        gemm_acc(self.r_v.as_view_mut(), half, lin.dqdd_dqi.as_view(), s_i.as_view());
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            half,
+            lin.dqdd_dq.as_view(),
+            s_q.as_view(),
+        );
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            half,
+            lin.dqdd_dv.as_view(),
+            s_v.as_view(),
+        );
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            half,
+            lin.dqdd_dqi.as_view(),
+            s_i.as_view(),
+        );
         self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
         // R_I = S_I − h/2 J S_q
         self.r_i.copy_from(&s_i);
-        gemm_acc(self.r_i.as_view_mut(), -half, lin.task_jacobian.as_view(), s_q.as_view());
+        gemm_acc(
+            self.r_i.as_view_mut(),
+            -half,
+            lin.task_jacobian.as_view(),
+            s_q.as_view(),
+        );
         // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
         self.lhs.fill_with_identity();
         self.lhs.zip_apply(&lin.dqdd_dv, |l, a| *l -= half * a);
-        self.lhs.zip_apply(&lin.dqdd_dq, |l, a| *l -= half * half * a);
-        gemm_acc(self.lhs.as_view_mut(), half * half * half, lin.dqdd_dqi.as_view(), lin.task_jacobian.as_view());
+        self.lhs
+            .zip_apply(&lin.dqdd_dq, |l, a| *l -= half * half * a);
+        gemm_acc(
+            self.lhs.as_view_mut(),
+            half * half * half,
+            lin.dqdd_dqi.as_view(),
+            lin.task_jacobian.as_view(),
+        );
         // Right side, built in r_v: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
-        gemm_acc(self.r_v.as_view_mut(), half, lin.dqdd_dq.as_view(), self.r_q.as_view());
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            half,
+            lin.dqdd_dq.as_view(),
+            self.r_q.as_view(),
+        );
         self.tmp_mn.copy_from(&self.r_i);
-        gemm_acc(self.tmp_mn.as_view_mut(), -half, lin.task_jacobian.as_view(), self.r_q.as_view());
-        gemm_acc(self.r_v.as_view_mut(), half, lin.dqdd_dqi.as_view(), self.tmp_mn.as_view());
+        gemm_acc(
+            self.tmp_mn.as_view_mut(),
+            -half,
+            lin.task_jacobian.as_view(),
+            self.r_q.as_view(),
+        );
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            half,
+            lin.dqdd_dqi.as_view(),
+            self.tmp_mn.as_view(),
+        );
         solve_in_place(&mut self.lhs, &mut self.r_v)?;
         // Back-substitution into S.
         let (mut rows_q, mut rest) = self.s.rows_range_pair_mut(0..n, n..2 * n + m);
@@ -97,7 +138,12 @@ impl SensitivityIntegrator {
         rest.rows_mut(0, n).copy_from(&self.r_v);
         let mut rows_i = rest.rows_mut(n, m);
         rows_i.copy_from(&self.r_i);
-        gemm_acc(rows_i.as_view_mut(), -half, lin.task_jacobian.as_view(), rows_q.as_view());
+        gemm_acc(
+            rows_i.as_view_mut(),
+            -half,
+            lin.task_jacobian.as_view(),
+            rows_q.as_view(),
+        );
         Ok(())
     }
 

@@ -18,14 +18,21 @@ pub struct Inertial {
 impl Inertial {
     /// A body with no mass (a pure frame).
     pub fn massless() -> Self {
-        Self { mass: 0.0, com: Vector3::zeros(), inertia: Matrix3::zeros() }
+        Self {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
     }
 
     /// Checks the physics a body must obey: finite non-negative mass and, for a massive body, a
     /// symmetric positive-definite rotational inertia. `joint` names the body in errors.
     pub fn validate(&self, body: &str) -> Result<(), ModelError> {
         if !(self.mass.is_finite() && self.mass >= 0.0) {
-            return Err(ModelError::NonPositiveMass { body: body.into(), mass: self.mass });
+            return Err(ModelError::NonPositiveMass {
+                body: body.into(),
+                mass: self.mass,
+            });
         }
         if self.mass == 0.0 {
             return Ok(());
@@ -36,7 +43,10 @@ impl Inertial {
         let asymmetric = (self.inertia - self.inertia.transpose()).abs().max()
             > 1e-12 * self.inertia.abs().max().max(1e-300);
         if asymmetric || eigenvalues.iter().any(|&e| !(e.is_finite() && e > 0.0)) {
-            return Err(ModelError::InertiaNotPositiveDefinite { body: body.into(), eigenvalues });
+            return Err(ModelError::InertiaNotPositiveDefinite {
+                body: body.into(),
+                eigenvalues,
+            });
         }
         Ok(())
     }
@@ -62,6 +72,10 @@ impl Inertial {
             let d = b.com - com;
             b.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass
         };
-        Self { mass, com, inertia: shift(self) + shift(other) }
+        Self {
+            mass,
+            com,
+            inertia: shift(self) + shift(other),
+        }
     }
 }

@@ -69,7 +69,10 @@ impl Joint {
         let name = name.into();
         let norm = axis.norm();
         if !(norm.is_finite() && norm > 1e-12) {
-            return Err(ModelError::BadAxis { joint: name, axis: [axis.x, axis.y, axis.z] });
+            return Err(ModelError::BadAxis {
+                joint: name,
+                axis: [axis.x, axis.y, axis.z],
+            });
         }
         body.validate(&format!("the body of joint `{name}`"))?;
         let axis = Unit::new_normalize(axis);
@@ -106,7 +109,13 @@ impl Joint {
         axis: Vector3<f64>,
         body: Inertial,
     ) -> Result<Self, ModelError> {
-        Self::new(name, JointKind::Revolute { continuous: false }, origin, axis, body)
+        Self::new(
+            name,
+            JointKind::Revolute { continuous: false },
+            origin,
+            axis,
+            body,
+        )
     }
 
     /// Sets the limits, checking that they are ordered and that effort and velocity are positive.
@@ -118,13 +127,21 @@ impl Joint {
             expected,
         };
         if limits.lower.is_nan() || limits.upper.is_nan() || limits.lower > limits.upper {
-            return Err(bad("the lower limit", limits.lower, "a number not above the upper limit"));
+            return Err(bad(
+                "the lower limit",
+                limits.lower,
+                "a number not above the upper limit",
+            ));
         }
         if !(limits.effort > 0.0) {
             return Err(bad("the effort limit", limits.effort, "a positive number"));
         }
         if !(limits.velocity > 0.0) {
-            return Err(bad("the velocity limit", limits.velocity, "a positive number"));
+            return Err(bad(
+                "the velocity limit",
+                limits.velocity,
+                "a positive number",
+            ));
         }
         self.limits = limits;
         Ok(self)

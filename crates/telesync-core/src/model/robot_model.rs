@@ -38,7 +38,14 @@ impl RobotModel {
         if joints.is_empty() {
             return Err(ModelError::NoJoints { base, tool });
         }
-        let model = Self { name: name.into(), base, tool, joints, tool_offset, gravity };
+        let model = Self {
+            name: name.into(),
+            base,
+            tool,
+            joints,
+            tool_offset,
+            gravity,
+        };
         model.check_gravity(&model.gravity)?;
         Ok(model)
     }

@@ -1,0 +1,311 @@
+//! The `telesync` command end to end: the paper's experiment and its outcomes, the model,
+//! detection and calibration commands, interrupted runs, and the benchmark's report.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+fn telesync() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_telesync"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("telesync-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn models() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
+}
+
+#[test]
+fn the_default_experiment_reproduces_the_papers_outcomes() {
+    let out = temp_dir("run");
+    let status = telesync()
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scenario"], "paper-writing-meca");
+    let optimal = &summary["runs"]["optimal"];
+    let pid = &summary["runs"]["pid_only"];
+    for run in [optimal, pid] {
+        assert_eq!(
+            run["camera"], "vision",
+            "the default experiment sees the obstacle through the camera"
+        );
+        let error = run["max_error_m_after_transient"].as_f64().unwrap();
+        assert!(
+            error < 0.01,
+            "synchronization error {error} m after the first 3 s"
+        );
+        assert_eq!(run["joint_limits_respected"], true);
+        assert_eq!(run["rejected_steps"], 0);
+    }
+    // τ_O = 0: link 2 hits the obstacle. Optimal term on: nothing does.
+    assert_eq!(pid["collided"], true);
+    assert!(pid["collision_links"]
+        .as_array()
+        .unwrap()
+        .contains(&Value::from(2)));
+    assert_eq!(optimal["collided"], false);
+    assert!(optimal["first_collision_s"].is_null());
+    assert!(optimal["min_clearance_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c.as_f64().unwrap() > 0.0));
+    // Bounded sensitivities and a small optimal term, as the independent implementations found.
+    assert!(optimal["max_abs_sensitivity"].as_f64().unwrap() < 100.0);
+    assert!(optimal["max_abs_tau_o_nm"].as_f64().unwrap() < 1.0);
+    for key in [
+        "transient_s",
+        "rms_error_m_after_transient",
+        "max_abs_q_rad",
+        "joint_limit_rad",
+        "max_abs_tau_nm",
+        "wall_s",
+    ] {
+        assert!(!optimal[key].is_null(), "summary key {key}");
+    }
+    for key in ["p50", "p99", "max"] {
+        assert!(optimal["controller_step_ns"][key].as_f64().unwrap() > 0.0);
+    }
+    // Logs: a header and one full row per 2 ms tick.
+    let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "t");
+    assert!(
+        header.contains(&"tau_o3")
+            && header.contains(&"obstacle1_measured_x")
+            && header.contains(&"clearance2")
+    );
+    assert_eq!(lines.clone().count(), 30_000);
+    assert!(lines.all(|l| l.split(',').count() == header.len()));
+    assert!(out.join("log_pid_only.csv").exists());
+    for figure in [
+        "fig4_trajectories",
+        "fig5_errors",
+        "fig6_configurations",
+        "fig7_joints",
+    ] {
+        for ext in ["png", "svg"] {
+            let path = out.join(format!("{figure}.{ext}"));
+            assert!(
+                std::fs::metadata(&path)
+                    .map(|m| m.len() > 10_000)
+                    .unwrap_or(false),
+                "{}",
+                path.display()
+            );
+        }
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn the_model_command_prints_the_slave_at_rest() {
+    let output = telesync()
+        .arg("model")
+        .arg(models().join("slave_planar3.urdf"))
+        .args(["--tool", "tool", "--q", "0,0,0", "--gravity", "0,-9.81,0"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: Value = serde_json::from_slice(&output.stdout).unwrap();
+    let tool: Vec<f64> = json["tool_position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!((tool[0]).abs() < 1e-12 && (tool[1] + 0.452).abs() < 1e-12);
+    assert_eq!(json["link_end_positions"].as_array().unwrap().len(), 3);
+    assert_eq!(json["jacobian"].as_array().unwrap().len(), 3);
+    let m33 = json["mass_matrix"][2][2].as_f64().unwrap();
+    assert!(
+        (m33 - (0.2 * 0.102 * 0.102 / 3.0 + 3.8e-7 * 66.9 * 66.9)).abs() < 1e-12,
+        "M33 = {m33}"
+    );
+    // Hanging straight down: no gravity torque, no motion, potential energy −Σ m g y < 0... at the base.
+    for key in ["gravity_torque", "bias", "acceleration"] {
+        assert!(
+            json[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|x| x.as_f64().unwrap().abs() < 1e-12),
+            "{key}"
+        );
+    }
+    assert_eq!(json["kinetic_energy"].as_f64().unwrap(), 0.0);
+    assert!(json["potential_energy"].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn bad_model_input_names_what_is_wrong() {
+    let output = telesync()
+        .arg("model")
+        .arg(models().join("slave_planar3.urdf"))
+        .args(["--tool", "tool", "--q", "0,nan,0"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("q[1] is not finite"));
+    let output = telesync()
+        .arg("model")
+        .arg(models().join("arm7.urdf"))
+        .args(["--tool", "hand", "--q", "0"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&output.stderr).contains("no link named `hand`"));
+}
+
+#[test]
+fn detection_finds_a_rendered_obstacle_through_a_written_calibration() {
+    let dir = temp_dir("detect");
+    let calibration = dir.join("calib.toml");
+    let status = telesync()
+        .args(["calibrate", "--view", "640,480,0,-0.225,640", "--out"])
+        .arg(&calibration)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    // A frame of the simulated camera with one disk at (-0.1, -0.3) m.
+    let view = telesync_vision::Calibration::load(&calibration).unwrap();
+    let obstacles = [(nalgebra::Vector3::new(-0.1, -0.3, 0.0), 0.02)];
+    let scene = telesync_sim::sensors::SceneView {
+        time: 0.0,
+        obstacles: &obstacles,
+        links: &[],
+        link_radius: 0.01,
+    };
+    let config = telesync_vision::RenderConfig {
+        width: 640,
+        height: 480,
+        view,
+        link_level: 40,
+        pixel_noise: 0.0,
+        blur: 0.0,
+    };
+    let mut frame = image::GrayImage::new(1, 1);
+    telesync_vision::render_scene(
+        &scene,
+        &config,
+        &mut telesync_sim::stats::Gaussian::new(1),
+        &mut frame,
+    );
+    frame.save(dir.join("frame_000.png")).unwrap();
+    let output = telesync()
+        .arg("detect")
+        .arg(&dir)
+        .arg("--calibration")
+        .arg(&calibration)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: Value = serde_json::from_slice(&output.stdout).unwrap();
+    let found = &json["detections"][0]["workspace_m"];
+    assert!(
+        (found[0].as_f64().unwrap() + 0.1).abs() < 5e-4
+            && (found[1].as_f64().unwrap() + 0.3).abs() < 5e-4,
+        "{json}"
+    );
+    // An unreadable frame is a clear error naming it.
+    std::fs::write(dir.join("frame_001.png"), b"broken").unwrap();
+    let output = telesync()
+        .arg("detect")
+        .arg(dir.join("frame_001.png"))
+        .arg("--calibration")
+        .arg(&calibration)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("frame_001.png"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_run_stopped_midway_leaves_complete_rows() {
+    let dir = temp_dir("stopped");
+    let long = telesync_sim::scenario::PAPER_SCENARIO
+        .replace("duration_s = 60.0", "duration_s = 6000.0")
+        .replace("write_end_s = 57.0", "write_end_s = 5000.0")
+        .replace("mode = \"vision\"", "mode = \"true_position\"");
+    std::fs::write(dir.join("long.toml"), long).unwrap();
+    let mut child = telesync()
+        .arg("run")
+        .arg(dir.join("long.toml"))
+        .args(["--quiet", "--no-figures", "--out"])
+        .arg(dir.join("out"))
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = dir.join("out/log.csv");
+    let start = Instant::now();
+    while std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) < 2_000_000
+        && start.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.ends_with('\n'), "the log ends on a complete row");
+    let mut lines = text.lines();
+    let columns = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() > 1000);
+    assert!(rows.iter().all(|r| r.split(',').count() == columns));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_benchmark_reports_every_measure() {
+    let output = telesync()
+        .args(["bench", "--quick", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: Value = serde_json::from_slice(&output.stdout).unwrap();
+    for robot in ["planar3", "arm7"] {
+        for p in ["p50", "p99"] {
+            assert!(json["controller_step_ns"][robot][p].as_f64().unwrap() > 0.0);
+        }
+    }
+    for key in ["planar3_f64", "planar3_dual", "arm7_f64", "arm7_dual"] {
+        assert!(json["forward_dynamics_ns"][key].as_f64().unwrap() > 0.0);
+    }
+    for key in ["wall_s", "realtime_factor", "wall_s_with_camera"] {
+        assert!(json["paper_run"][key].as_f64().unwrap() > 0.0);
+    }
+    assert!(json["vision_frame_ms"].as_f64().unwrap() > 0.0);
+    let dofs: Vec<u64> = json["scaling"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["dof"].as_u64().unwrap())
+        .collect();
+    assert_eq!(dofs, vec![3, 7, 14, 28]);
+}
