@@ -250,19 +250,19 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "scaling_exponent_7_to_28": exponent,
     });
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs)", planar3.0, planar3.1);
-    println!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs)", arm7_step.0, arm7_step.1);
-    println!("forward dynamics, planar3: f64 {p3_f64:.0} ns, 3 dual directions {p3_dual:.0} ns   (goals 200 ns, 1 µs)");
-    println!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
-    println!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
-    println!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
-    println!("one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)");
+    crate::outln!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs)", planar3.0, planar3.1);
+    crate::outln!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs)", arm7_step.0, arm7_step.1);
+    crate::outln!("forward dynamics, planar3: f64 {p3_f64:.0} ns, 3 dual directions {p3_dual:.0} ns   (goals 200 ns, 1 µs)");
+    crate::outln!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
+    crate::outln!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
+    crate::outln!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
+    crate::outln!("one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)");
     for (n, p50) in &scaling {
-        println!("controller step, planar chain of {n:>2} joints: p50 {p50:>10.0} ns");
+        crate::outln!("controller step, planar chain of {n:>2} joints: p50 {p50:>10.0} ns");
     }
-    println!("cost growth from 7 to 28 joints: n^{exponent:.2} (goal: no worse than cubic)");
+    crate::outln!("cost growth from 7 to 28 joints: n^{exponent:.2} (goal: no worse than cubic)");
     Ok(())
 }

@@ -45,6 +45,6 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
     };
     std::fs::write(&args.out, calibration.to_toml())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
-    println!("wrote {}", args.out.display());
+    crate::outln!("wrote {}", args.out.display());
     Ok(())
 }

@@ -64,15 +64,15 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
                 .iter()
                 .map(|d| json!({ "workspace_m": calibration.to_workspace(d.pixel), "pixel": d.pixel, "area_px": d.area }))
                 .collect();
-            println!(
+            crate::outln!(
                 "{}",
                 json!({ "file": file.display().to_string(), "detections": list })
             );
         } else {
-            println!("{}: {} obstacle(s)", file.display(), detections.len());
+            crate::outln!("{}: {} obstacle(s)", file.display(), detections.len());
             for d in &detections {
                 let w = calibration.to_workspace(d.pixel);
-                println!(
+                crate::outln!(
                     "  workspace ({:+.4}, {:+.4}) m  pixel ({:.2}, {:.2})  area {} px",
                     w[0], w[1], d.pixel[0], d.pixel[1], d.area
                 );

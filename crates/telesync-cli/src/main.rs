@@ -12,6 +12,30 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Prints a line on standard output. Once the reader has gone (`telesync run | head`), further
+/// lines are dropped and the work goes on: the files are still written.
+pub fn emit(line: std::fmt::Arguments) {
+    use std::io::Write;
+    use std::sync::atomic::Ordering;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{line}") {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("telesync: cannot write to standard output: {e}");
+        }
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+    }
+}
+
+/// `println!` through [`emit`].
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => { $crate::emit(format_args!($($arg)*)) };
+}
+
 #[derive(Parser)]
 #[command(
     name = "telesync",
@@ -61,7 +85,7 @@ fn main() -> ExitCode {
             quiet,
         } => run::run(scenario.as_deref(), &out, !no_figures, quiet),
         Command::Scenario => {
-            print!("{}", telesync_sim::scenario::PAPER_SCENARIO);
+            outln!("{}", telesync_sim::scenario::PAPER_SCENARIO.trim_end());
             Ok(())
         }
         Command::Model(args) => model::model(&args),

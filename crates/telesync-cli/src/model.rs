@@ -95,7 +95,7 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     let mass = rows(&data.mass_matrix);
     let kinetic = kinetic_energy_from_mass_matrix(&data, &v);
     let potential = potential_energy_at_kinematics(&model, &data);
-    forward_dynamics_at_kinematics(&model, &mut data, &v, &tau)?;
+    forward_dynamics_at_kinematics(&model, &mut data, &q, &v, &tau)?;
     let out = json!({
         "robot": model.name,
         "base": model.base,
@@ -111,6 +111,6 @@ pub fn model(args: &ModelArgs) -> Result<()> {
         "kinetic_energy": kinetic,
         "potential_energy": potential,
     });
-    println!("{}", serde_json::to_string_pretty(&out)?);
+    crate::outln!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }

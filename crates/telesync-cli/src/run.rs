@@ -123,7 +123,7 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
         .iter()
         .map(|c| format!("{:+.1}", 1e3 * c))
         .collect();
-    println!(
+    crate::outln!(
         "{name} [{label}, camera {}]: max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); max |τ_O| {:.3} N·m; max |S| {:.2}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
         s.camera,
         s.transient_s,
@@ -198,7 +198,7 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
     )
     .with_context(|| format!("cannot write {}", summary_path.display()))?;
     written.push(summary_path);
-    println!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
+    crate::outln!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
 
     if figures {
         let pid_series = pid.as_ref().map(|(_, s)| s);
@@ -246,7 +246,7 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
             .map_err(plot)?,
         );
     }
-    println!(
+    crate::outln!(
         "wrote {}",
         written
             .iter()

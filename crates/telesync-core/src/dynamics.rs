@@ -207,18 +207,23 @@ pub fn forward_dynamics<T: Real>(
     tau: &[T],
 ) -> Result<(), ModelError> {
     forward_kinematics(model, data, q);
-    forward_dynamics_at_kinematics(model, data, v, tau)
+    forward_dynamics_at_kinematics(model, data, q, v, tau)
 }
 
-/// [`forward_dynamics`] at the configuration of the last kinematics.
+/// [`forward_dynamics`] with `data`'s kinematics already at `q`.
 pub fn forward_dynamics_at_kinematics<T: Real>(
     model: &RobotModel,
     data: &mut RobotData<T>,
+    q: &[T],
     v: &[T],
     tau: &[T],
 ) -> Result<(), ModelError> {
     mass_matrix_at_kinematics(model, data);
-    bias_at_kinematics(model, data, v);
+    const STACK: usize = 64;
+    let n = model.dof();
+    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    let zeros = [T::zero(); STACK];
+    rnea(model, data, q, v, &zeros[..n], true);
     for i in 0..model.dof() {
         data.qdd[i] = tau[i] - data.tau[i];
     }
@@ -258,4 +263,144 @@ pub fn forward_kinematics_and_gravity<T: Real>(
 ) {
     forward_kinematics(model, data, q);
     gravity_at_kinematics(model, data);
+}
+
+/// R(a, q)ᵀ u = u cos q + (u × a) sin q + a (a·u)(1 − cos q), for a constant unit axis a.
+#[inline(always)]
+fn rotate_back<T: Real>(u: &Vector3<T>, a: &Vector3<f64>, s: T, c: T) -> Vector3<T> {
+    let cross_ua = Vector3::new(u.y * a.z - u.z * a.y, u.z * a.x - u.x * a.z, u.x * a.y - u.y * a.x);
+    let along = (u.x * a.x + u.y * a.y + u.z * a.z) * (T::one() - c);
+    Vector3::new(
+        u.x * c + cross_ua.x * s + along * a.x,
+        u.y * c + cross_ua.y * s + along * a.y,
+        u.z * c + cross_ua.z * s + along * a.z,
+    )
+}
+
+/// R(a, q) u = u cos q + (a × u) sin q + a (a·u)(1 − cos q).
+#[inline(always)]
+fn rotate<T: Real>(u: &Vector3<T>, a: &Vector3<f64>, s: T, c: T) -> Vector3<T> {
+    rotate_back(u, a, -s, c)
+}
+
+/// `mᵀ v` for a constant matrix.
+#[inline(always)]
+fn const_mat_tr_vec<T: Real>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        v.x * m[(0, 0)] + v.y * m[(1, 0)] + v.z * m[(2, 0)],
+        v.x * m[(0, 1)] + v.y * m[(1, 1)] + v.z * m[(2, 1)],
+        v.x * m[(0, 2)] + v.y * m[(1, 2)] + v.z * m[(2, 2)],
+    )
+}
+
+/// `a × b` with a constant `a`.
+#[inline(always)]
+fn const_cross<T: Real>(a: &Vector3<f64>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(b.z * a.y - b.y * a.z, b.x * a.z - b.z * a.x, b.y * a.x - b.x * a.y)
+}
+
+/// Recursive Newton–Euler inverse dynamics in body frames, from q directly (no forward
+/// kinematics needed): `data.tau = M(q) a + C(q, v) v + B v + G(q)`, gravity only if
+/// `with_gravity`.
+///
+/// Every body's velocities, accelerations and forces are expressed in its own frame, where its
+/// centre of mass and inertia are constant and a joint's motion is a rotation about a constant
+/// axis; q enters only through sin q and cos q of each joint. With dual numbers this costs about
+/// half of the world-frame recursion [`rnea_at_kinematics`], whose rotations carry derivatives
+/// in all nine entries. Both give the same torques (tested).
+pub fn rnea<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+    with_gravity: bool,
+) {
+    let n = model.dof();
+    debug_assert!(q.len() == n && v.len() == n && a.len() == n);
+    let zero = Vector3::from_element(T::zero());
+    let (mut w_p, mut wd_p) = (zero, zero);
+    let mut a_p: Vector3<T> = if with_gravity { -lift_vec::<T>(&model.gravity) } else { zero };
+    for (i, joint) in model.joints.iter().enumerate() {
+        let axis = joint.axis.into_inner();
+        let t = &joint.origin_translation;
+        // Origin of this body in the parent frame, and the parent's motion carried to it.
+        let (r, sc): (Vector3<T>, (T, T)) = match joint.kind {
+            JointKind::Revolute { .. } => (lift_vec::<T>(t), q[i].sin_cos()),
+            JointKind::Prismatic => {
+                let slide = joint.origin_rotation * axis;
+                (Vector3::new(q[i] * slide.x + t.x, q[i] * slide.y + t.y, q[i] * slide.z + t.z), (T::zero(), T::one()))
+            }
+        };
+        data.sin_cos[i] = sc;
+        let acc_at_origin = a_p + cross(&wd_p, &r) + cross(&w_p, &cross(&w_p, &r));
+        let (s, c) = sc;
+        let rb = |u: &Vector3<T>| -> Vector3<T> {
+            let u = const_mat_tr_vec(&joint.origin_rotation, u);
+            match joint.kind {
+                JointKind::Revolute { .. } => rotate_back(&u, &axis, s, c),
+                JointKind::Prismatic => u,
+            }
+        };
+        let w_in = rb(&w_p);
+        let wd_in = rb(&wd_p);
+        let mut acc = rb(&acc_at_origin);
+        let axis_t = lift_vec::<T>(&axis);
+        let (w, wd) = match joint.kind {
+            JointKind::Revolute { .. } => {
+                let av = axis_t * v[i];
+                (w_in + av, wd_in + axis_t * a[i] + cross(&w_in, &av))
+            }
+            JointKind::Prismatic => {
+                acc += axis_t * a[i] + cross(&w_in, &(axis_t * v[i])).map(|x| x * 2.0);
+                (w_in, wd_in)
+            }
+        };
+        let com = &joint.body.com;
+        let acc_com = acc + const_cross(com, &wd).map(|x| -x) + cross(&w, &const_cross(com, &w)).map(|x| -x);
+        // (ω̇ × c = −c × ω̇, ω × (ω × c) = −ω × (c × ω))
+        let m = joint.body.mass;
+        let force = acc_com.map(|x| x * m);
+        let inertia = &joint.body.inertia;
+        let moment = const_mat_vec(inertia, &wd) + cross(&w, &const_mat_vec(inertia, &w));
+        data.force[i] = force;
+        data.moment[i] = moment + const_cross(com, &force);
+        w_p = w;
+        wd_p = wd;
+        a_p = acc;
+    }
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            let child = &model.joints[i + 1];
+            let (s, c) = data.sin_cos[i + 1];
+            let axis = child.axis.into_inner();
+            let to_parent = |u: &Vector3<T>| -> Vector3<T> {
+                let u = match child.kind {
+                    JointKind::Revolute { .. } => rotate(u, &axis, s, c),
+                    JointKind::Prismatic => *u,
+                };
+                const_mat_vec(&child.origin_rotation, &u)
+            };
+            let f = to_parent(&data.force[i + 1]);
+            let nm = to_parent(&data.moment[i + 1]);
+            let t = &child.origin_translation;
+            let r: Vector3<T> = match child.kind {
+                JointKind::Revolute { .. } => lift_vec::<T>(t),
+                JointKind::Prismatic => {
+                    let slide = child.origin_rotation * axis;
+                    let qc = q[i + 1];
+                    Vector3::new(qc * slide.x + t.x, qc * slide.y + t.y, qc * slide.z + t.z)
+                }
+            };
+            data.force[i] += f;
+            data.moment[i] += nm + cross(&r, &f);
+        }
+        let joint = &model.joints[i];
+        let axis = joint.axis.into_inner();
+        let generalized = match joint.kind {
+            JointKind::Revolute { .. } => data.moment[i].x * axis.x + data.moment[i].y * axis.y + data.moment[i].z * axis.z,
+            JointKind::Prismatic => data.force[i].x * axis.x + data.force[i].y * axis.y + data.force[i].z * axis.z,
+        };
+        data.tau[i] = generalized + v[i] * joint.damping + a[i] * joint.armature;
+    }
 }

@@ -172,6 +172,17 @@ impl Kinematics for RobotModel {
     }
 }
 
+/// Which kinematic quantities [`lift_kinematics`] lifts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lift {
+    /// Link start and end points, body origins and the tool position.
+    Points,
+    /// Also the joint axes: enough for the tool Jacobian.
+    Jacobian,
+    /// Also rotations and centres of mass: enough for the world-frame dynamics.
+    Full,
+}
+
 /// The kinematics in `data` (f64, from [`forward_kinematics`]) lifted into dual numbers whose
 /// derivative parts are their exact directional derivatives along the joint-space directions
 /// `direction(k, i)` (direction k, joint i; k < N).
@@ -183,15 +194,17 @@ impl Kinematics for RobotModel {
 /// One O(n) recursion per direction replaces running the whole forward kinematics in dual
 /// numbers, which costs several times more; the results are identical (tests compare them).
 ///
-/// With `points_only` only the link points and the tool position are lifted (what the
-/// objective needs); otherwise also rotations, axes and centres of mass (what dynamics need).
+/// `parts` says how much is lifted: the link points and tool position (what the objective
+/// needs), also the joint axes (the Jacobian), or everything.
 pub fn lift_kinematics<const N: usize>(
     model: &RobotModel,
     data: &RobotData<f64>,
     direction: impl Fn(usize, usize) -> f64,
-    points_only: bool,
+    parts: Lift,
     out: &mut RobotData<crate::scalar::Jet<N>>,
 ) {
+    let points_only = parts == Lift::Points;
+    let full = parts == Lift::Full;
     use crate::scalar::Jet;
     let n = model.dof();
     let jet3 = |p: &Vector3<f64>| {
@@ -206,12 +219,14 @@ pub fn lift_kinematics<const N: usize>(
         out.link_start[i] = jet3(&data.link_start[i]);
         if !points_only {
             out.axis[i] = jet3(&data.axis[i]);
+        }
+        if full {
             out.com[i] = jet3(&data.com[i]);
             out.rotation[i] = data.rotation[i].map(Jet::constant);
         }
     }
     out.tool_position = jet3(&data.tool_position);
-    if !points_only {
+    if full {
         out.tool_rotation = data.tool_rotation.map(Jet::constant);
     }
     for k in 0..N {
@@ -236,6 +251,8 @@ pub fn lift_kinematics<const N: usize>(
             set(&mut out.link_start[i], start_velocity);
             if !points_only {
                 set(&mut out.axis[i], omega.cross(&data.axis[i]));
+            }
+            if full {
                 set(&mut out.com[i], velocity + omega.cross(&(data.com[i] - p)));
                 let r = &data.rotation[i];
                 for c in 0..3 {
@@ -250,7 +267,7 @@ pub fn lift_kinematics<const N: usize>(
                 let tool = velocity + omega.cross(&(data.tool_position - p));
                 set(&mut out.tool_position, tool);
                 for c in 0..3 {
-                    if points_only {
+                    if !full {
                         break;
                     }
                     let d = omega.cross(&data.tool_rotation.column(c).into_owned());

@@ -34,9 +34,9 @@ fn the_embedded_paper_scenario_builds() {
 
 #[test]
 fn an_unknown_key_is_named_with_its_line() {
-    let text = PAPER_SCENARIO.replace("substeps = 4", "substeps = 4\nsubstep_count = 2");
+    let text = PAPER_SCENARIO.replace("substeps = 2", "substeps = 2\nsubstep_count = 2");
     let message = build_error(&text);
-    let line = line_of("substeps = 4") + 1;
+    let line = line_of("substeps = 2") + 1;
     assert!(
         message.starts_with(&format!("bad.toml:{line}:")),
         "{message}"

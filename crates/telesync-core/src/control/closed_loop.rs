@@ -16,8 +16,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::ControllerParams;
 use crate::cholesky;
-use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics, rnea_at_kinematics};
-use crate::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian};
+use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics, rnea};
+use crate::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{ModelError, Real, RobotData, RobotModel};
 
@@ -211,7 +211,7 @@ impl ClosedLoop {
         let (q, rest) = xi.split_at(n);
         let (v, q_i) = rest.split_at(n);
         self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, v, self.torque.as_slice())?;
+        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         xi_dot[..n].copy_from_slice(v);
         xi_dot[n..2 * n].copy_from_slice(self.data.qdd.as_slice());
         for (k, &axis) in self.params.task_axes.iter().enumerate() {
@@ -234,7 +234,7 @@ impl ClosedLoop {
         let m = self.params.task_dim();
         // The f64 closed loop: τ_c, M, its Cholesky factor and q̈.
         self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, v, self.torque.as_slice())?;
+        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let lin = &mut self.linearization;
         lin.qdd.copy_from(&self.data.qdd);
         for (k, &axis) in self.params.task_axes.iter().enumerate() {
@@ -269,7 +269,7 @@ impl ClosedLoop {
                 &self.model,
                 &self.data,
                 |k, i| if start + k == i { 1.0 } else { 0.0 },
-                false,
+                Lift::Jacobian,
                 &mut self.dual,
             );
             tool_jacobian(&self.model, &mut self.dual);
@@ -285,13 +285,7 @@ impl ClosedLoop {
             );
             // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
             let gravity = !self.params.gravity_compensation;
-            rnea_at_kinematics(
-                &self.model,
-                &mut self.dual,
-                &self.dual_v,
-                &self.dual_qdd,
-                gravity,
-            );
+            rnea(&self.model, &mut self.dual, &self.dual_q, &self.dual_v, &self.dual_qdd, gravity);
             for i in 0..n {
                 let r = self.dual.tau[i] - self.dual_tau_c[i];
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {

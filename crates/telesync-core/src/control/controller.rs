@@ -8,7 +8,7 @@ use super::{
     segment_distance, ClosedLoop, ControllerParams, MasterMap, ObstacleObservation, ParamError,
     SensitivityIntegrator, VelocityEstimator, DERIVATIVE_CHUNK,
 };
-use crate::kinematics::{forward_kinematics, lift_kinematics};
+use crate::kinematics::{forward_kinematics, lift_kinematics, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{Kinematics, ModelError, RobotData, RobotModel};
 
@@ -340,7 +340,7 @@ impl Controller {
                     self.closed_loop.model(),
                     &self.f64_data,
                     |k, i| if k < width { s[(i, start + k)] } else { 0.0 },
-                    true,
+                    Lift::Points,
                     &mut self.dual,
                 );
                 let value =

@@ -55,6 +55,9 @@ pub struct Joint {
     pub(crate) rot_const: Matrix3<f64>,
     pub(crate) rot_cos: Matrix3<f64>,
     pub(crate) rot_sin: Matrix3<f64>,
+    /// R_PJ and p_PJ of `origin`, for the body-frame recursions.
+    pub(crate) origin_rotation: Matrix3<f64>,
+    pub(crate) origin_translation: Vector3<f64>,
 }
 
 impl Joint {
@@ -99,6 +102,8 @@ impl Joint {
             rot_const,
             rot_cos,
             rot_sin,
+            origin_rotation: r_pj,
+            origin_translation: origin.translation.vector,
         })
     }
 

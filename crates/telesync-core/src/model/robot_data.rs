@@ -47,6 +47,7 @@ pub struct RobotData<T: Real> {
     pub(crate) composite_mass: Vec<T>,
     pub(crate) composite_com: Vec<Vector3<T>>,
     pub(crate) composite_inertia: Vec<Matrix3<T>>,
+    pub(crate) sin_cos: Vec<(T, T)>,
 }
 
 impl<T: Real> RobotData<T> {
@@ -77,6 +78,7 @@ impl<T: Real> RobotData<T> {
             composite_mass: vec![T::zero(); n],
             composite_com: vec![z3; n],
             composite_inertia: vec![z33; n],
+            sin_cos: vec![(T::zero(), T::zero()); n],
         }
     }
 
