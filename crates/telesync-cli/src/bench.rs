@@ -84,6 +84,14 @@ fn step_times(
         stamp: 0.0,
     }];
     let mut samples = Vec::with_capacity(iterations);
+    // Warm-up: at least 0.3 s of steps, so that the processor's clock has settled.
+    let warm = Instant::now();
+    let mut k = 0usize;
+    while warm.elapsed().as_secs_f64() < 0.3 {
+        let input = StepInput { time: k as f64 * 0.002, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        black_box(ctrl.step(black_box(&input)).expect("a finite step"));
+        k += 1;
+    }
     for k in 0..iterations + iterations / 10 {
         let input = StepInput {
             time: k as f64 * 0.002,
