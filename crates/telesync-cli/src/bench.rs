@@ -88,7 +88,13 @@ fn step_times(
     let warm = Instant::now();
     let mut k = 0usize;
     while warm.elapsed().as_secs_f64() < 0.3 {
-        let input = StepInput { time: k as f64 * 0.002, q: &q, v: &v, master_q: &master, obstacles: &obstacles };
+        let input = StepInput {
+            time: k as f64 * 0.002,
+            q: &q,
+            v: &v,
+            master_q: &master,
+            obstacles: &obstacles,
+        };
         black_box(ctrl.step(black_box(&input)).expect("a finite step"));
         k += 1;
     }
@@ -267,7 +273,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     crate::outln!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
     crate::outln!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
     crate::outln!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
-    crate::outln!("one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)");
+    crate::outln!(
+        "one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)"
+    );
     for (n, p50) in &scaling {
         crate::outln!("controller step, planar chain of {n:>2} joints: p50 {p50:>10.0} ns");
     }

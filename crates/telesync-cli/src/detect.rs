@@ -74,7 +74,11 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
                 let w = calibration.to_workspace(d.pixel);
                 crate::outln!(
                     "  workspace ({:+.4}, {:+.4}) m  pixel ({:.2}, {:.2})  area {} px",
-                    w[0], w[1], d.pixel[0], d.pixel[1], d.area
+                    w[0],
+                    w[1],
+                    d.pixel[0],
+                    d.pixel[1],
+                    d.area
                 );
             }
         }

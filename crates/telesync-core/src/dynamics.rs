@@ -221,7 +221,10 @@ pub fn forward_dynamics_at_kinematics<T: Real>(
     mass_matrix_at_kinematics(model, data);
     const STACK: usize = 64;
     let n = model.dof();
-    assert!(n <= STACK, "chains of more than {STACK} joints are not supported");
+    assert!(
+        n <= STACK,
+        "chains of more than {STACK} joints are not supported"
+    );
     let zeros = [T::zero(); STACK];
     rnea(model, data, q, v, &zeros[..n], true);
     for i in 0..model.dof() {
@@ -268,7 +271,11 @@ pub fn forward_kinematics_and_gravity<T: Real>(
 /// R(a, q)ᵀ u = u cos q + (u × a) sin q + a (a·u)(1 − cos q), for a constant unit axis a.
 #[inline(always)]
 fn rotate_back<T: Real>(u: &Vector3<T>, a: &Vector3<f64>, s: T, c: T) -> Vector3<T> {
-    let cross_ua = Vector3::new(u.y * a.z - u.z * a.y, u.z * a.x - u.x * a.z, u.x * a.y - u.y * a.x);
+    let cross_ua = Vector3::new(
+        u.y * a.z - u.z * a.y,
+        u.z * a.x - u.x * a.z,
+        u.x * a.y - u.y * a.x,
+    );
     let along = (u.x * a.x + u.y * a.y + u.z * a.z) * (T::one() - c);
     Vector3::new(
         u.x * c + cross_ua.x * s + along * a.x,
@@ -296,7 +303,11 @@ fn const_mat_tr_vec<T: Real>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector3<T> {
 /// `a × b` with a constant `a`.
 #[inline(always)]
 fn const_cross<T: Real>(a: &Vector3<f64>, b: &Vector3<T>) -> Vector3<T> {
-    Vector3::new(b.z * a.y - b.y * a.z, b.x * a.z - b.z * a.x, b.y * a.x - b.x * a.y)
+    Vector3::new(
+        b.z * a.y - b.y * a.z,
+        b.x * a.z - b.z * a.x,
+        b.y * a.x - b.x * a.y,
+    )
 }
 
 /// Recursive Newton–Euler inverse dynamics in body frames, from q directly (no forward
@@ -320,7 +331,11 @@ pub fn rnea<T: Real>(
     debug_assert!(q.len() == n && v.len() == n && a.len() == n);
     let zero = Vector3::from_element(T::zero());
     let (mut w_p, mut wd_p) = (zero, zero);
-    let mut a_p: Vector3<T> = if with_gravity { -lift_vec::<T>(&model.gravity) } else { zero };
+    let mut a_p: Vector3<T> = if with_gravity {
+        -lift_vec::<T>(&model.gravity)
+    } else {
+        zero
+    };
     for (i, joint) in model.joints.iter().enumerate() {
         let axis = joint.axis.into_inner();
         let t = &joint.origin_translation;
@@ -329,7 +344,14 @@ pub fn rnea<T: Real>(
             JointKind::Revolute { .. } => (lift_vec::<T>(t), q[i].sin_cos()),
             JointKind::Prismatic => {
                 let slide = joint.origin_rotation * axis;
-                (Vector3::new(q[i] * slide.x + t.x, q[i] * slide.y + t.y, q[i] * slide.z + t.z), (T::zero(), T::one()))
+                (
+                    Vector3::new(
+                        q[i] * slide.x + t.x,
+                        q[i] * slide.y + t.y,
+                        q[i] * slide.z + t.z,
+                    ),
+                    (T::zero(), T::one()),
+                )
             }
         };
         data.sin_cos[i] = sc;
@@ -357,7 +379,8 @@ pub fn rnea<T: Real>(
             }
         };
         let com = &joint.body.com;
-        let acc_com = acc + const_cross(com, &wd).map(|x| -x) + cross(&w, &const_cross(com, &w)).map(|x| -x);
+        let acc_com =
+            acc + const_cross(com, &wd).map(|x| -x) + cross(&w, &const_cross(com, &w)).map(|x| -x);
         // (ω̇ × c = −c × ω̇, ω × (ω × c) = −ω × (c × ω))
         let m = joint.body.mass;
         let force = acc_com.map(|x| x * m);
@@ -398,8 +421,12 @@ pub fn rnea<T: Real>(
         let joint = &model.joints[i];
         let axis = joint.axis.into_inner();
         let generalized = match joint.kind {
-            JointKind::Revolute { .. } => data.moment[i].x * axis.x + data.moment[i].y * axis.y + data.moment[i].z * axis.z,
-            JointKind::Prismatic => data.force[i].x * axis.x + data.force[i].y * axis.y + data.force[i].z * axis.z,
+            JointKind::Revolute { .. } => {
+                data.moment[i].x * axis.x + data.moment[i].y * axis.y + data.moment[i].z * axis.z
+            }
+            JointKind::Prismatic => {
+                data.force[i].x * axis.x + data.force[i].y * axis.y + data.force[i].z * axis.z
+            }
         };
         data.tau[i] = generalized + v[i] * joint.damping + a[i] * joint.armature;
     }

@@ -287,7 +287,13 @@ fn lifted_kinematics_equal_dual_number_forward_kinematics() {
         let mut data = RobotData::<f64>::new(&model);
         forward_kinematics(&model, &mut data, &q);
         let mut lifted = RobotData::<Jet<4>>::new(&model);
-        lift_kinematics(&model, &data, |k, i| directions[k][i], telesync_core::kinematics::Lift::Full, &mut lifted);
+        lift_kinematics(
+            &model,
+            &data,
+            |k, i| directions[k][i],
+            telesync_core::kinematics::Lift::Full,
+            &mut lifted,
+        );
         let close = |a: &Jet<4>, b: &Jet<4>| {
             (a.re - b.re).abs() < 1e-12
                 && a.eps.iter().zip(&b.eps).all(|(x, y)| (x - y).abs() < 1e-12)
@@ -389,13 +395,23 @@ fn body_frame_and_world_frame_newton_euler_agree() {
         let mut world = RobotData::<f64>::new(&model);
         let mut body = RobotData::<f64>::new(&model);
         for _ in 0..20 {
-            let (q, v, a) = (rng.vector(n, -2.0, 2.0), rng.vector(n, -2.0, 2.0), rng.vector(n, -3.0, 3.0));
+            let (q, v, a) = (
+                rng.vector(n, -2.0, 2.0),
+                rng.vector(n, -2.0, 2.0),
+                rng.vector(n, -3.0, 3.0),
+            );
             for gravity in [true, false] {
                 forward_kinematics(&model, &mut world, &q);
                 rnea_at_kinematics(&model, &mut world, &v, &a, gravity);
                 rnea(&model, &mut body, &q, &v, &a, gravity);
                 for i in 0..n {
-                    assert!((world.tau[i] - body.tau[i]).abs() < 1e-10 * (1.0 + world.tau[i].abs()), "{}: τ{i} {} vs {}", model.name, world.tau[i], body.tau[i]);
+                    assert!(
+                        (world.tau[i] - body.tau[i]).abs() < 1e-10 * (1.0 + world.tau[i].abs()),
+                        "{}: τ{i} {} vs {}",
+                        model.name,
+                        world.tau[i],
+                        body.tau[i]
+                    );
                 }
             }
         }

@@ -170,7 +170,6 @@ impl ClosedLoop {
     }
 
     /// Kinematics, Jacobian and control torque at (q, q̇, q_I, τ_O) into `self.torque`.
-    #[allow(clippy::too_many_arguments)]
     pub fn evaluate_torque(
         &mut self,
         target: &[f64; 3],
@@ -180,8 +179,26 @@ impl ClosedLoop {
         q_i: &[f64],
         tau_o: &[f64],
     ) {
+        self.kinematics(q);
+        self.torque_at_kinematics(target, target_velocity, v, q_i, tau_o);
+    }
+
+    /// Forward kinematics and the tool Jacobian at q, into [`ClosedLoop::data`].
+    pub fn kinematics(&mut self, q: &[f64]) {
         forward_kinematics(&self.model, &mut self.data, q);
         tool_jacobian(&self.model, &mut self.data);
+    }
+
+    /// The control torque into `self.torque`, at the kinematics of the last
+    /// [`ClosedLoop::kinematics`] call.
+    pub fn torque_at_kinematics(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+    ) {
         control_torque(
             &self.params,
             &self.data,
@@ -230,10 +247,24 @@ impl ClosedLoop {
         q_i: &[f64],
         tau_o: &[f64],
     ) -> Result<&Linearization, ModelError> {
+        self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
+        self.linearize_at_torque(target, target_velocity, q, v, q_i, tau_o)
+    }
+
+    /// [`ClosedLoop::linearize`] when the kinematics and the torque have just been evaluated at
+    /// the same arguments (as a controller step has), which it then does not repeat.
+    pub fn linearize_at_torque(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+    ) -> Result<&Linearization, ModelError> {
         let n = self.model.dof();
         let m = self.params.task_dim();
-        // The f64 closed loop: τ_c, M, its Cholesky factor and q̈.
-        self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
+        // The f64 closed loop: M, its Cholesky factor and q̈ under τ_c.
         forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let lin = &mut self.linearization;
         lin.qdd.copy_from(&self.data.qdd);
@@ -285,7 +316,14 @@ impl ClosedLoop {
             );
             // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
             let gravity = !self.params.gravity_compensation;
-            rnea(&self.model, &mut self.dual, &self.dual_q, &self.dual_v, &self.dual_qdd, gravity);
+            rnea(
+                &self.model,
+                &mut self.dual,
+                &self.dual_q,
+                &self.dual_v,
+                &self.dual_qdd,
+                gravity,
+            );
             for i in 0..n {
                 let r = self.dual.tau[i] - self.dual_tau_c[i];
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {

@@ -8,7 +8,7 @@ use super::{
     segment_distance, ClosedLoop, ControllerParams, MasterMap, ObstacleObservation, ParamError,
     SensitivityIntegrator, VelocityEstimator, DERIVATIVE_CHUNK,
 };
-use crate::kinematics::{forward_kinematics, lift_kinematics, Lift};
+use crate::kinematics::{lift_kinematics, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{Kinematics, ModelError, RobotData, RobotModel};
 
@@ -115,7 +115,6 @@ pub struct Controller {
     sensitivity: SensitivityIntegrator,
     dual: RobotData<Dual<DERIVATIVE_CHUNK>>,
     dual_q: Vec<Dual<DERIVATIVE_CHUNK>>,
-    f64_data: RobotData<f64>,
     obstacles: Vec<ObstacleObservation>,
     report: StepReport,
     saved_q_i: DVector<f64>,
@@ -136,7 +135,6 @@ impl Controller {
         let map = MasterMap::from_params(&params);
         let estimator = VelocityEstimator::new(params.master_velocity_filter);
         let dual = RobotData::new(&slave);
-        let f64_data = RobotData::new(&slave);
         let closed_loop = ClosedLoop::new(slave, params)?;
         Ok(Self {
             closed_loop,
@@ -152,7 +150,6 @@ impl Controller {
             sensitivity: SensitivityIntegrator::new(n, m),
             dual,
             dual_q: vec![Dual::constant(0.0); n],
-            f64_data,
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
             report: StepReport {
                 tau: DVector::zeros(n),
@@ -281,11 +278,11 @@ impl Controller {
         let target_velocity = estimator.update(input.time, &target);
 
         // Error and the PID integral (trapezoid between ticks).
-        forward_kinematics(self.closed_loop.model(), &mut self.f64_data, input.q);
+        self.closed_loop.kinematics(input.q);
         let mut error = [0.0; 3];
         let mut tool = [0.0; 3];
         for k in 0..m {
-            tool[k] = self.f64_data.tool_position[self.map.axes[k]];
+            tool[k] = self.closed_loop.data().tool_position[self.map.axes[k]];
             error[k] = target[k] - tool[k];
         }
         self.saved_q_i.copy_from(&self.state.q_i);
@@ -297,10 +294,9 @@ impl Controller {
         }
 
         // τ = Jᵀ F + τ_O.
-        self.closed_loop.evaluate_torque(
+        self.closed_loop.torque_at_kinematics(
             &target,
             &target_velocity,
-            input.q,
             input.v,
             self.state.q_i.as_slice(),
             self.state.tau_o.as_slice(),
@@ -338,7 +334,7 @@ impl Controller {
                 let s = &self.sensitivity.s;
                 lift_kinematics(
                     self.closed_loop.model(),
-                    &self.f64_data,
+                    self.closed_loop.data(),
                     |k, i| if k < width { s[(i, start + k)] } else { 0.0 },
                     Lift::Points,
                     &mut self.dual,
@@ -353,13 +349,20 @@ impl Controller {
             }
             objective
         } else {
-            objective_terms(params, &self.f64_data, input.q, &target, &self.obstacles).total()
+            objective_terms(
+                params,
+                self.closed_loop.data(),
+                input.q,
+                &target,
+                &self.obstacles,
+            )
+            .total()
         };
 
         // Sensitivities and the gradient flow.
         let mut clamped = false;
         if optimal {
-            let lin = self.closed_loop.linearize(
+            let lin = self.closed_loop.linearize_at_torque(
                 &target,
                 &target_velocity,
                 input.q,
