@@ -1,7 +1,6 @@
 //! `telesync bench`: the speed goals, measured on this machine.
 
 use std::hint::black_box;
-use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
@@ -13,10 +12,8 @@ use telesync_core::dynamics::forward_dynamics;
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
 use telesync_core::{PantographMaster, RobotData, RobotModel};
-use telesync_sim::scenario::ARM7_URDF;
 use telesync_sim::sensors::{ObstacleCamera, SceneView, TruePositionCamera};
 use telesync_sim::{Experiment, Scenario};
-use telesync_urdf::LoadOptions;
 use telesync_vision::VisionCamera;
 
 #[derive(Args)]
@@ -29,34 +26,11 @@ pub struct BenchArgs {
     quick: bool,
 }
 
-/// The 7-DOF arm with a 3-D task, its limits from the URDF, in the Panda's ready pose.
+/// The 7-DOF arm with a 3-D task in the Panda's ready pose.
 pub fn arm7() -> (RobotModel, ControllerParams, Vec<f64>) {
-    let model = telesync_urdf::load_str(
-        ARM7_URDF,
-        Path::new("builtin:arm7"),
-        &LoadOptions::tool("panda_link8"),
-    )
-    .expect("the embedded arm7 loads");
-    let n = model.dof();
-    let mut params = ControllerParams::paper(n);
-    params.task_axes = vec![0, 1, 2];
-    params.kp = vec![1000.0; 3];
-    params.kd = vec![70.0; 3];
-    params.ki = vec![50.0; 3];
-    params.master_offset = vec![0.1, 0.2, 0.59];
-    params.gravity_compensation = true;
-    params.joint_limit = model
-        .joints
-        .iter()
-        .map(|j| 0.5 * (j.limits.upper - j.limits.lower))
-        .collect();
-    params.joint_center = model
-        .joints
-        .iter()
-        .map(|j| 0.5 * (j.limits.upper + j.limits.lower))
-        .collect();
-    let ready = vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
-    (model, params, ready)
+    let model = telesync_sim::robots::arm7();
+    let params = telesync_sim::robots::spatial_params(&model, [0.1, 0.2, 0.59]);
+    (model, params, telesync_sim::robots::ARM7_READY.to_vec())
 }
 
 fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
@@ -83,22 +57,7 @@ fn step_times(
         radius: 0.02,
         stamp: 0.0,
     }];
-    let mut samples = Vec::with_capacity(iterations);
-    // Warm-up: at least 0.3 s of steps, so that the processor's clock has settled.
-    let warm = Instant::now();
-    let mut k = 0usize;
-    while warm.elapsed().as_secs_f64() < 0.3 {
-        let input = StepInput {
-            time: k as f64 * 0.002,
-            q: &q,
-            v: &v,
-            master_q: &master,
-            obstacles: &obstacles,
-        };
-        black_box(ctrl.step(black_box(&input)).expect("a finite step"));
-        k += 1;
-    }
-    for k in 0..iterations + iterations / 10 {
+    let mut step = |k: usize| {
         let input = StepInput {
             time: k as f64 * 0.002,
             q: &q,
@@ -108,11 +67,16 @@ fn step_times(
         };
         let start = Instant::now();
         black_box(ctrl.step(black_box(&input)).expect("a finite step"));
-        let ns = start.elapsed().as_nanos() as f64;
-        if k >= iterations / 10 {
-            samples.push(ns);
-        }
+        start.elapsed().as_nanos() as f64
+    };
+    // Warm-up: at least 0.3 s of steps, so that the processor's clock has settled.
+    let warm = Instant::now();
+    let mut k = 0usize;
+    while warm.elapsed().as_secs_f64() < 0.3 {
+        step(k);
+        k += 1;
     }
+    let samples: Vec<f64> = (k..k + iterations).map(&mut step).collect();
     percentiles(samples)
 }
 

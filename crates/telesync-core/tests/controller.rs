@@ -106,7 +106,7 @@ fn sensitivities_match_finite_differences_of_the_closed_loop() {
     let target_velocity = [0.0; 3];
     let xi0 = [0.3, -0.8, 1.2, 0.5, -0.2, 0.1, 0.01, -0.02];
     let p = [0.05, -0.03, 0.02];
-    let (dt, duration): (f64, f64) = (5e-5, 0.5);
+    let (dt, duration): (f64, f64) = (2.5e-5, 0.5);
     let steps = (duration / dt).round() as usize;
     let integrate =
         |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
@@ -155,6 +155,7 @@ fn sensitivities_match_finite_differences_of_the_closed_loop() {
         }
     }
     let relative = (&fd - &sens.s).norm() / fd.norm();
+    eprintln!("sensitivities vs closed-loop finite differences: relative error {relative:.2e}, |S| = {:.3}", fd.norm());
     assert!(
         fd.norm() > 1e-2,
         "the sensitivities are not trivial: |S| = {}",

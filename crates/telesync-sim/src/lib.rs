@@ -12,6 +12,7 @@ pub mod font;
 pub mod obstacle_path;
 pub mod operator;
 pub mod plant;
+pub mod robots;
 pub mod scenario;
 pub mod sensors;
 pub mod stats;

@@ -1,13 +1,10 @@
 //! The experiment's closed loop: discretization convergence, and a 7-DOF arm with a 3-D task.
 
-use std::path::Path;
-
 use nalgebra::Vector3;
-use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::control::{Controller, ObstacleObservation, StepInput};
 use telesync_core::{Kinematics, PantographMaster};
 use telesync_sim::sensors::TruePositionCamera;
 use telesync_sim::{Experiment, Plant, Scenario};
-use telesync_urdf::LoadOptions;
 
 /// (t, tool x, tool y, τ_O) at every 2 ms over the first 30 s of the default experiment.
 fn first_30_s(period: f64, substeps: usize) -> Vec<[f64; 6]> {
@@ -58,6 +55,10 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
             .filter(|(a, _)| a[0] > 0.1)
             .map(|(a, b)| (a[column] - b[column]).abs())
             .fold(0.0, f64::max);
+        eprintln!(
+            "column {column}: 2 ms vs 0.2 ms differ by {:.3} % of the range",
+            100.0 * settled / range
+        );
         assert!(range > 0.0);
         assert!(
             settled < 0.02 * range,
@@ -68,40 +69,21 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
 
 #[test]
 fn a_seven_joint_arm_tracks_a_3d_target_and_keeps_its_sensitivities_bounded() {
-    let arm = telesync_urdf::load_str(
-        telesync_sim::scenario::ARM7_URDF,
-        Path::new("arm7"),
-        &LoadOptions::tool("panda_link8"),
-    )
-    .unwrap();
+    let arm = telesync_sim::robots::arm7();
     let n = arm.dof();
-    let mut params = ControllerParams::paper(n);
-    params.task_axes = vec![0, 1, 2];
-    params.kp = vec![1000.0; 3];
-    params.kd = vec![70.0; 3];
-    params.ki = vec![50.0; 3];
-    params.gravity_compensation = true;
-    params.joint_limit = arm
-        .joints
-        .iter()
-        .map(|j| 0.5 * (j.limits.upper - j.limits.lower))
-        .collect();
-    params.joint_center = arm
-        .joints
-        .iter()
-        .map(|j| 0.5 * (j.limits.upper + j.limits.lower))
-        .collect();
-    let ready = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let ready = telesync_sim::robots::ARM7_READY;
     // A target 5 cm from the ready pose's flange.
     let start = arm.tool_position(&ready);
     let master = PantographMaster::default();
     let master_q = [0.0, std::f64::consts::FRAC_PI_2, 0.0];
     let m = master.tool_position(&master_q) * 0.75;
-    params.master_offset = vec![
+    let offset = [
         start.x - m.x + 0.03,
         start.y - m.y - 0.03,
         start.z - m.z + 0.03,
     ];
+    let params = telesync_sim::robots::spatial_params(&arm, offset);
+    assert_eq!(params.gamma.len(), n);
     let mut controller = Controller::new(arm.clone(), Box::new(master), params).unwrap();
     let mut plant = Plant::new(arm, &ready);
     let obstacle = [ObstacleObservation {

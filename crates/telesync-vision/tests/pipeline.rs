@@ -67,6 +67,7 @@ fn a_disk_is_found_at_its_sub_pixel_centre() {
     let otsu = centroid_errors(0.0, Threshold::Otsu);
     assert!(otsu < 0.2, "centroid error {otsu} px with Otsu's threshold");
     let noisy = centroid_errors(10.0, Threshold::Fixed(128));
+    eprintln!("largest centroid error: {clean:.3} px clean, {otsu:.3} px with Otsu, {noisy:.3} px with σ = 10");
     assert!(
         noisy < 0.5,
         "centroid error {noisy} px with σ = 10 grey levels"
@@ -128,6 +129,10 @@ fn detected_obstacles_land_within_half_a_millimetre_of_the_truth() {
         let found = detect(&frame, &DetectorConfig::default());
         let w = calibration.to_workspace(found[0].pixel);
         let error = ((w[0] - p[0]).powi(2) + (w[1] - p[1]).powi(2)).sqrt();
+        eprintln!(
+            "detected obstacle at {p:?}: {:.3} mm from the truth",
+            error * 1e3
+        );
         assert!(error < 0.0005, "{error} m at {p:?}");
     }
 }
