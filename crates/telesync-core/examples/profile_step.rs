@@ -1,4 +1,5 @@
-//! Runs the paper slave's controller step in a loop, for profilers.
+//! Runs the paper slave's controller step in a loop, for profilers:
+//! `profile_step [ITERATIONS] [imex]`.
 use nalgebra::Vector3;
 use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
 use telesync_core::planar::paper_slave;
@@ -9,12 +10,12 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(200_000);
-    let mut ctrl = Controller::new(
-        paper_slave(),
-        Box::new(PantographMaster::default()),
-        ControllerParams::paper(3),
-    )
-    .unwrap();
+    let mut params = ControllerParams::paper(3);
+    if std::env::args().nth(2).as_deref() == Some("imex") {
+        params.sensitivity_scheme = telesync_core::control::SensitivityScheme::ImplicitExplicit;
+    }
+    let mut ctrl =
+        Controller::new(paper_slave(), Box::new(PantographMaster::default()), params).unwrap();
     let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.2, 0.0),

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, Vector3};
 use telesync_core::control::objective::{joint_limit_barrier, objective_terms};
 use telesync_core::control::{
     ClosedLoop, Controller, ControllerParams, ObstacleDistance, ObstacleObservation,
-    SensitivityIntegrator, StepError, StepInput,
+    SensitivityIntegrator, SensitivityScheme, StepError, StepInput,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
@@ -100,6 +100,15 @@ fn run(
 
 #[test]
 fn sensitivities_match_finite_differences_of_the_closed_loop() {
+    sensitivity_check(SensitivityScheme::ImplicitTrapezoid);
+}
+
+#[test]
+fn implicit_explicit_sensitivities_match_finite_differences_too() {
+    sensitivity_check(SensitivityScheme::ImplicitExplicit);
+}
+
+fn sensitivity_check(scheme: SensitivityScheme) {
     let params = ControllerParams::paper(3);
     let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
     let target = [0.2, -0.3, 0.0];
@@ -155,7 +164,7 @@ fn sensitivities_match_finite_differences_of_the_closed_loop() {
         }
     }
     let relative = (&fd - &sens.s).norm() / fd.norm();
-    eprintln!("sensitivities vs closed-loop finite differences: relative error {relative:.2e}, |S| = {:.3}", fd.norm());
+    eprintln!("{scheme:?} sensitivities vs closed-loop finite differences: relative error {relative:.2e}, |S| = {:.3}", fd.norm());
     assert!(
         fd.norm() > 1e-2,
         "the sensitivities are not trivial: |S| = {}",
@@ -455,4 +464,69 @@ fn non_finite_readings_never_reach_the_torque_output() {
     let mut fresh = controller(false);
     let report = fresh.step(&StepInput { q: &[0.0; 3], ..ok }).unwrap();
     assert!(report.saturated_joints > 0 && report.tau.iter().all(|t| t.abs() <= 10.0));
+}
+
+#[test]
+fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
+    // Without rotor inertia the fastest closed-loop mode is about 1100 rad/s: |λ| dt ≈ 2.2 at
+    // 2 ms, where a plain explicit step diverges. Both schemes settle to the steady response.
+    let mut bare = paper_slave();
+    for joint in &mut bare.joints {
+        joint.armature = 0.0;
+    }
+    let q = [0.3, 0.9, 1.1];
+    let target = {
+        let mut data = RobotData::<f64>::new(&bare);
+        forward_kinematics(&bare, &mut data, &q);
+        [data.tool_position.x, data.tool_position.y, 0.0]
+    };
+    for scheme in [
+        SensitivityScheme::ImplicitTrapezoid,
+        SensitivityScheme::ImplicitExplicit,
+    ] {
+        let mut closed_loop = ClosedLoop::new(bare.clone(), ControllerParams::paper(3)).unwrap();
+        let mut s = SensitivityIntegrator::new(3, 2);
+        let (v, q_i, tau_o) = ([0.0; 3], [0.0; 2], [0.0; 3]);
+        let mut history = Vec::new();
+        for _ in 0..5000 {
+            match scheme {
+                SensitivityScheme::ImplicitTrapezoid => {
+                    let lin = closed_loop
+                        .linearize(&target, &[0.0; 3], &q, &v, &q_i, &tau_o)
+                        .unwrap();
+                    s.step(lin, 0.002).unwrap();
+                }
+                SensitivityScheme::ImplicitExplicit => {
+                    closed_loop.evaluate_torque(&target, &[0.0; 3], &q, &v, &q_i, &tau_o);
+                    let rates = closed_loop
+                        .sensitivity_rates_at_torque(
+                            &target,
+                            &[0.0; 3],
+                            &q,
+                            &v,
+                            &q_i,
+                            &tau_o,
+                            &s.s,
+                            &[],
+                        )
+                        .unwrap();
+                    s.step_imex(&rates.stiff, &rates.rate_v, 0.002).unwrap();
+                }
+            }
+            history.push(s.max_abs());
+        }
+        assert!(
+            history.iter().all(|x| x.is_finite() && *x < 1e3),
+            "{scheme:?}: S grew to {:?}",
+            history.last()
+        );
+        // Its slowest part still moves (the null space against gravity), but no oscillation grows.
+        let late = &history[4000..];
+        let spread = late.iter().cloned().fold(f64::MIN, f64::max)
+            - late.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(
+            spread < 0.5 * history[4999].max(1e-3),
+            "{scheme:?}: S oscillates ({spread})"
+        );
+    }
 }

@@ -1,7 +1,8 @@
-//! A control step allocates nothing on the heap (counted by a global allocator in this test).
+//! A control step allocates nothing on the heap (counted, on the stepping thread only, by a
+//! global allocator in this test).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use nalgebra::Vector3;
 use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
@@ -9,18 +10,24 @@ use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::PantographMaster;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -30,12 +37,22 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn a_controller_step_allocates_nothing() {
-    for slave in [paper_slave(), uniform_chain(14)] {
+    use telesync_core::control::SensitivityScheme;
+    let cases = [
+        (paper_slave(), SensitivityScheme::ImplicitExplicit),
+        (paper_slave(), SensitivityScheme::ImplicitTrapezoid),
+        (uniform_chain(14), SensitivityScheme::ImplicitExplicit),
+        (uniform_chain(14), SensitivityScheme::ImplicitTrapezoid),
+    ];
+    for (slave, scheme) in cases {
         let n = slave.dof();
         let mut ctrl = Controller::new(
             slave,
             Box::new(PantographMaster::default()),
-            ControllerParams::paper(n),
+            ControllerParams {
+                sensitivity_scheme: scheme,
+                ..ControllerParams::paper(n)
+            },
         )
         .unwrap();
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
@@ -54,16 +71,16 @@ fn a_controller_step_allocates_nothing() {
             obstacles: &obstacles,
         };
         ctrl.step(&input).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 1..200 {
             input.time = k as f64 * 0.002;
             ctrl.step(&input).unwrap();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
-            "{n} joints: {} allocations in 199 steps",
+            "{n} joints, {scheme:?}: {} allocations in 199 steps",
             after - before
         );
     }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use serde::Deserialize;
-use telesync_core::control::{ControllerParams, ObstacleDistance};
+use telesync_core::control::{ControllerParams, ObstacleDistance, SensitivityScheme};
 use telesync_core::{Kinematics, PantographMaster, RobotModel};
 use telesync_urdf::LoadOptions;
 use thiserror::Error;
@@ -98,6 +98,8 @@ pub struct ControllerSection {
     /// Add the model's gravity torque to τ (not in the paper).
     #[serde(default)]
     pub gravity_compensation: bool,
+    /// "implicit_trapezoid" or "implicit_explicit".
+    pub sensitivity_scheme: String,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -378,6 +380,20 @@ impl Scenario {
             sensitivity_limit: c.sensitivity_limit,
             optimal_term: true,
             gravity_compensation: c.gravity_compensation,
+            sensitivity_scheme: match c.sensitivity_scheme.as_str() {
+                "implicit_trapezoid" => SensitivityScheme::ImplicitTrapezoid,
+                "implicit_explicit" => SensitivityScheme::ImplicitExplicit,
+                other => {
+                    return Err(self.error(
+                        "controller",
+                        0,
+                        "sensitivity_scheme",
+                        format!(
+                            "{other:?}: expected \"implicit_trapezoid\" or \"implicit_explicit\""
+                        ),
+                    ))
+                }
+            },
         };
         params.validate(n).map_err(|e| {
             let key = match e.name {

@@ -71,6 +71,26 @@ impl Linearization {
     }
 }
 
+/// Number of columns of S carried by one dual-number pass of [`ClosedLoop::sensitivity_rates`].
+pub const SENSITIVITY_CHUNK: usize = 4;
+type SChunk = Dual<SENSITIVITY_CHUNK>;
+
+/// What one dual-number pass along the columns of S gives (for the implicit–explicit step).
+#[derive(Debug, Clone)]
+pub struct SensitivityRates {
+    /// The stiff part L of A, in the blocks of a [`Linearization`]:
+    /// dqdd_dq = −M⁻¹ Jᵀ K_P J, dqdd_dv = −M⁻¹ (Jᵀ K_D J + B), dqdd_dqi = M⁻¹ Jᵀ K_I,
+    /// task_jacobian = J, qdd = q̈ (dqdd_dtau is not filled).
+    pub stiff: Linearization,
+    /// Velocity rows of Ṡ = A S + B at the current S (n × n): column j is the derivative of q̈
+    /// along (S_j, e_j).
+    pub rate_v: DMatrix<f64>,
+    /// ∇_τO I_a = (∂I_a/∂ξ) S (n).
+    pub gradient: DVector<f64>,
+    /// I_a.
+    pub objective: f64,
+}
+
 /// The closed-loop model with its preallocated buffers.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop {
@@ -89,6 +109,15 @@ pub struct ClosedLoop {
     dual_q_i: Vec<Chunk>,
     dual_tau_o: Vec<Chunk>,
     dual_tau_c: Vec<Chunk>,
+    /// Buffers of the pass along S.
+    s_dual: RobotData<SChunk>,
+    s_q: Vec<SChunk>,
+    s_v: Vec<SChunk>,
+    s_q_i: Vec<SChunk>,
+    s_tau_o: Vec<SChunk>,
+    s_tau_c: Vec<SChunk>,
+    s_qdd: Vec<SChunk>,
+    rates: SensitivityRates,
 }
 
 /// The control torque τ_c = Jᵀ F + τ_O into `tau` (n), from kinematics and Jacobian in `data`.
@@ -147,6 +176,19 @@ impl ClosedLoop {
             dual_q_i: vec![Chunk::constant(0.0); m],
             dual_tau_o: vec![Chunk::constant(0.0); n],
             dual_tau_c: vec![Chunk::constant(0.0); n],
+            s_dual: RobotData::new(&model),
+            s_q: vec![SChunk::constant(0.0); n],
+            s_v: vec![SChunk::constant(0.0); n],
+            s_q_i: vec![SChunk::constant(0.0); m],
+            s_tau_o: vec![SChunk::constant(0.0); n],
+            s_tau_c: vec![SChunk::constant(0.0); n],
+            s_qdd: vec![SChunk::constant(0.0); n],
+            rates: SensitivityRates {
+                stiff: Linearization::new(n, m),
+                rate_v: DMatrix::zeros(n, n),
+                gradient: DVector::zeros(n),
+                objective: 0.0,
+            },
             model,
             params,
         })
@@ -345,5 +387,135 @@ impl ClosedLoop {
         lin.dqdd_dtau.fill_with_identity();
         cholesky::solve_columns_in_place(l, &mut lin.dqdd_dtau);
         Ok(&self.linearization)
+    }
+
+    /// The stiff part of A, the velocity rows of Ṡ = A S + B, and ∇_τO I_a, at the state of the
+    /// last [`ClosedLoop::kinematics`] and [`ClosedLoop::torque_at_kinematics`] calls (made with
+    /// the same arguments), for the sensitivities `s` ((2n + m) × n).
+    ///
+    /// One dual-number pass (per [`SENSITIVITY_CHUNK`] columns) seeded with ξ along the columns
+    /// of S and τ_O along the unit directions differentiates the inverse-dynamics residual
+    /// r = ID(q, q̇, q̈) − τ_c and the objective together: the derivative of q̈ along (S_j, e_j)
+    /// is −M⁻¹ ∂r·(S_j, e_j), and I_a's derivative part is ∇_τO I_a. The stiff part is analytic.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sensitivity_rates_at_torque(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+        s: &DMatrix<f64>,
+        obstacles: &[super::ObstacleObservation],
+    ) -> Result<&SensitivityRates, ModelError> {
+        const K: usize = SENSITIVITY_CHUNK;
+        let n = self.model.dof();
+        let m = self.params.task_dim();
+        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
+        let rates = &mut self.rates;
+        let stiff = &mut rates.stiff;
+        stiff.qdd.copy_from(&self.data.qdd);
+        for (k, &axis) in self.params.task_axes.iter().enumerate() {
+            for j in 0..n {
+                stiff.task_jacobian[(k, j)] = self.data.jacobian[(axis, j)];
+            }
+        }
+        // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B), M⁻¹ Jᵀ K_I.
+        let jac = &stiff.task_jacobian;
+        for i in 0..n {
+            for j in 0..n {
+                let (mut p, mut d) = (0.0, 0.0);
+                for k in 0..m {
+                    p += jac[(k, i)] * self.params.kp[k] * jac[(k, j)];
+                    d += jac[(k, i)] * self.params.kd[k] * jac[(k, j)];
+                }
+                if i == j {
+                    d += self.model.joints[i].damping;
+                }
+                stiff.dqdd_dq[(i, j)] = -p;
+                stiff.dqdd_dv[(i, j)] = -d;
+            }
+            for k in 0..m {
+                stiff.dqdd_dqi[(i, k)] = jac[(k, i)] * self.params.ki[k];
+            }
+        }
+        let l = &self.data.mass_cholesky;
+        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dq);
+        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dv);
+        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dqi);
+        // The pass along S.
+        for j in 0..n {
+            self.s_qdd[j] = SChunk::constant(stiff.qdd[j]);
+        }
+        let gravity = !self.params.gravity_compensation;
+        for start in (0..n).step_by(K) {
+            let width = K.min(n - start);
+            let column = |row: usize| -> [f64; K] {
+                let mut eps = [0.0; K];
+                for d in 0..width {
+                    eps[d] = s[(row, start + d)];
+                }
+                eps
+            };
+            for j in 0..n {
+                self.s_q[j] = seeded(q[j], column(j));
+                self.s_v[j] = seeded(v[j], column(n + j));
+                let mut e = [0.0; K];
+                if (start..start + width).contains(&j) {
+                    e[j - start] = 1.0;
+                }
+                self.s_tau_o[j] = seeded(tau_o[j], e);
+            }
+            for k in 0..m {
+                self.s_q_i[k] = seeded(q_i[k], column(2 * n + k));
+            }
+            lift_kinematics(
+                &self.model,
+                &self.data,
+                |d, i| if d < width { s[(i, start + d)] } else { 0.0 },
+                Lift::Jacobian,
+                &mut self.s_dual,
+            );
+            tool_jacobian(&self.model, &mut self.s_dual);
+            control_torque(
+                &self.params,
+                &self.s_dual,
+                target,
+                target_velocity,
+                &self.s_v,
+                &self.s_q_i,
+                &self.s_tau_o,
+                &mut self.s_tau_c,
+            );
+            rnea(
+                &self.model,
+                &mut self.s_dual,
+                &self.s_q,
+                &self.s_v,
+                &self.s_qdd,
+                gravity,
+            );
+            for i in 0..n {
+                let r = self.s_dual.tau[i] - self.s_tau_c[i];
+                for d in 0..width {
+                    rates.rate_v[(i, start + d)] = -derivative(&r, d);
+                }
+            }
+            let value = super::objective::objective_terms(
+                &self.params,
+                &self.s_dual,
+                &self.s_q,
+                target,
+                obstacles,
+            )
+            .total();
+            rates.objective = value.re;
+            for d in 0..width {
+                rates.gradient[start + d] = derivative(&value, d);
+            }
+        }
+        cholesky::solve_columns_in_place(l, &mut rates.rate_v);
+        Ok(&self.rates)
     }
 }

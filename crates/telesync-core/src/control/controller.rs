@@ -6,7 +6,7 @@ use thiserror::Error;
 use super::objective::objective_terms;
 use super::{
     segment_distance, ClosedLoop, ControllerParams, MasterMap, ObstacleObservation, ParamError,
-    SensitivityIntegrator, VelocityEstimator, DERIVATIVE_CHUNK,
+    SensitivityIntegrator, SensitivityScheme, VelocityEstimator, DERIVATIVE_CHUNK,
 };
 use crate::kinematics::{lift_kinematics, Lift};
 use crate::scalar::{derivative, seeded, Dual};
@@ -191,6 +191,80 @@ impl Controller {
         &self.sensitivity.s
     }
 
+    /// ∇_τO I_a by a pass along S_q, then the implicit-trapezoid step of S; returns I_a.
+    fn trapezoid_step(
+        &mut self,
+        input: &StepInput,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        h: f64,
+    ) -> Result<f64, StepError> {
+        let n = input.q.len();
+        let mut objective = 0.0;
+        for start in (0..n).step_by(DERIVATIVE_CHUNK) {
+            let width = DERIVATIVE_CHUNK.min(n - start);
+            for i in 0..n {
+                let mut eps = [0.0; DERIVATIVE_CHUNK];
+                for d in 0..width {
+                    eps[d] = self.sensitivity.s[(i, start + d)];
+                }
+                self.dual_q[i] = seeded(input.q[i], eps);
+            }
+            let s = &self.sensitivity.s;
+            lift_kinematics(
+                self.closed_loop.model(),
+                self.closed_loop.data(),
+                |k, i| if k < width { s[(i, start + k)] } else { 0.0 },
+                Lift::Points,
+                &mut self.dual,
+            );
+            let params = self.closed_loop.params();
+            let value =
+                objective_terms(params, &self.dual, &self.dual_q, target, &self.obstacles).total();
+            objective = value.re;
+            for d in 0..width {
+                self.report.gradient[start + d] = derivative(&value, d);
+            }
+        }
+        let lin = self.closed_loop.linearize_at_torque(
+            target,
+            target_velocity,
+            input.q,
+            input.v,
+            self.state.q_i.as_slice(),
+            self.state.tau_o.as_slice(),
+        )?;
+        self.sensitivity
+            .step(lin, h)
+            .map_err(StepError::SingularSensitivityStep)?;
+        Ok(objective)
+    }
+
+    /// One pass along S for Ṡ and ∇_τO I_a, then the implicit–explicit step of S; returns I_a.
+    fn imex_step(
+        &mut self,
+        input: &StepInput,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        h: f64,
+    ) -> Result<f64, StepError> {
+        let rates = self.closed_loop.sensitivity_rates_at_torque(
+            target,
+            target_velocity,
+            input.q,
+            input.v,
+            self.state.q_i.as_slice(),
+            self.state.tau_o.as_slice(),
+            &self.sensitivity.s,
+            &self.obstacles,
+        )?;
+        self.report.gradient.copy_from(&rates.gradient);
+        self.sensitivity
+            .step_imex(&rates.stiff, &rates.rate_v, h)
+            .map_err(StepError::SingularSensitivityStep)?;
+        Ok(rates.objective)
+    }
+
     /// Switches the optimal term on or off at run time (an operator granting or withdrawing the
     /// slave's autonomy). Switching it on starts the sensitivities from S = 0; switching it off
     /// sets τ_O to zero, as in the PID-only baseline.
@@ -317,38 +391,11 @@ impl Controller {
         }
         self.report.tau_o.copy_from(&self.state.tau_o);
 
-        // Objective and, with the optimal term, its gradient along S: one dual-number pass per
-        // chunk of S_q's columns (q seeded with those columns).
-        let params = self.closed_loop.params();
-        let objective = if optimal {
-            let mut objective = 0.0;
-            for start in (0..n).step_by(DERIVATIVE_CHUNK) {
-                let width = DERIVATIVE_CHUNK.min(n - start);
-                for i in 0..n {
-                    let mut eps = [0.0; DERIVATIVE_CHUNK];
-                    for d in 0..width {
-                        eps[d] = self.sensitivity.s[(i, start + d)];
-                    }
-                    self.dual_q[i] = seeded(input.q[i], eps);
-                }
-                let s = &self.sensitivity.s;
-                lift_kinematics(
-                    self.closed_loop.model(),
-                    self.closed_loop.data(),
-                    |k, i| if k < width { s[(i, start + k)] } else { 0.0 },
-                    Lift::Points,
-                    &mut self.dual,
-                );
-                let value =
-                    objective_terms(params, &self.dual, &self.dual_q, &target, &self.obstacles)
-                        .total();
-                objective = value.re;
-                for d in 0..width {
-                    self.report.gradient[start + d] = derivative(&value, d);
-                }
-            }
-            objective
-        } else {
+        // Objective, its gradient along S, the sensitivity step and the gradient flow.
+        let scheme = self.closed_loop.params().sensitivity_scheme;
+        let mut clamped = false;
+        let objective = if !optimal {
+            let params = self.closed_loop.params();
             objective_terms(
                 params,
                 self.closed_loop.data(),
@@ -357,36 +404,29 @@ impl Controller {
                 &self.obstacles,
             )
             .total()
-        };
-
-        // Sensitivities and the gradient flow.
-        let mut clamped = false;
-        if optimal {
-            let lin = self.closed_loop.linearize_at_torque(
-                &target,
-                &target_velocity,
-                input.q,
-                input.v,
-                self.state.q_i.as_slice(),
-                self.state.tau_o.as_slice(),
-            );
-            let lin = match lin {
-                Ok(lin) => lin,
-                Err(e) => {
-                    self.state.q_i.copy_from(&self.saved_q_i);
-                    return Err(e.into());
+        } else {
+            let result = match scheme {
+                SensitivityScheme::ImplicitTrapezoid => {
+                    self.trapezoid_step(input, &target, &target_velocity, h)
+                }
+                SensitivityScheme::ImplicitExplicit => {
+                    self.imex_step(input, &target, &target_velocity, h)
                 }
             };
-            if let Err(column) = self.sensitivity.step(lin, h) {
-                self.state.q_i.copy_from(&self.saved_q_i);
-                return Err(StepError::SingularSensitivityStep(column));
-            }
+            let objective = match result {
+                Ok(objective) => objective,
+                Err(e) => {
+                    self.state.q_i.copy_from(&self.saved_q_i);
+                    return Err(e);
+                }
+            };
             let params = self.closed_loop.params();
             clamped = self.sensitivity.clamp(params.sensitivity_limit);
             for j in 0..n {
                 self.state.tau_o[j] -= h * params.gamma[j] * self.report.gradient[j];
             }
-        }
+            objective
+        };
 
         // Clearances and limits, for the log.
         let params = self.closed_loop.params();

@@ -21,9 +21,11 @@ mod obstacle;
 mod params;
 mod sensitivity;
 
-pub use closed_loop::{ClosedLoop, Linearization, DERIVATIVE_CHUNK};
+pub use closed_loop::{
+    ClosedLoop, Linearization, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK,
+};
 pub use controller::{Controller, ControllerState, StepError, StepInput, StepReport};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use obstacle::{segment_distance, ObstacleObservation};
-pub use params::{ControllerParams, ObstacleDistance, ParamError};
+pub use params::{ControllerParams, ObstacleDistance, ParamError, SensitivityScheme};
 pub use sensitivity::SensitivityIntegrator;

@@ -11,6 +11,16 @@ pub enum ObstacleDistance {
     ClosestPoint,
 }
 
+/// How the sensitivity equation Ṡ = A S + B is stepped (see [`super::SensitivityIntegrator`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensitivityScheme {
+    /// Implicit trapezoid on the whole linear equation, A from a 2n-direction dual pass.
+    ImplicitTrapezoid,
+    /// Trapezoid on the stiff PID-and-friction part, explicit on the rest, from an n-direction
+    /// pass along S that also gives ∇I_a: about half the cost.
+    ImplicitExplicit,
+}
+
 /// Gains and parameters of the controller (Table 2 and section 6 of the paper by default).
 ///
 /// m = number of task axes, n = number of joints. Per-axis and per-joint vectors must have
@@ -61,6 +71,8 @@ pub struct ControllerParams {
     /// Adds the model's gravity torque G(q) to τ (not in the paper, whose planar slave holds
     /// itself up through the PID; a spatial arm such as `arm7` needs it).
     pub gravity_compensation: bool,
+    /// How the sensitivities are integrated.
+    pub sensitivity_scheme: SensitivityScheme,
 }
 
 /// A parameter set that cannot drive the given robot.
@@ -74,7 +86,7 @@ pub struct ParamError {
 impl ControllerParams {
     /// The paper's parameters for an n-joint slave writing in the x-y plane: K_P = 1000,
     /// K_D = 70, K_I = 50, Γ = 0.1, α = 0.002, ρ = 0.001, μ = 0.01, q* = 2.618 rad, 2 ms, master
-    /// scale 0.75 and offset (0.05, −0.1) m.
+    /// scale 0.75 and offset (0.05, −0.1) m; the implicit–explicit sensitivity step.
     pub fn paper(n: usize) -> Self {
         Self {
             task_axes: vec![0, 1],
@@ -97,6 +109,7 @@ impl ControllerParams {
             sensitivity_limit: 1e3,
             optimal_term: true,
             gravity_compensation: false,
+            sensitivity_scheme: SensitivityScheme::ImplicitExplicit,
         }
     }
 

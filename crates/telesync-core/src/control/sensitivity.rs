@@ -59,17 +59,14 @@ impl SensitivityIntegrator {
         self.s.amax()
     }
 
-    /// Advances S by one step of `h` seconds with A and B from `lin`. Fails if the step matrix
-    /// is singular (S is then left unchanged).
+    /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
+    /// if the step matrix is singular (S is then left unchanged).
     pub fn step(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
         let s_q = self.s.rows(0, n);
         let s_v = self.s.rows(n, n);
         let s_i = self.s.rows(2 * n, m);
-        // R_q = S_q + h/2 S_v
-        self.r_q.copy_from(&s_q);
-        self.r_q.zip_apply(&s_v, |r, sv| *r += half * sv);
         // R_v = S_v + h/2 (A_qq S_q + A_qv S_v + A_qi S_I) + h M⁻¹
         self.r_v.copy_from(&s_v);
         gemm_acc(
@@ -91,6 +88,64 @@ impl SensitivityIntegrator {
             s_i.as_view(),
         );
         self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
+        self.solve(lin, h)
+    }
+
+    /// Advances S by one implicit–explicit step: the stiff linear part L (the PID acting through
+    /// the Jacobian, and friction; blocks in `stiff`) by the trapezoid rule, the rest explicitly.
+    /// `rate_v` holds the velocity rows of the exact Ṡ = A S + B at the current S:
+    ///
+    /// (I − h/2 L) S⁺ = S + h Ṡ − h/2 L S.
+    ///
+    /// The position and integral rows of A belong to L entirely, so only the velocity rows carry
+    /// an explicit part: gravity, Coriolis and the Jacobian's own variation, which are slow next
+    /// to the PID's modes.
+    pub fn step_imex(
+        &mut self,
+        stiff: &Linearization,
+        rate_v: &DMatrix<f64>,
+        h: f64,
+    ) -> Result<(), usize> {
+        let (n, m) = (self.n, self.m);
+        let half = 0.5 * h;
+        let s_q = self.s.rows(0, n);
+        let s_v = self.s.rows(n, n);
+        let s_i = self.s.rows(2 * n, m);
+        // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
+        self.r_v.copy_from(&s_v);
+        self.r_v.zip_apply(rate_v, |r, d| *r += h * d);
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            -half,
+            stiff.dqdd_dq.as_view(),
+            s_q.as_view(),
+        );
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            -half,
+            stiff.dqdd_dv.as_view(),
+            s_v.as_view(),
+        );
+        gemm_acc(
+            self.r_v.as_view_mut(),
+            -half,
+            stiff.dqdd_dqi.as_view(),
+            s_i.as_view(),
+        );
+        self.solve(stiff, h)
+    }
+
+    /// Solves (I − h/2 A) S⁺ = R for A with the blocks of `lin`, `self.r_v` holding R_v on
+    /// entry; R_q = S_q + h/2 S_v and R_I = S_I − h/2 J S_q are formed here.
+    fn solve(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
+        let (n, m) = (self.n, self.m);
+        let half = 0.5 * h;
+        let s_q = self.s.rows(0, n);
+        let s_v = self.s.rows(n, n);
+        let s_i = self.s.rows(2 * n, m);
+        // R_q = S_q + h/2 S_v
+        self.r_q.copy_from(&s_q);
+        self.r_q.zip_apply(&s_v, |r, sv| *r += half * sv);
         // R_I = S_I − h/2 J S_q
         self.r_i.copy_from(&s_i);
         gemm_acc(
