@@ -226,7 +226,7 @@ pub fn forward_dynamics_at_kinematics<T: Real>(
         "chains of more than {STACK} joints are not supported"
     );
     let zeros = [T::zero(); STACK];
-    rnea(model, data, q, v, &zeros[..n], true);
+    rnea_from_kinematics(model, data, q, v, &zeros[..n], true);
     for i in 0..model.dof() {
         data.qdd[i] = tau[i] - data.tau[i];
     }
@@ -320,6 +320,26 @@ fn const_cross<T: Real>(a: &Vector3<f64>, b: &Vector3<T>) -> Vector3<T> {
 /// half of the world-frame recursion [`rnea_at_kinematics`], whose rotations carry derivatives
 /// in all nine entries. Both give the same torques (tested).
 pub fn rnea<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+    with_gravity: bool,
+) {
+    for (i, joint) in model.joints.iter().enumerate() {
+        data.sin_cos[i] = if joint.is_revolute() {
+            q[i].sin_cos()
+        } else {
+            (T::zero(), T::one())
+        };
+    }
+    rnea_from_kinematics(model, data, q, v, a, with_gravity);
+}
+
+/// [`rnea`] with the joints' sines and cosines already in `data.sin_cos` (as
+/// [`forward_kinematics`] or [`crate::kinematics::lift_kinematics`] leave them at `q`).
+pub fn rnea_from_kinematics<T: Real>(
     model: &RobotModel,
     data: &mut RobotData<T>,
     q: &[T],

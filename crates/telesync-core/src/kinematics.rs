@@ -91,7 +91,7 @@ pub(crate) fn lift_vec<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
 
 /// Forward kinematics at joint positions `q` (n).
 ///
-/// Fills `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
+/// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
 /// `data.link_end`, `data.tool_rotation` and `data.tool_position`.
 pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
     debug_assert_eq!(q.len(), model.dof());
@@ -102,11 +102,15 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
         let local: Matrix3<T> = match joint.kind {
             JointKind::Revolute { .. } => {
                 let (s, c) = q[i].sin_cos();
+                data.sin_cos[i] = (s, c);
                 Matrix3::from_fn(|r, k| {
                     c * joint.rot_cos[(r, k)] + s * joint.rot_sin[(r, k)] + joint.rot_const[(r, k)]
                 })
             }
-            JointKind::Prismatic => joint.rot_const.map(T::cst),
+            JointKind::Prismatic => {
+                data.sin_cos[i] = (T::zero(), T::one());
+                joint.rot_const.map(T::cst)
+            }
         };
         let rotation = mat_mul(&r_parent, &local);
         let axis = mat_const_vec(&rotation, &joint.axis);
@@ -195,7 +199,8 @@ pub enum Lift {
 /// numbers, which costs several times more; the results are identical (tests compare them).
 ///
 /// `parts` says how much is lifted: the link points and tool position (what the objective
-/// needs), also the joint axes (the Jacobian), or everything.
+/// needs), also the joint axes (the Jacobian), or everything. The joints' sines and cosines are
+/// always lifted, for [`crate::dynamics::rnea_from_kinematics`].
 pub fn lift_kinematics<const N: usize>(
     model: &RobotModel,
     data: &RobotData<f64>,
@@ -224,6 +229,18 @@ pub fn lift_kinematics<const N: usize>(
             out.com[i] = jet3(&data.com[i]);
             out.rotation[i] = data.rotation[i].map(Jet::constant);
         }
+    }
+    for (i, joint) in model.joints.iter().enumerate() {
+        let (sn, cs) = data.sin_cos[i];
+        let (mut s_jet, mut c_jet) = (Jet::<N>::constant(sn), Jet::<N>::constant(cs));
+        if joint.is_revolute() {
+            for k in 0..N {
+                let dq = direction(k, i);
+                s_jet.eps[k] = cs * dq;
+                c_jet.eps[k] = -sn * dq;
+            }
+        }
+        out.sin_cos[i] = (s_jet, c_jet);
     }
     out.tool_position = jet3(&data.tool_position);
     if full {

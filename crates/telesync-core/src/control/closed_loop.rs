@@ -16,7 +16,9 @@ use nalgebra::{DMatrix, DVector};
 
 use super::ControllerParams;
 use crate::cholesky;
-use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics, rnea};
+use crate::dynamics::{
+    forward_dynamics_at_kinematics, gravity_at_kinematics, rnea_from_kinematics,
+};
 use crate::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{ModelError, Real, RobotData, RobotModel};
@@ -358,7 +360,7 @@ impl ClosedLoop {
             );
             // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
             let gravity = !self.params.gravity_compensation;
-            rnea(
+            rnea_from_kinematics(
                 &self.model,
                 &mut self.dual,
                 &self.dual_q,
@@ -488,7 +490,7 @@ impl ClosedLoop {
                 &self.s_tau_o,
                 &mut self.s_tau_c,
             );
-            rnea(
+            rnea_from_kinematics(
                 &self.model,
                 &mut self.s_dual,
                 &self.s_q,

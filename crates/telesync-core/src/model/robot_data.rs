@@ -47,7 +47,8 @@ pub struct RobotData<T: Real> {
     pub(crate) composite_mass: Vec<T>,
     pub(crate) composite_com: Vec<Vector3<T>>,
     pub(crate) composite_inertia: Vec<Matrix3<T>>,
-    pub(crate) sin_cos: Vec<(T, T)>,
+    /// (sin q_i, cos q_i) of each revolute joint, (0, 1) for a prismatic one (n).
+    pub sin_cos: Vec<(T, T)>,
 }
 
 impl<T: Real> RobotData<T> {
