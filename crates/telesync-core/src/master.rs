@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use crate::Kinematics;
 
 /// The 3-DOF master of the paper (Fig. 1), a pantograph-like mechanism whose third angle is
-/// absolute (eq 17 uses cos q3, not cos(q2 + q3)). y is up (READING.md, decision 1):
+/// absolute (eq 17 uses cos q3, not cos(q2 + q3)). y is up, as in the paper's section 6:
 ///
 /// x = (l2 cos q2 + l3 cos q3) cos q1, y = −(l2 sin q2 + l3 sin q3), z = (l2 cos q2 + l3 cos q3) sin q1.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
 //! Planar chains in the vertical plane: the paper's slave and generated chains of any length.
 //!
-//! Geometry (READING.md, decisions 1 and 3): joint axes along −z, links hanging along −y at
+//! Geometry (y up, the arm hanging at q = 0): joint axes along −z, links hanging along −y at
 //! q = 0, gravity (0, −9.81, 0). The tool of the paper's slave is at
 //! x = −Σ lᵢ sin(q₁+…+qᵢ), y = −Σ lᵢ cos(q₁+…+qᵢ).
 
@@ -27,7 +27,7 @@ pub const LINK_THICKNESS: f64 = 0.009525;
 /// Joint limit of the paper's slave, q* = 5π/6 (rad).
 pub const PAPER_JOINT_LIMIT: f64 = 2.618;
 
-/// The paper's slave (READING.md, decision 3): l = (0.20, 0.15, 0.102) m, m = (0.60, 0.40, 0.20) kg,
+/// The paper's slave, with telesync's assumed parameters: l = (0.20, 0.15, 0.102) m, m = (0.60, 0.40, 0.20) kg,
 /// B = 0.05 N·m·s/rad, rotor inertia 3.8e-7 kg·m² × 66.9² on each joint, limits ±2.618 rad,
 /// effort limits 10 N·m.
 pub fn paper_slave() -> RobotModel {
