@@ -99,27 +99,91 @@ pub struct ClosedLoop {
     model: RobotModel,
     params: ControllerParams,
     data: RobotData<f64>,
-    dual: RobotData<Chunk>,
     /// Control torque τ_c of the last evaluation (n).
     pub torque: DVector<f64>,
     residual_jacobian: DMatrix<f64>,
     linearization: Linearization,
-    /// Dual-number inputs of a linearization pass (n each; q_i: m).
-    dual_q: Vec<Chunk>,
-    dual_v: Vec<Chunk>,
-    dual_qdd: Vec<Chunk>,
-    dual_q_i: Vec<Chunk>,
-    dual_tau_o: Vec<Chunk>,
-    dual_tau_c: Vec<Chunk>,
-    /// Buffers of the pass along S.
-    s_dual: RobotData<SChunk>,
-    s_q: Vec<SChunk>,
-    s_v: Vec<SChunk>,
-    s_q_i: Vec<SChunk>,
-    s_tau_o: Vec<SChunk>,
-    s_tau_c: Vec<SChunk>,
-    s_qdd: Vec<SChunk>,
+    /// The linearization's pass (2n unit directions) and the pass along S.
+    unit_pass: ResidualPass<DERIVATIVE_CHUNK>,
+    s_pass: ResidualPass<SENSITIVITY_CHUNK>,
     rates: SensitivityRates,
+}
+
+/// Dual-number inputs and buffers of one pass of the inverse-dynamics residual
+/// r = ID(q, q̇, q̈) − τ_c(q, q̇, q_I, τ_O), with K directions.
+#[derive(Debug, Clone)]
+struct ResidualPass<const K: usize> {
+    data: RobotData<Dual<K>>,
+    /// Seeded inputs: q, q̇, q̈ and τ_O (n each), q_I (m).
+    q: Vec<Dual<K>>,
+    v: Vec<Dual<K>>,
+    qdd: Vec<Dual<K>>,
+    q_i: Vec<Dual<K>>,
+    tau_o: Vec<Dual<K>>,
+    /// τ_c, then r.
+    residual: Vec<Dual<K>>,
+}
+
+impl<const K: usize> ResidualPass<K> {
+    fn new(model: &RobotModel, m: usize) -> Self {
+        let n = model.dof();
+        let zeros = |len| vec![Dual::<K>::constant(0.0); len];
+        Self {
+            data: RobotData::new(model),
+            q: zeros(n),
+            v: zeros(n),
+            qdd: zeros(n),
+            q_i: zeros(m),
+            tau_o: zeros(n),
+            residual: zeros(n),
+        }
+    }
+
+    /// r into `self.residual`, from the seeded inputs and the f64 kinematics `kinematics` at
+    /// q lifted along `q_direction(k, i)` (which must be the q seeds' derivative parts).
+    fn evaluate(
+        &mut self,
+        model: &RobotModel,
+        params: &ControllerParams,
+        kinematics: &RobotData<f64>,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q_direction: impl Fn(usize, usize) -> f64,
+    ) {
+        lift_kinematics(
+            model,
+            kinematics,
+            q_direction,
+            Lift::Jacobian,
+            &mut self.data,
+        );
+        tool_jacobian(model, &mut self.data);
+        control_torque(
+            params,
+            &self.data,
+            target,
+            target_velocity,
+            &self.v,
+            &self.q_i,
+            &self.tau_o,
+            &mut self.residual,
+        );
+        // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
+        let gravity = !params.gravity_compensation;
+        rnea_from_kinematics(model, &mut self.data, &self.q, &self.v, &self.qdd, gravity);
+        for (r, id) in self.residual.iter_mut().zip(self.data.tau.iter()) {
+            *r = *id - *r;
+        }
+    }
+}
+
+/// Rows of the tool Jacobian on the task axes (m × n).
+fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mut DMatrix<f64>) {
+    for (k, &axis) in params.task_axes.iter().enumerate() {
+        for j in 0..data.dof() {
+            out[(k, j)] = data.jacobian[(axis, j)];
+        }
+    }
 }
 
 /// The control torque τ_c = Jᵀ F + τ_O into `tau` (n), from kinematics and Jacobian in `data`.
@@ -168,23 +232,11 @@ impl ClosedLoop {
         let m = params.task_dim();
         Ok(Self {
             data: RobotData::new(&model),
-            dual: RobotData::new(&model),
             torque: DVector::zeros(n),
             residual_jacobian: DMatrix::zeros(n, 2 * n),
             linearization: Linearization::new(n, m),
-            dual_q: vec![Chunk::constant(0.0); n],
-            dual_v: vec![Chunk::constant(0.0); n],
-            dual_qdd: vec![Chunk::constant(0.0); n],
-            dual_q_i: vec![Chunk::constant(0.0); m],
-            dual_tau_o: vec![Chunk::constant(0.0); n],
-            dual_tau_c: vec![Chunk::constant(0.0); n],
-            s_dual: RobotData::new(&model),
-            s_q: vec![SChunk::constant(0.0); n],
-            s_v: vec![SChunk::constant(0.0); n],
-            s_q_i: vec![SChunk::constant(0.0); m],
-            s_tau_o: vec![SChunk::constant(0.0); n],
-            s_tau_c: vec![SChunk::constant(0.0); n],
-            s_qdd: vec![SChunk::constant(0.0); n],
+            unit_pass: ResidualPass::new(&model, m),
+            s_pass: ResidualPass::new(&model, m),
             rates: SensitivityRates {
                 stiff: Linearization::new(n, m),
                 rate_v: DMatrix::zeros(n, n),
@@ -312,18 +364,15 @@ impl ClosedLoop {
         forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let lin = &mut self.linearization;
         lin.qdd.copy_from(&self.data.qdd);
-        for (k, &axis) in self.params.task_axes.iter().enumerate() {
-            for j in 0..n {
-                lin.task_jacobian[(k, j)] = self.data.jacobian[(axis, j)];
-            }
-        }
-        // ∂r/∂(q, q̇) by dual numbers, DERIVATIVE_CHUNK directions per pass.
+        copy_task_jacobian(&self.params, &self.data, &mut lin.task_jacobian);
+        // ∂r/∂(q, q̇) by dual numbers, DERIVATIVE_CHUNK unit directions per pass.
+        let pass = &mut self.unit_pass;
         for k in 0..m {
-            self.dual_q_i[k] = Chunk::constant(q_i[k]);
+            pass.q_i[k] = Chunk::constant(q_i[k]);
         }
         for j in 0..n {
-            self.dual_qdd[j] = Chunk::constant(lin.qdd[j]);
-            self.dual_tau_o[j] = Chunk::constant(tau_o[j]);
+            pass.qdd[j] = Chunk::constant(lin.qdd[j]);
+            pass.tau_o[j] = Chunk::constant(tau_o[j]);
         }
         for start in (0..2 * n).step_by(DERIVATIVE_CHUNK) {
             let window = start..start + DERIVATIVE_CHUNK;
@@ -336,42 +385,26 @@ impl ClosedLoop {
                 if window.contains(&(n + j)) {
                     ev[n + j - start] = 1.0;
                 }
-                self.dual_q[j] = seeded(q[j], eq);
-                self.dual_v[j] = seeded(v[j], ev);
+                pass.q[j] = seeded(q[j], eq);
+                pass.v[j] = seeded(v[j], ev);
             }
-            // Kinematics and their exact tangents along the seeded q directions.
-            lift_kinematics(
+            pass.evaluate(
                 &self.model,
-                &self.data,
-                |k, i| if start + k == i { 1.0 } else { 0.0 },
-                Lift::Jacobian,
-                &mut self.dual,
-            );
-            tool_jacobian(&self.model, &mut self.dual);
-            control_torque(
                 &self.params,
-                &self.dual,
+                &self.data,
                 target,
                 target_velocity,
-                &self.dual_v,
-                &self.dual_q_i,
-                &self.dual_tau_o,
-                &mut self.dual_tau_c,
-            );
-            // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
-            let gravity = !self.params.gravity_compensation;
-            rnea_from_kinematics(
-                &self.model,
-                &mut self.dual,
-                &self.dual_q,
-                &self.dual_v,
-                &self.dual_qdd,
-                gravity,
+                |k, i| {
+                    if start + k == i {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                },
             );
             for i in 0..n {
-                let r = self.dual.tau[i] - self.dual_tau_c[i];
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {
-                    self.residual_jacobian[(i, start + d)] = -derivative(&r, d);
+                    self.residual_jacobian[(i, start + d)] = -derivative(&pass.residual[i], d);
                 }
             }
         }
@@ -418,11 +451,7 @@ impl ClosedLoop {
         let rates = &mut self.rates;
         let stiff = &mut rates.stiff;
         stiff.qdd.copy_from(&self.data.qdd);
-        for (k, &axis) in self.params.task_axes.iter().enumerate() {
-            for j in 0..n {
-                stiff.task_jacobian[(k, j)] = self.data.jacobian[(axis, j)];
-            }
-        }
+        copy_task_jacobian(&self.params, &self.data, &mut stiff.task_jacobian);
         // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B), M⁻¹ Jᵀ K_I.
         let jac = &stiff.task_jacobian;
         for i in 0..n {
@@ -447,10 +476,10 @@ impl ClosedLoop {
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dv);
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dqi);
         // The pass along S.
+        let pass = &mut self.s_pass;
         for j in 0..n {
-            self.s_qdd[j] = SChunk::constant(stiff.qdd[j]);
+            pass.qdd[j] = SChunk::constant(stiff.qdd[j]);
         }
-        let gravity = !self.params.gravity_compensation;
         for start in (0..n).step_by(K) {
             let width = K.min(n - start);
             let column = |row: usize| -> [f64; K] {
@@ -461,53 +490,35 @@ impl ClosedLoop {
                 eps
             };
             for j in 0..n {
-                self.s_q[j] = seeded(q[j], column(j));
-                self.s_v[j] = seeded(v[j], column(n + j));
+                pass.q[j] = seeded(q[j], column(j));
+                pass.v[j] = seeded(v[j], column(n + j));
                 let mut e = [0.0; K];
                 if (start..start + width).contains(&j) {
                     e[j - start] = 1.0;
                 }
-                self.s_tau_o[j] = seeded(tau_o[j], e);
+                pass.tau_o[j] = seeded(tau_o[j], e);
             }
             for k in 0..m {
-                self.s_q_i[k] = seeded(q_i[k], column(2 * n + k));
+                pass.q_i[k] = seeded(q_i[k], column(2 * n + k));
             }
-            lift_kinematics(
+            let q_direction = |d: usize, i: usize| if d < width { s[(i, start + d)] } else { 0.0 };
+            pass.evaluate(
                 &self.model,
-                &self.data,
-                |d, i| if d < width { s[(i, start + d)] } else { 0.0 },
-                Lift::Jacobian,
-                &mut self.s_dual,
-            );
-            tool_jacobian(&self.model, &mut self.s_dual);
-            control_torque(
                 &self.params,
-                &self.s_dual,
+                &self.data,
                 target,
                 target_velocity,
-                &self.s_v,
-                &self.s_q_i,
-                &self.s_tau_o,
-                &mut self.s_tau_c,
-            );
-            rnea_from_kinematics(
-                &self.model,
-                &mut self.s_dual,
-                &self.s_q,
-                &self.s_v,
-                &self.s_qdd,
-                gravity,
+                q_direction,
             );
             for i in 0..n {
-                let r = self.s_dual.tau[i] - self.s_tau_c[i];
                 for d in 0..width {
-                    rates.rate_v[(i, start + d)] = -derivative(&r, d);
+                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
                 }
             }
             let value = super::objective::objective_terms(
                 &self.params,
-                &self.s_dual,
-                &self.s_q,
+                &pass.data,
+                &pass.q,
                 target,
                 obstacles,
             )
