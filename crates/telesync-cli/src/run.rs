@@ -16,6 +16,8 @@ use crate::log::CsvLog;
 
 /// Ticks between the points kept for the figures (every 10 ms at the default period).
 const FIGURE_DECIMATION: usize = 5;
+/// Interval of the animation's snapshots (s).
+const ANIMATION_INTERVAL: f64 = 0.1;
 
 /// The obstacle camera a scenario asks for.
 pub fn camera_for(experiment: &Experiment) -> Box<dyn ObstacleCamera> {
@@ -90,12 +92,12 @@ fn run_once(
                             (0, f64::INFINITY),
                             |b, (i, &c)| if c < b.1 { (i, c) } else { b },
                         );
-                if clearance < best {
-                    best = clearance;
+                let snapshot = r.t + 1e-9 >= series.frames.len() as f64 * ANIMATION_INTERVAL;
+                if clearance < best || snapshot {
                     forward_kinematics(&setup.slave, &mut data, r.q);
                     let mut chain = vec![[data.link_start[0].x, data.link_start[0].y]];
                     chain.extend(data.link_end.iter().map(|p| [p.x, p.y]));
-                    series.closest = Some(Configuration {
+                    let configuration = Configuration {
                         t: r.t,
                         chain,
                         obstacles: r
@@ -105,7 +107,14 @@ fn run_once(
                             .collect(),
                         clearance,
                         link: link + 1,
-                    });
+                    };
+                    if snapshot {
+                        series.frames.push(configuration.clone());
+                    }
+                    if clearance < best {
+                        best = clearance;
+                        series.closest = Some(configuration);
+                    }
                 }
                 Ok(())
             },
@@ -245,6 +254,10 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
             )
             .map_err(plot)?,
         );
+        let animation =
+            telesync_plot::animation_svg(&out.join("animation"), &optimal_series, pid_series)
+                .context("cannot write the animation")?;
+        written.push(animation);
     }
     crate::outln!(
         "wrote {}",
