@@ -109,7 +109,11 @@ fn the_default_experiment_reproduces_the_papers_outcomes() {
         }
     }
     let animation = std::fs::read_to_string(out.join("animation.svg")).unwrap();
-    assert_eq!(animation.matches("<animate ").count(), 4, "two arms and the obstacle's x and y");
+    assert_eq!(
+        animation.matches("<animate ").count(),
+        4,
+        "two arms and the obstacle's x and y"
+    );
     std::fs::remove_dir_all(&out).ok();
 }
 

@@ -73,9 +73,9 @@ impl Linearization {
     }
 }
 
-/// Number of columns of S carried by one dual-number pass of [`ClosedLoop::sensitivity_rates`].
+/// Columns of S carried by one dual-number pass along S for chains of up to this many joints;
+/// longer chains take [`DERIVATIVE_CHUNK`] columns a pass (fewer, wider passes).
 pub const SENSITIVITY_CHUNK: usize = 4;
-type SChunk = Dual<SENSITIVITY_CHUNK>;
 
 /// What one dual-number pass along the columns of S gives (for the implicit–explicit step).
 #[derive(Debug, Clone)]
@@ -105,7 +105,7 @@ pub struct ClosedLoop {
     linearization: Linearization,
     /// The linearization's pass (2n unit directions) and the pass along S.
     unit_pass: ResidualPass<DERIVATIVE_CHUNK>,
-    s_pass: ResidualPass<SENSITIVITY_CHUNK>,
+    s_pass: SPass,
     rates: SensitivityRates,
 }
 
@@ -177,6 +177,93 @@ impl<const K: usize> ResidualPass<K> {
     }
 }
 
+/// The arguments of one pass along S.
+struct AlongS<'a> {
+    model: &'a RobotModel,
+    params: &'a ControllerParams,
+    data: &'a RobotData<f64>,
+    s: &'a DMatrix<f64>,
+    q: &'a [f64],
+    v: &'a [f64],
+    q_i: &'a [f64],
+    tau_o: &'a [f64],
+    target: &'a [f64; 3],
+    target_velocity: &'a [f64; 3],
+    obstacles: &'a [super::ObstacleObservation],
+}
+
+impl AlongS<'_> {
+    /// Fills `rates.rate_v` (before the M⁻¹ solve), `rates.gradient` and `rates.objective`.
+    fn run<const K: usize>(&self, pass: &mut ResidualPass<K>, rates: &mut SensitivityRates) {
+        let n = self.model.dof();
+        let m = self.params.task_dim();
+        for j in 0..n {
+            pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
+        }
+        for start in (0..n).step_by(K) {
+            let width = K.min(n - start);
+            let column = |row: usize| -> [f64; K] {
+                let mut eps = [0.0; K];
+                for d in 0..width {
+                    eps[d] = self.s[(row, start + d)];
+                }
+                eps
+            };
+            for j in 0..n {
+                pass.q[j] = seeded(self.q[j], column(j));
+                pass.v[j] = seeded(self.v[j], column(n + j));
+                let mut e = [0.0; K];
+                if (start..start + width).contains(&j) {
+                    e[j - start] = 1.0;
+                }
+                pass.tau_o[j] = seeded(self.tau_o[j], e);
+            }
+            for k in 0..m {
+                pass.q_i[k] = seeded(self.q_i[k], column(2 * n + k));
+            }
+            let q_direction = |d: usize, i: usize| {
+                if d < width {
+                    self.s[(i, start + d)]
+                } else {
+                    0.0
+                }
+            };
+            pass.evaluate(
+                self.model,
+                self.params,
+                self.data,
+                self.target,
+                self.target_velocity,
+                q_direction,
+            );
+            for i in 0..n {
+                for d in 0..width {
+                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
+                }
+            }
+            let value = super::objective::objective_terms(
+                self.params,
+                &pass.data,
+                &pass.q,
+                self.target,
+                self.obstacles,
+            )
+            .total();
+            rates.objective = value.re;
+            for d in 0..width {
+                rates.gradient[start + d] = derivative(&value, d);
+            }
+        }
+    }
+}
+
+/// The buffers of the pass along S, four or eight columns of S at a time.
+#[derive(Debug, Clone)]
+enum SPass {
+    Narrow(Box<ResidualPass<SENSITIVITY_CHUNK>>),
+    Wide(Box<ResidualPass<DERIVATIVE_CHUNK>>),
+}
+
 /// Rows of the tool Jacobian on the task axes (m × n).
 fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mut DMatrix<f64>) {
     for (k, &axis) in params.task_axes.iter().enumerate() {
@@ -236,7 +323,11 @@ impl ClosedLoop {
             residual_jacobian: DMatrix::zeros(n, 2 * n),
             linearization: Linearization::new(n, m),
             unit_pass: ResidualPass::new(&model, m),
-            s_pass: ResidualPass::new(&model, m),
+            s_pass: if n <= SENSITIVITY_CHUNK {
+                SPass::Narrow(Box::new(ResidualPass::new(&model, m)))
+            } else {
+                SPass::Wide(Box::new(ResidualPass::new(&model, m)))
+            },
             rates: SensitivityRates {
                 stiff: Linearization::new(n, m),
                 rate_v: DMatrix::zeros(n, n),
@@ -428,7 +519,7 @@ impl ClosedLoop {
     /// last [`ClosedLoop::kinematics`] and [`ClosedLoop::torque_at_kinematics`] calls (made with
     /// the same arguments), for the sensitivities `s` ((2n + m) × n).
     ///
-    /// One dual-number pass (per [`SENSITIVITY_CHUNK`] columns) seeded with ξ along the columns
+    /// One dual-number pass (per [`SENSITIVITY_CHUNK`] or [`DERIVATIVE_CHUNK`] columns) seeded with ξ along the columns
     /// of S and τ_O along the unit directions differentiates the inverse-dynamics residual
     /// r = ID(q, q̇, q̈) − τ_c and the objective together: the derivative of q̈ along (S_j, e_j)
     /// is −M⁻¹ ∂r·(S_j, e_j), and I_a's derivative part is ∇_τO I_a. The stiff part is analytic.
@@ -444,7 +535,6 @@ impl ClosedLoop {
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> Result<&SensitivityRates, ModelError> {
-        const K: usize = SENSITIVITY_CHUNK;
         let n = self.model.dof();
         let m = self.params.task_dim();
         forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
@@ -475,58 +565,23 @@ impl ClosedLoop {
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dq);
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dv);
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dqi);
-        // The pass along S.
-        let pass = &mut self.s_pass;
-        for j in 0..n {
-            pass.qdd[j] = SChunk::constant(stiff.qdd[j]);
-        }
-        for start in (0..n).step_by(K) {
-            let width = K.min(n - start);
-            let column = |row: usize| -> [f64; K] {
-                let mut eps = [0.0; K];
-                for d in 0..width {
-                    eps[d] = s[(row, start + d)];
-                }
-                eps
-            };
-            for j in 0..n {
-                pass.q[j] = seeded(q[j], column(j));
-                pass.v[j] = seeded(v[j], column(n + j));
-                let mut e = [0.0; K];
-                if (start..start + width).contains(&j) {
-                    e[j - start] = 1.0;
-                }
-                pass.tau_o[j] = seeded(tau_o[j], e);
-            }
-            for k in 0..m {
-                pass.q_i[k] = seeded(q_i[k], column(2 * n + k));
-            }
-            let q_direction = |d: usize, i: usize| if d < width { s[(i, start + d)] } else { 0.0 };
-            pass.evaluate(
-                &self.model,
-                &self.params,
-                &self.data,
-                target,
-                target_velocity,
-                q_direction,
-            );
-            for i in 0..n {
-                for d in 0..width {
-                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
-                }
-            }
-            let value = super::objective::objective_terms(
-                &self.params,
-                &pass.data,
-                &pass.q,
-                target,
-                obstacles,
-            )
-            .total();
-            rates.objective = value.re;
-            for d in 0..width {
-                rates.gradient[start + d] = derivative(&value, d);
-            }
+        // The pass along S, with the dual width that needs the fewest passes for this chain.
+        let along = AlongS {
+            model: &self.model,
+            params: &self.params,
+            data: &self.data,
+            s,
+            q,
+            v,
+            q_i,
+            tau_o,
+            target,
+            target_velocity,
+            obstacles,
+        };
+        match &mut self.s_pass {
+            SPass::Narrow(pass) => along.run(pass, rates),
+            SPass::Wide(pass) => along.run(pass, rates),
         }
         cholesky::solve_columns_in_place(l, &mut rates.rate_v);
         Ok(&self.rates)
