@@ -308,10 +308,10 @@ impl Controller {
     /// One control tick: reads the slave, the master and the obstacles, returns the torques.
     ///
     /// Order: the target and its velocity from the master; the error and the trapezoidal update
-    /// of q_I; τ = Jᵀ F + τ_O; then, with the optimal term on, ∇_τO I_a = (∂I_a/∂q) S_q by one
-    /// dual-number pass seeded with the columns of S_q, τ_O ← τ_O − h Γ ∇ (explicit Euler), and
-    /// S ← the implicit-trapezoid step with A and B at the measured state. Torques are cut to the
-    /// effort limits. On any error the state is left unchanged and no torque is returned.
+    /// of q_I; τ = Jᵀ F + τ_O; then, with the optimal term on, ∇_τO I_a = (∂I_a/∂ξ) S at the
+    /// current S, the sensitivity step of the chosen [`SensitivityScheme`] with A and B at the
+    /// measured state, and τ_O ← τ_O − h Γ ∇ (explicit Euler). Torques are cut to the effort
+    /// limits. On any error the state is left unchanged and no torque is returned.
     pub fn step(&mut self, input: &StepInput) -> Result<&StepReport, StepError> {
         let n = self.closed_loop.model().dof();
         Self::check("slave q", input.q, n)?;

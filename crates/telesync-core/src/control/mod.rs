@@ -6,8 +6,10 @@
 //! beside the closed loop ξ = [q, q̇, q_I] (eq 8).
 //!
 //! - [`ControllerParams`]: gains, Γ, α, ρ, μ, q*, period and the master map (constant).
-//! - [`ClosedLoop`]: the closed-loop model f(ξ, τ_O) and its linearization by forward-mode AD.
-//! - [`SensitivityIntegrator`]: the A-stable implicit-trapezoid step of Ṡ = A S + B.
+//! - [`ClosedLoop`]: the closed-loop model f(ξ, τ_O), its linearization and the rates
+//!   Ṡ = A S + B along S, by forward-mode AD.
+//! - [`SensitivityIntegrator`]: the A-stable steps of Ṡ = A S + B (implicit–explicit, or implicit
+//!   trapezoid).
 //! - [`objective`]: I_a of eq (21) generic over the scalar.
 //! - [`Controller`]: one object with parameters, state and preallocated workspaces; its
 //!   [`Controller::step`] allocates nothing.

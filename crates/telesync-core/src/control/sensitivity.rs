@@ -1,9 +1,11 @@
 //! On-line integration of the sensitivity equation (13), Ṡ = A S + B, S = ∂ξ/∂τ_O.
 //!
 //! The equation is stiff: it inherits the closed loop's fastest mode (|λ| ≈ 385 rad/s for the
-//! paper's slave with rotor inertia, |λ| dt ≈ 0.8 at 2 ms) beside a slow null-space mode. The
-//! step is the implicit trapezoid rule, A-stable and second order, with A and B frozen at the
-//! measured state over the step:
+//! paper's slave with rotor inertia, |λ| dt ≈ 0.8 at 2 ms) beside a slow null-space mode. Two
+//! A-stable steps are offered, both with A and B frozen at the measured state over the step:
+//! [`SensitivityIntegrator::step_imex`] (the default: trapezoid on the stiff PID-and-friction
+//! part, explicit on the rest) and [`SensitivityIntegrator::step`], the implicit trapezoid rule on
+//! the whole equation, second order:
 //!
 //! (I − h/2 A) S⁺ = (I + h/2 A) S + h B.
 //!
