@@ -194,7 +194,7 @@ pub enum Lift {
 /// The tangent of a chain's kinematics along δq is its velocity kinematics with q̇ = δq: body
 /// i turns at ω_i = Σ_{j≤i} z_j δq_j (revolute j) and its origin moves at
 /// v_i = v_{i−1} + ω_{i−1} × (p_i − p_{i−1}) (+ z_i δq_i for a prismatic joint); then
-/// dR_i = [ω_i]× R_i, dz_i = ω_i × z_i and any point c of body i moves at v_i + ω_i × (c − p_i).
+/// dR_i = ω_i × R_i (column by column), dz_i = ω_i × z_i and any point c of body i moves at v_i + ω_i × (c − p_i).
 /// One O(n) recursion per direction replaces running the whole forward kinematics in dual
 /// numbers, which costs several times more; the results are identical (tests compare them).
 ///

@@ -94,7 +94,7 @@ impl<const N: usize> Real for num_dual::DualSVec64<N> {
     }
 }
 
-/// A forward-mode dual number with `N` derivative directions: x = re + Σ eps[k] ε_k.
+/// A forward-mode dual number with `N` derivative directions: x = re + Σ_k eps_k ε_k.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Jet<const N: usize> {
     /// Value.

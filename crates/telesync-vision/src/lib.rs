@@ -5,7 +5,7 @@
 //!   above a minimum area → sub-pixel centroids.
 //! - [`Calibration`]: a planar homography pixel → workspace, estimated from four or more point
 //!   pairs and stored in TOML.
-//! - [`render`]: a simulated camera that draws the true scene into frames.
+//! - [`render_scene`]: a simulated camera that draws the true scene into frames.
 //! - [`VisionCamera`]: both together, as the experiment's obstacle camera.
 
 mod calibration;
