@@ -344,6 +344,10 @@ fn the_pid_alone_brings_the_slave_to_a_still_target() {
         })
         .unwrap();
     assert!((report.target[0] - 0.245).abs() < 1e-12 && (report.target[1] + 0.2875).abs() < 1e-12);
+    eprintln!(
+        "PID alone: {:.2e} m from the still target after 150 s",
+        report.error_norm
+    );
     assert!(
         report.error_norm < 1e-4,
         "final error {} m",
@@ -377,6 +381,7 @@ fn theorem_1_the_objective_never_rises_with_master_and_obstacle_still() {
         lowest = lowest.min(value);
         worst_rise = worst_rise.max(value - lowest);
     }
+    eprintln!("Theorem 1: I_a {first:.5} → {last:.5}, largest rise above its running minimum {worst_rise:.2e}");
     assert!(
         worst_rise < 1e-6 * first,
         "I_a rose by {worst_rise} (from {first})"
