@@ -6,7 +6,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::kinematics::{
-    const_mat_vec, cross, dot, forward_kinematics, lift_vec, mat_mul, mat_tr_vec, mat_vec,
+    const_mat_vec, cross, dot, forward_kinematics, lift_vec, mat_mul_const, mat_tr_vec, mat_vec,
 };
 use crate::{cholesky, JointKind, ModelError, Real, RobotData, RobotModel};
 
@@ -129,8 +129,7 @@ pub fn mass_matrix_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotDa
         let joint = &model.joints[j];
         let m = T::cst(joint.body.mass);
         let rot = &data.rotation[j];
-        let i_body = joint.body.inertia.map(T::cst);
-        let i_world = mat_mul(&mat_mul(rot, &i_body), &rot.transpose());
+        let i_world = rotate_inertia(rot, &joint.body.inertia);
         let (mass, com, inertia) = if j + 1 < n {
             let (m2, c2, i2) = (
                 data.composite_mass[j + 1],
@@ -177,6 +176,22 @@ pub fn mass_matrix_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotDa
         }
         data.mass_matrix[(j, j)] += T::cst(model.joints[j].armature);
     }
+}
+
+/// R I Rᵀ for a constant symmetric I: R I by constants, then the six distinct entries of the
+/// symmetric product (a third of the scalar products of two general 3 × 3 products).
+#[inline(always)]
+fn rotate_inertia<T: Real>(r: &Matrix3<T>, inertia: &Matrix3<f64>) -> Matrix3<T> {
+    let ri = mat_mul_const(r, inertia);
+    let mut w = Matrix3::from_element(T::zero());
+    for a in 0..3 {
+        for b in a..3 {
+            let x = ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)];
+            w[(a, b)] = x;
+            w[(b, a)] = x;
+        }
+    }
+    w
 }
 
 /// m (|d|² I − d dᵀ): the parallel-axis shift of a point mass m at offset d.
