@@ -13,6 +13,7 @@ use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
 use telesync_core::{PantographMaster, RobotData, RobotModel};
 use telesync_sim::sensors::{ObstacleCamera, SceneView, TruePositionCamera};
+use telesync_sim::stats::percentile;
 use telesync_sim::{Experiment, Scenario};
 use telesync_vision::VisionCamera;
 
@@ -33,11 +34,12 @@ pub fn arm7() -> (RobotModel, ControllerParams, Vec<f64>) {
     (model, params, telesync_sim::robots::ARM7_READY.to_vec())
 }
 
+/// (p50, p99) of `samples`, by the same nearest-rank rule as the run summaries.
 fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
-    samples.sort_by(|a, b| a.total_cmp(b));
-    let at =
-        |p: f64| samples[((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
-    (at(0.5), at(0.99))
+    (
+        percentile(&mut samples, 50.0),
+        percentile(&mut samples, 99.0),
+    )
 }
 
 /// Controller step times (ns) over `iterations` steps after a warm-up, state held still.

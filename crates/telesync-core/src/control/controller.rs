@@ -287,22 +287,23 @@ impl Controller {
         self.sensitivity.reset();
     }
 
+    /// A reading of `required` finite entries, checked as the model layer checks its vectors.
     fn check(what: &'static str, x: &[f64], required: usize) -> Result<(), StepError> {
-        if x.len() != required {
-            return Err(StepError::SizeMismatch {
+        crate::error::check_vector(what, x, required).map_err(|e| match e {
+            ModelError::SizeMismatch {
                 what,
-                given: x.len(),
+                given,
                 required,
-            });
-        }
-        match x.iter().position(|v| !v.is_finite()) {
-            Some(index) => Err(StepError::NonFiniteInput {
+            } => StepError::SizeMismatch {
                 what,
-                index,
-                value: x[index],
-            }),
-            None => Ok(()),
-        }
+                given,
+                required,
+            },
+            ModelError::NonFinite { what, index, value } => {
+                StepError::NonFiniteInput { what, index, value }
+            }
+            other => StepError::Model(other),
+        })
     }
 
     /// One control tick: reads the slave, the master and the obstacles, returns the torques.
