@@ -7,11 +7,13 @@ use anyhow::Result;
 use clap::Args;
 use nalgebra::Vector3;
 use serde_json::json;
-use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::control::{
+    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+};
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
-use telesync_core::{PantographMaster, RobotData, RobotModel};
+use telesync_core::{RobotData, RobotModel};
 use telesync_sim::sensors::{ObstacleCamera, SceneView, TruePositionCamera};
 use telesync_sim::stats::percentile;
 use telesync_sim::{Experiment, Scenario};
@@ -50,21 +52,19 @@ fn step_times(
     iterations: usize,
 ) -> (f64, f64) {
     let n = model.dof();
-    let mut ctrl = Controller::new(model, Box::new(PantographMaster::default()), params)
-        .expect("valid parameters");
+    let mut ctrl = Controller::new(model, params).expect("valid parameters");
     let v = vec![0.05; n];
-    let master = [0.0, 1.5, 0.1];
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.28, 0.0),
         radius: 0.02,
         stamp: 0.0,
     }];
     let mut step = |k: usize| {
-        let input = StepInput {
+        let input = ControlInput {
             time: k as f64 * 0.002,
             q: &q,
             v: &v,
-            master_q: &master,
+            target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
         let start = Instant::now();

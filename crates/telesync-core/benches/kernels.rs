@@ -5,13 +5,13 @@ use std::hint::black_box;
 
 use nalgebra::Vector3;
 use telesync_core::control::{
-    ClosedLoop, Controller, ControllerParams, ObstacleObservation, StepInput,
+    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
-use telesync_core::{PantographMaster, RobotData, RobotModel};
+use telesync_core::{RobotData, RobotModel};
 
 #[global_allocator]
 static ALLOC: divan::AllocProfiler = divan::AllocProfiler::system();
@@ -69,14 +69,13 @@ fn planar3_kinematics_dual8(bencher: divan::Bencher) {
 }
 
 fn controller_for(model: RobotModel, params: ControllerParams) -> Controller {
-    Controller::new(model, Box::new(PantographMaster::default()), params).unwrap()
+    Controller::new(model, params).unwrap()
 }
 
 fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerParams) {
     let n = model.dof();
     let mut ctrl = controller_for(model, params);
     let (q, v, _) = state(n);
-    let master = [0.0, 1.5, 0.1];
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.2, 0.0),
         radius: 0.02,
@@ -85,11 +84,11 @@ fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerPara
     let mut t = 0.0;
     bencher.bench_local(|| {
         t += 0.002;
-        let input = StepInput {
+        let input = ControlInput {
             time: t,
             q: &q,
             v: &v,
-            master_q: &master,
+            target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
         ctrl.step(black_box(&input)).unwrap().tau[0]
@@ -110,7 +109,11 @@ fn planar3_controller_step_pid_only(bencher: divan::Bencher) {
 
 #[divan::bench]
 fn planar3_linearize(bencher: divan::Bencher) {
-    let mut cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
+    let mut cl = telesync_core::control::analysis::ClosedLoop::new(
+        paper_slave(),
+        ControllerParams::paper(3),
+    )
+    .unwrap();
     let (q, v, _) = state(3);
     bencher.bench_local(|| {
         cl.linearize(

@@ -1,9 +1,10 @@
 //! Runs the paper slave's controller step in a loop, for profilers:
 //! `profile_step [ITERATIONS] [imex]`.
 use nalgebra::Vector3;
-use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::control::{
+    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+};
 use telesync_core::planar::paper_slave;
-use telesync_core::PantographMaster;
 
 fn main() {
     let iterations: usize = std::env::args()
@@ -14,8 +15,7 @@ fn main() {
     if std::env::args().nth(2).as_deref() == Some("imex") {
         params.sensitivity_scheme = telesync_core::control::SensitivityScheme::ImplicitExplicit;
     }
-    let mut ctrl =
-        Controller::new(paper_slave(), Box::new(PantographMaster::default()), params).unwrap();
+    let mut ctrl = Controller::new(paper_slave(), params).unwrap();
     let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.2, 0.0),
@@ -24,11 +24,11 @@ fn main() {
     }];
     let mut sum = 0.0;
     for k in 0..iterations {
-        let input = StepInput {
+        let input = ControlInput {
             time: k as f64 * 0.002,
             q: &q,
             v: &v,
-            master_q: &[0.0, 1.5, 0.1],
+            target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
         sum += ctrl.step(&input).unwrap().tau[0];

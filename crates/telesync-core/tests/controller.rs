@@ -4,10 +4,11 @@
 use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{DMatrix, Vector3};
+use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
 use telesync_core::control::objective::{joint_limit_barrier, objective_terms};
 use telesync_core::control::{
-    ClosedLoop, Controller, ControllerParams, ObstacleDistance, ObstacleObservation,
-    SensitivityIntegrator, SensitivityScheme, StepError, StepInput,
+    ControlInput, Controller, ControllerParams, MasterTarget, ObstacleDistance,
+    ObstacleObservation, SensitivityScheme, StepError, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
@@ -16,6 +17,11 @@ use telesync_core::scalar::{derivative, seeded, Dual};
 use telesync_core::{PantographMaster, RobotData, RobotModel};
 
 const MASTER_START: [f64; 3] = [0.0, FRAC_PI_2, 0.0];
+/// The slave's target for the master at `MASTER_START`: 0.75 · (0.26, −0.25) + (0.05, −0.1) m.
+const STILL_TARGET: TaskTarget = TaskTarget {
+    position: [0.245, -0.2875, 0.0],
+    velocity: [0.0; 3],
+};
 
 /// A plant: the model integrated by RK4 with the torque held over `substeps` steps of a period.
 struct Plant {
@@ -67,7 +73,7 @@ impl Plant {
 fn controller(optimal: bool) -> Controller {
     let mut params = ControllerParams::paper(3);
     params.optimal_term = optimal;
-    Controller::new(paper_slave(), Box::new(PantographMaster::default()), params).unwrap()
+    Controller::new(paper_slave(), params).unwrap()
 }
 
 /// Runs controller and plant for `duration` s with a still master; returns the objective at
@@ -83,11 +89,11 @@ fn run(
     let ticks = (duration / period).round() as usize;
     let mut objective = Vec::with_capacity(ticks);
     for k in 0..ticks {
-        let input = StepInput {
+        let input = ControlInput {
             time: t0 + k as f64 * period,
             q: &plant.q,
             v: &plant.v,
-            master_q: &MASTER_START,
+            target: STILL_TARGET,
             obstacles,
         };
         let report = ctrl.step(&input).unwrap();
@@ -335,11 +341,11 @@ fn the_pid_alone_brings_the_slave_to_a_still_target() {
     let mut plant = Plant::new(paper_slave(), vec![0.0; 3]);
     run(&mut ctrl, &mut plant, 0.0, 150.0, &[]);
     let report = ctrl
-        .step(&StepInput {
+        .step(&ControlInput {
             time: 150.0,
             q: &plant.q,
             v: &plant.v,
-            master_q: &MASTER_START,
+            target: STILL_TARGET,
             obstacles: &[],
         })
         .unwrap();
@@ -397,18 +403,18 @@ fn non_finite_readings_never_reach_the_torque_output() {
     let mut ctrl = controller(true);
     let q = [0.1, 0.2, 0.3];
     let v = [0.0; 3];
-    let ok = StepInput {
+    let ok = ControlInput {
         time: 0.0,
         q: &q,
         v: &v,
-        master_q: &MASTER_START,
+        target: STILL_TARGET,
         obstacles: &[],
     };
     ctrl.step(&ok).unwrap();
     let ticks = ctrl.state().ticks;
     let bad_q = [0.1, f64::NAN, 0.3];
     let error = ctrl
-        .step(&StepInput {
+        .step(&ControlInput {
             q: &bad_q,
             time: 0.002,
             ..ok
@@ -425,13 +431,25 @@ fn non_finite_readings_never_reach_the_torque_output() {
         ),
         "{error}"
     );
-    let bad_master = [0.0, f64::INFINITY, 0.0];
+    let bad_target = TaskTarget::still([0.2, f64::INFINITY, 0.0]);
     assert!(matches!(
-        ctrl.step(&StepInput {
-            master_q: &bad_master,
+        ctrl.step(&ControlInput {
+            target: bad_target,
             time: 0.002,
             ..ok
         }),
+        Err(StepError::NonFiniteInput {
+            what: "target position",
+            index: 1,
+            ..
+        })
+    ));
+    let mut master = MasterTarget::new(
+        Box::new(PantographMaster::default()),
+        &ControllerParams::paper(3),
+    );
+    assert!(matches!(
+        master.target(0.002, &[0.0, f64::INFINITY, 0.0]),
         Err(StepError::NonFiniteInput {
             what: "master q",
             index: 1,
@@ -457,7 +475,7 @@ fn non_finite_readings_never_reach_the_torque_output() {
         },
     ];
     let report = ctrl
-        .step(&StepInput {
+        .step(&ControlInput {
             obstacles: &obstacles,
             time: 0.002,
             ..ok
@@ -467,7 +485,7 @@ fn non_finite_readings_never_reach_the_torque_output() {
     assert!(report.tau.iter().all(|t| t.is_finite()));
     // Torques respect the effort limits (10 N·m): the first step's PID force is ~300 N.
     let mut fresh = controller(false);
-    let report = fresh.step(&StepInput { q: &[0.0; 3], ..ok }).unwrap();
+    let report = fresh.step(&ControlInput { q: &[0.0; 3], ..ok }).unwrap();
     assert!(report.saturated_joints > 0 && report.tau.iter().all(|t| t.abs() <= 10.0));
 }
 
@@ -534,4 +552,59 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
             "{scheme:?}: S oscillates ({spread})"
         );
     }
+}
+
+#[test]
+fn the_master_at_its_start_pose_gives_the_still_target() {
+    let mut master = MasterTarget::new(
+        Box::new(PantographMaster::default()),
+        &ControllerParams::paper(3),
+    );
+    let first = master.target(0.0, &MASTER_START).unwrap();
+    let second = master.target(0.002, &MASTER_START).unwrap();
+    for k in 0..2 {
+        assert!((first.position[k] - STILL_TARGET.position[k]).abs() < 1e-12);
+        assert_eq!(second.velocity[k], 0.0, "a still master has no velocity");
+    }
+}
+
+#[test]
+fn every_integrator_advances_over_the_measured_interval() {
+    let mut ctrl = controller(false);
+    let (q, v) = ([0.1, 0.2, 0.3], [0.0; 3]);
+    let at = |time| ControlInput {
+        time,
+        q: &q,
+        v: &v,
+        target: STILL_TARGET,
+        obstacles: &[],
+    };
+    let first = ctrl.step(&at(0.0)).unwrap();
+    assert_eq!(
+        first.step_interval, 0.002,
+        "the first tick takes the period"
+    );
+    let error = first.error;
+    // A late tick (3 ms): q_I = ∫ e dt over the 3 ms actually elapsed, e constant.
+    let late = ctrl.step(&at(0.003)).unwrap();
+    assert_eq!(late.step_interval, 0.003);
+    for k in 0..2 {
+        let expected = 0.003 * error[k];
+        let got = ctrl.state().error_integral[k];
+        assert!(
+            (got - expected).abs() < 1e-15,
+            "q_I[{k}] = {got}, ∫e dt = {expected}"
+        );
+    }
+    // Time that does not advance is refused, the state unchanged.
+    let integral = ctrl.state().error_integral.clone();
+    assert!(matches!(
+        ctrl.step(&at(0.003)),
+        Err(StepError::TimeNotIncreasing { .. })
+    ));
+    assert_eq!(ctrl.state().error_integral, integral);
+    // A stall integrates over at most MAX_STEP_PERIODS periods.
+    let stalled = ctrl.step(&at(1.0)).unwrap();
+    let cap = telesync_core::control::MAX_STEP_PERIODS * 0.002;
+    assert!((stalled.step_interval - cap).abs() < 1e-15);
 }

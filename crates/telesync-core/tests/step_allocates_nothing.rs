@@ -5,9 +5,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use nalgebra::Vector3;
-use telesync_core::control::{Controller, ControllerParams, ObstacleObservation, StepInput};
+use telesync_core::control::{
+    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+};
 use telesync_core::planar::{paper_slave, uniform_chain};
-use telesync_core::PantographMaster;
 
 struct Counting;
 thread_local! {
@@ -48,7 +49,6 @@ fn a_controller_step_allocates_nothing() {
         let n = slave.dof();
         let mut ctrl = Controller::new(
             slave,
-            Box::new(PantographMaster::default()),
             ControllerParams {
                 sensitivity_scheme: scheme,
                 ..ControllerParams::paper(n)
@@ -57,17 +57,16 @@ fn a_controller_step_allocates_nothing() {
         .unwrap();
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
         let v = vec![0.01; n];
-        let master = [0.0, 1.5, 0.1];
         let obstacles = [ObstacleObservation {
             position: Vector3::new(0.05, -0.2, 0.0),
             radius: 0.02,
             stamp: 0.0,
         }];
-        let mut input = StepInput {
+        let mut input = ControlInput {
             time: 0.0,
             q: &q,
             v: &v,
-            master_q: &master,
+            target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
         ctrl.step(&input).unwrap();

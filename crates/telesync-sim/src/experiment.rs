@@ -3,7 +3,9 @@
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use telesync_core::control::{segment_distance, Controller, ObstacleObservation, StepInput};
+use telesync_core::control::{
+    segment_distance, ControlInput, Controller, MasterTarget, ObstacleObservation, SlaveController,
+};
 use thiserror::Error;
 
 use crate::plant::Plant;
@@ -79,7 +81,9 @@ impl Experiment {
         params.optimal_term = optimal;
         let h = params.period;
         let ticks = (s.duration / h).round() as usize;
-        let mut controller = Controller::new(s.slave.clone(), Box::new(s.master), params)?;
+        let mut master = MasterTarget::new(Box::new(s.master), &params);
+        let mut controller: Box<dyn SlaveController> =
+            Box::new(Controller::new(s.slave.clone(), params)?);
         let mut plant = Plant::new(s.slave.clone(), &s.slave_q0);
         let mut encoders = Encoders::new(
             n,
@@ -137,15 +141,16 @@ impl Experiment {
                 master_q = q;
             }
             let q_read = encoders.read(&plant.q);
-            let input = StepInput {
-                time: t,
-                q: q_read,
-                v: plant.v.as_slice(),
-                master_q: &master_q,
-                obstacles: &schedule.held,
-            };
             let started = Instant::now();
-            let result = controller.step(&input);
+            let result = master.target(t, &master_q).and_then(|target| {
+                controller.step(&ControlInput {
+                    time: t,
+                    q: q_read,
+                    v: plant.v.as_slice(),
+                    target,
+                    obstacles: &schedule.held,
+                })
+            });
             let step_ns = started.elapsed().as_nanos() as f64;
             let (rejected, saturated, clamped, sensitivity) = match result {
                 Ok(report) => {

@@ -1,7 +1,7 @@
 //! The experiment's closed loop: discretization convergence, and a 7-DOF arm with a 3-D task.
 
 use nalgebra::Vector3;
-use telesync_core::control::{Controller, ObstacleObservation, StepInput};
+use telesync_core::control::{ControlInput, Controller, MasterTarget, ObstacleObservation};
 use telesync_core::{Kinematics, PantographMaster};
 use telesync_sim::sensors::TruePositionCamera;
 use telesync_sim::{Experiment, Plant, Scenario};
@@ -84,7 +84,8 @@ fn a_seven_joint_arm_tracks_a_3d_target_and_keeps_its_sensitivities_bounded() {
     ];
     let params = telesync_sim::robots::spatial_params(&arm, offset);
     assert_eq!(params.gamma.len(), n);
-    let mut controller = Controller::new(arm.clone(), Box::new(master), params).unwrap();
+    let mut master = MasterTarget::new(Box::new(master), &params);
+    let mut controller = Controller::new(arm.clone(), params).unwrap();
     let mut plant = Plant::new(arm, &ready);
     let obstacle = [ObstacleObservation {
         position: Vector3::new(start.x - 0.05, start.y + 0.1, start.z - 0.2),
@@ -96,11 +97,12 @@ fn a_seven_joint_arm_tracks_a_3d_target_and_keeps_its_sensitivities_bounded() {
     for k in 0..2500 {
         let q = plant.q.clone();
         let v = plant.v.clone();
-        let input = StepInput {
-            time: k as f64 * 0.002,
+        let time = k as f64 * 0.002;
+        let input = ControlInput {
+            time,
             q: q.as_slice(),
             v: v.as_slice(),
-            master_q: &master_q,
+            target: master.target(time, &master_q).unwrap(),
             obstacles: &obstacle,
         };
         let report = controller.step(&input).unwrap();

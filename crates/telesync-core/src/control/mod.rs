@@ -13,6 +13,11 @@
 //! - [`objective`]: I_a of eq (21) generic over the scalar.
 //! - [`Controller`]: one object with parameters, state and preallocated workspaces; its
 //!   [`Controller::step`] allocates nothing.
+//!
+//! The seam every loop meets is in `step.rs`: a [`ControlInput`] (time, joint state, the slave's
+//! [`TaskTarget`], obstacles) in, a [`StepReport`] out, through the [`SlaveController`] trait.
+//! [`MasterTarget`] is one producer of targets: the paper's master mapped by eq (17).
+//! [`analysis`] holds the closed-loop model's building blocks for tests and studies.
 
 mod closed_loop;
 mod controller;
@@ -23,11 +28,24 @@ mod obstacle;
 mod params;
 mod sensitivity;
 
-pub use closed_loop::{
-    ClosedLoop, Linearization, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK,
-};
-pub use controller::{Controller, ControllerState, StepError, StepInput, StepReport};
+mod step;
+mod target;
+
+/// The closed-loop model's building blocks, for tests and studies: the closed loop f(ξ, τ_O), its
+/// linearization, the sensitivity integrator. The `*_at_kinematics` and `*_at_torque` methods of
+/// [`ClosedLoop`](analysis::ClosedLoop) read the kinematics and torque of the last call before
+/// them: call them in the order their docs give, or use [`super::Controller`].
+pub mod analysis {
+    pub use super::closed_loop::{ClosedLoop, Linearization, SensitivityRates};
+    pub use super::sensitivity::SensitivityIntegrator;
+}
+
+pub use closed_loop::SENSITIVITY_CHUNK;
+pub(crate) use closed_loop::{ClosedLoop, DERIVATIVE_CHUNK};
+pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIODS};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use obstacle::{segment_distance, ObstacleObservation};
 pub use params::{ControllerParams, ObstacleDistance, ParamError, SensitivityScheme};
-pub use sensitivity::SensitivityIntegrator;
+pub(crate) use sensitivity::SensitivityIntegrator;
+pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
+pub use target::MasterTarget;

@@ -19,8 +19,8 @@
 
 use nalgebra::DMatrix;
 
+use super::closed_loop::Linearization;
 use super::linalg::{gemm_acc, solve_in_place};
-use super::Linearization;
 
 /// S = ∂ξ/∂τ_O ((2n + m) × n) and the scratch its step needs.
 #[derive(Debug, Clone)]

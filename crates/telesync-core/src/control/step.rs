@@ -1,0 +1,190 @@
+//! The seam every control loop meets: what one tick reads, what it returns, and the trait of a
+//! controller with that step.
+//!
+//! A loop (the simulator, an on-line node, a Python script driving MuJoCo, a robot driver) fills a
+//! [`ControlInput`] each period: the time, the slave's measured joint state, the slave's task-space
+//! target ([`TaskTarget`], however it was produced: [`super::MasterTarget`] maps a master's joint
+//! readings to one), and the obstacles the camera last saw. A [`SlaveController`] returns a
+//! [`StepReport`]: the joint torques to apply (finite, within the effort limits) and what a log
+//! needs. A step that cannot produce a torque returns a [`StepError`] and leaves the controller's
+//! state as it was.
+
+use nalgebra::DVector;
+use thiserror::Error;
+
+use super::{ControllerParams, ObstacleObservation};
+use crate::{ModelError, RobotModel};
+
+/// The slave's target on the task axes at one tick.
+///
+/// Only the first m entries (m = number of task axes, in the order of
+/// [`ControllerParams::task_axes`]) are read; the rest are ignored.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TaskTarget {
+    /// Target tool position on the task axes (m).
+    pub position: [f64; 3],
+    /// Target tool velocity on the task axes (m/s); zero for a held target.
+    pub velocity: [f64; 3],
+}
+
+impl TaskTarget {
+    /// A target held still at `position` (m).
+    pub fn still(position: [f64; 3]) -> Self {
+        Self {
+            position,
+            velocity: [0.0; 3],
+        }
+    }
+}
+
+/// Everything one control tick reads.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlInput<'a> {
+    /// Time of the joint readings (s), on the clock the loop keeps; it must increase from tick to
+    /// tick. The controller integrates over the measured interval (see [`super::Controller::step`]).
+    pub time: f64,
+    /// Slave joint positions (n, rad or m).
+    pub q: &'a [f64],
+    /// Slave joint velocities (n, rad/s or m/s).
+    pub v: &'a [f64],
+    /// The slave's task-space target.
+    pub target: TaskTarget,
+    /// Latest obstacle observations (any number, zero included; at most
+    /// [`super::MAX_OBSTACLES`] are used, the rest are counted in
+    /// [`StepReport::obstacles_rejected`]).
+    pub obstacles: &'a [ObstacleObservation],
+}
+
+/// Why a step produced no torque. The controller's state is left as it was before the step.
+#[derive(Debug, Clone, Error, PartialEq)]
+#[non_exhaustive]
+pub enum StepError {
+    #[error("{what}: expected {required} entries, got {given}")]
+    SizeMismatch {
+        what: &'static str,
+        given: usize,
+        required: usize,
+    },
+    #[error("{what}[{index}] is not finite ({value}); the reading is rejected")]
+    NonFiniteInput {
+        what: &'static str,
+        index: usize,
+        value: f64,
+    },
+    #[error("time {time} s does not come after the previous tick's {previous} s")]
+    TimeNotIncreasing { time: f64, previous: f64 },
+    #[error("the model failed at this state: {0}")]
+    Model(#[from] ModelError),
+    #[error("the sensitivity step matrix is singular (column {0})")]
+    SingularSensitivityStep(usize),
+    #[error("the control torque came out non-finite at joint {index}; nothing is sent")]
+    NonFiniteTorque { index: usize },
+}
+
+impl StepError {
+    /// A reading check's [`ModelError`] as the step's error: sizes and non-finite entries keep
+    /// their own variants.
+    pub fn from_reading(e: ModelError) -> Self {
+        match e {
+            ModelError::SizeMismatch {
+                what,
+                given,
+                required,
+            } => StepError::SizeMismatch {
+                what,
+                given,
+                required,
+            },
+            ModelError::NonFinite { what, index, value } => {
+                StepError::NonFiniteInput { what, index, value }
+            }
+            other => StepError::Model(other),
+        }
+    }
+}
+
+/// What a step returns: the torque and what a log needs.
+#[derive(Debug, Clone)]
+pub struct StepReport {
+    /// Joint torques to apply (n, N·m or N), finite and within the effort limits.
+    pub tau: DVector<f64>,
+    /// τ_O used in this torque (n); zero for methods without an optimal term.
+    pub tau_o: DVector<f64>,
+    /// Slave target on the task axes (m), as given.
+    pub target: [f64; 3],
+    /// Target velocity on the task axes (m/s), as given.
+    pub target_velocity: [f64; 3],
+    /// Slave tool position on the task axes (m).
+    pub tool: [f64; 3],
+    /// e = target − tool (m).
+    pub error: [f64; 3],
+    /// |e| (m).
+    pub error_norm: f64,
+    /// I_a at this state.
+    pub objective: f64,
+    /// ∇_τO I_a = (∂I_a/∂ξ) S (n); zero with the optimal term off.
+    pub gradient: DVector<f64>,
+    /// Clearance of each link to the nearest obstacle (n, m): distance from the obstacle centre to
+    /// the link segment minus obstacle radius and link half-width; +∞ with no obstacle.
+    pub clearance: DVector<f64>,
+    /// Joints whose torque was cut to the effort limit in this step.
+    pub saturated_joints: usize,
+    /// Whether some |q_i − center_i| ≥ q*_i (the barrier is then on its quadratic continuation).
+    pub limit_violation: bool,
+    /// Largest |S| entry after the step.
+    pub max_abs_sensitivity: f64,
+    /// Whether S was scaled back to the sensitivity limit in this step.
+    pub sensitivity_clamped: bool,
+    /// Obstacles used in this step.
+    pub obstacles_used: usize,
+    /// Obstacles rejected for non-finite values or beyond [`super::MAX_OBSTACLES`].
+    pub obstacles_rejected: usize,
+    /// Age of the oldest obstacle observation used (s); 0 with none.
+    pub oldest_obstacle_age: f64,
+    /// The interval this step integrated over (s): the measured time since the previous tick,
+    /// at most [`super::MAX_STEP_PERIODS`] periods; the nominal period on the first tick.
+    pub step_interval: f64,
+}
+
+impl StepReport {
+    /// A report of zeros for an n-joint slave, no obstacle.
+    pub fn new(n: usize) -> Self {
+        Self {
+            tau: DVector::zeros(n),
+            tau_o: DVector::zeros(n),
+            target: [0.0; 3],
+            target_velocity: [0.0; 3],
+            tool: [0.0; 3],
+            error: [0.0; 3],
+            error_norm: 0.0,
+            objective: 0.0,
+            gradient: DVector::zeros(n),
+            clearance: DVector::from_element(n, f64::INFINITY),
+            saturated_joints: 0,
+            limit_violation: false,
+            max_abs_sensitivity: 0.0,
+            sensitivity_clamped: false,
+            obstacles_used: 0,
+            obstacles_rejected: 0,
+            oldest_obstacle_age: 0.0,
+            step_interval: 0.0,
+        }
+    }
+}
+
+/// A controller for the slave: one allocation-free step a tick.
+///
+/// The paper's [`super::Controller`] implements it; so can any other avoidance method, so that the
+/// simulator, the on-line nodes and the bindings drive every method through the same step.
+pub trait SlaveController: Send {
+    /// Short name of the method, for logs and summaries.
+    fn name(&self) -> &'static str;
+    /// The slave model the controller was built for.
+    fn model(&self) -> &RobotModel;
+    /// The controller's parameters.
+    fn params(&self) -> &ControllerParams;
+    /// One control tick. On error no torque is returned and the state is unchanged.
+    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError>;
+    /// Back to the initial state.
+    fn reset(&mut self);
+}
