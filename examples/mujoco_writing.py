@@ -32,10 +32,10 @@ MODEL = Path(__file__).resolve().parents[1] / "models" / "slave_planar3.xml"
 LINK_SITES = ("link1_end", "link2_end", "link3_end")
 
 
-def segment_distance(p, a, b):
+def segment_distance(px, py, ax, ay, bx, by):
     """Distance (m) from point p to the segment a-b, in the x-y plane of the arm."""
-    abx, aby = b[0] - a[0], b[1] - a[1]
-    apx, apy = p[0] - a[0], p[1] - a[1]
+    abx, aby = bx - ax, by - ay
+    apx, apy = px - ax, py - ay
     length2 = abx * abx + aby * aby
     u = 0.0 if length2 == 0.0 else min(1.0, max(0.0, (apx * abx + apy * aby) / length2))
     dx, dy = apx - u * abx, apy - u * aby
@@ -56,8 +56,10 @@ def run(scenario, optimal):
     limit = np.array(params.joint_limit)
     center = np.array(params.joint_center)
 
-    data.qpos[:] = scenario.initial_q
-    data.qvel[:] = 0.0
+    # MuJoCo's arrays are views into its state: taken once, read and written every tick.
+    qpos, qvel, ctrl, site_xpos = data.qpos, data.qvel, data.ctrl, data.site_xpos
+    qpos[:] = scenario.initial_q
+    qvel[:] = 0.0
     mujoco.mj_forward(model, data)
     master_q = scenario.master_q(0.0)
     frame_period = 1.0 / scenario.camera_rate
@@ -68,9 +70,11 @@ def run(scenario, optimal):
     min_clearance = [math.inf] * n
     first_collision, collided_links = None, set()
     max_error, max_tau_o, max_s, saturated_ticks = 0.0, 0.0, 0.0, 0
-    max_abs_q = np.zeros(n)
+    max_abs_q = [0.0] * n
+    center = center.tolist()
+    margin = [r + link_radius for r in radii.tolist()]
     ticks = round(scenario.duration / scenario.period)
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for k in range(ticks):
         t = k * scenario.period
         if t + 1e-9 >= next_frame * frame_period:
@@ -80,42 +84,45 @@ def run(scenario, optimal):
         reading = scenario.master_q(t)
         if reading is not None:
             master_q = reading
-        # The true scene at this tick, from MuJoCo's state.
-        truth = scenario.obstacles(t)
+        # The true scene at this tick, from MuJoCo's state (plain floats: a few numbers).
+        truth = [(x, y, r) for (x, y, _), r in zip(scenario.obstacles(t).tolist(), margin)]
+        ends = site_xpos.tolist()
+        ax, ay = 0.0, 0.0
         for i in range(n):
-            start = (0.0, 0.0) if i == 0 else data.site_xpos[sites[i - 1]]
-            end = data.site_xpos[sites[i]]
-            c = min(
-                segment_distance(truth[j], start, end) - radii[j] - link_radius
-                for j in range(len(truth))
-            )
+            bx, by, _ = ends[sites[i]]
+            c = math.inf
+            for x, y, r in truth:
+                c = min(c, segment_distance(x, y, ax, ay, bx, by) - r)
+            ax, ay = bx, by
             if c < min_clearance[i]:
                 min_clearance[i] = c
-            if c < 0.0:
-                collided_links.add(i + 1)
-                if first_collision is None:
-                    first_collision = t
-        max_abs_q = np.maximum(max_abs_q, np.abs(data.qpos - center))
+                if c < 0.0:
+                    collided_links.add(i + 1)
+                    if first_collision is None:
+                        first_collision = t
+        for i, x in enumerate(qpos.tolist()):
+            x = abs(x - center[i])
+            if x > max_abs_q[i]:
+                max_abs_q[i] = x
 
         result = controller.step(
             t,
-            data.qpos,
-            data.qvel,
+            qpos,
+            qvel,
             master_q=master_q,
             obstacles=held,
             obstacle_radius=radii,
             obstacle_stamp=stamp,
         )
-        tau = result.tau
-        data.ctrl[:] = tau
+        ctrl[:] = result.tau
         if t >= scenario.transient:
             max_error = max(max_error, result.error_norm)
-        max_tau_o = max(max_tau_o, float(np.max(np.abs(result.tau_o))))
+        max_tau_o = max(max_tau_o, max(map(abs, result.tau_o.tolist())))
         max_s = max(max_s, result.max_abs_sensitivity)
         saturated_ticks += result.saturated_joints > 0
         for _ in range(substeps):
             mujoco.mj_step(model, data)
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     return {
         "optimal_term": optimal,
         "max_error_m_after_transient": max_error,
@@ -123,13 +130,14 @@ def run(scenario, optimal):
         "collided": first_collision is not None,
         "first_collision_s": first_collision,
         "collision_links": sorted(collided_links),
-        "max_abs_q_rad": max_abs_q.tolist(),
+        "max_abs_q_rad": max_abs_q,
         "joint_limit_rad": limit.tolist(),
-        "joint_limits_respected": bool(np.all(max_abs_q < limit)),
+        "joint_limits_respected": bool(np.all(np.array(max_abs_q) < limit)),
         "max_abs_tau_o_nm": max_tau_o,
         "max_abs_sensitivity": max_s,
         "saturated_ticks": saturated_ticks,
         "wall_s": wall,
+        "cpu_s": cpu,
         "real_time_factor": scenario.duration / wall,
     }
 
@@ -158,7 +166,7 @@ def describe(label, r):
         f"min clearance per link (mm) [{clearances}]; {collision}; "
         f"max |q| {max(r['max_abs_q_rad']):.2f} rad (limit {min(r['joint_limit_rad']):.3f}); "
         f"max |τ_O| {r['max_abs_tau_o_nm']:.3f} N·m; max |S| {r['max_abs_sensitivity']:.2f}; "
-        f"{r['wall_s']:.2f} s wall ({r['real_time_factor']:.0f}× real time)"
+        f"{r['wall_s']:.2f} s wall ({r['real_time_factor']:.0f}× real time, {r['cpu_s']:.2f} s CPU)"
     )
 
 

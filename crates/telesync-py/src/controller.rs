@@ -11,7 +11,7 @@ use telesync_core::control::{
 };
 use telesync_core::{Kinematics, PantographMaster};
 
-use crate::convert::{array1, array2, bounded, vector};
+use crate::convert::{array1, array2, bounded, scalar, vector};
 use crate::errors::{step_error, value_error};
 use crate::params::PyParams;
 use crate::report::StepResult;
@@ -133,9 +133,9 @@ impl Controller {
                 push(k, &vector(&item?, "obstacle")?)?;
             }
         }
-        match radius.extract::<f64>() {
-            Ok(r) => self.obstacles.iter_mut().for_each(|o| o.radius = r),
-            Err(_) => {
+        match scalar(radius) {
+            Some(r) => self.obstacles.iter_mut().for_each(|o| o.radius = r),
+            None => {
                 let radii = vector(radius, "obstacle_radius")?;
                 if radii.len() != self.obstacles.len() {
                     return Err(PyValueError::new_err(format!(

@@ -28,6 +28,15 @@ pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
     Ok(values)
 }
 
+/// A number that is not a sequence (a Python or numpy scalar), or None: a 1-element array is a
+/// sequence here, not a number.
+pub fn scalar(obj: &Bound<'_, PyAny>) -> Option<f64> {
+    if obj.len().is_ok() {
+        return None;
+    }
+    obj.extract::<f64>().ok()
+}
+
 /// Refuses more than [`MAX_ENTRIES`] entries.
 pub fn bounded(what: &str, len: usize) -> PyResult<()> {
     if len > MAX_ENTRIES {

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use telesync_core::control::{ControllerParams as Params, ObstacleDistance, SensitivityScheme};
 
-use crate::convert::vector;
+use crate::convert::{scalar, vector};
 use crate::errors::value_error;
 use crate::scenario::load_scenario;
 
@@ -95,9 +95,9 @@ fn get<'py>(py: Python<'py>, p: &Params, name: &str) -> PyResult<Option<Bound<'p
 /// A per-axis (`len` = m) or per-joint (`len` = n) vector: a number is repeated, a sequence
 /// taken as given (its size is checked by `validate`).
 fn broadcast(value: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f64>> {
-    match value.extract::<f64>() {
-        Ok(x) => Ok(vec![x; len]),
-        Err(_) => vector(value, name),
+    match scalar(value) {
+        Some(x) => Ok(vec![x; len]),
+        None => vector(value, name),
     }
 }
 

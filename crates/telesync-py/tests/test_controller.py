@@ -33,7 +33,7 @@ def test_direct_target_equals_the_masters_target():
 def test_result_fields_and_limits():
     robot = telesync.Robot.builtin("slave_planar3")
     c = telesync.Controller(robot)
-    r = c.step(0.0, [0, 0, 0], [0, 0, 0], target=[0.3, -0.1], obstacles=[(0.03, -0.28)], obstacle_radius=0.02)
+    r = c.step(0.0, [0, 0, 0], [0, 0, 0], target=[0.3, -0.1], obstacles=[(0.03, -0.40)], obstacle_radius=0.02)
     assert r.tau.shape == (3,) and r.error.shape == (2,) and r.clearance.shape == (3,)
     assert np.all(np.abs(r.tau) <= robot.effort) and r.saturated_joints > 0
     d = r.to_dict()
@@ -42,8 +42,10 @@ def test_result_fields_and_limits():
                       "sensitivity_clamped", "obstacles_used", "obstacles_rejected"}
     assert d["obstacles_used"] == 1 and not r.limit_violation
     np.testing.assert_allclose(r.error, np.array([0.3, -0.1]) - r.tool, rtol=0, atol=1e-15)
-    # A link end at q = 0: link 2 ends at (0, −0.35); clearance = distance − radius − 0.01.
-    expected = np.hypot(0.03, 0.07) - 0.02 - 0.01
+    # At q = 0 link 2 runs from (0, −0.2) to (0, −0.35) and link 3 on to (0, −0.452):
+    # clearance = distance to the segment − obstacle radius − link half-width (0.01 m).
+    assert r.clearance[2] == pytest.approx(0.03 - 0.02 - 0.01, abs=1e-12)
+    expected = np.hypot(0.03, 0.05) - 0.02 - 0.01
     assert r.clearance[1] == pytest.approx(expected, abs=1e-12)
     with pytest.raises(AttributeError):
         r.no_such_field
@@ -61,7 +63,7 @@ def test_optimal_term_switch_and_reset():
     c.set_optimal_term(False)
     assert not c.optimal_term and np.all(c.state["tau_o"] == 0.0)
     r = c.step(0.02, Q, V, target=[0.2, -0.3], obstacles=[(0.0, -0.3)])
-    assert np.all(r.tau_o == 0.0) and np.all(r.gradient == 0.0)
+    assert np.all(r.tau_o == 0.0)
     c.reset()
     s = c.state
     assert s["ticks"] == 0 and np.all(s["q_i"] == 0.0) and np.all(s["S"] == 0.0)

@@ -53,9 +53,9 @@ def test_bad_parameters_raise_value_error_and_unknown_names_type_error():
         telesync.ControllerParams.paper(3, gamma=[0.1, 0.1])
     with pytest.raises(ValueError, match="obstacle_distance"):
         telesync.ControllerParams.paper(3, obstacle_distance="nearest")
-    with pytest.raises(TypeError, match="no field 'kq'"):
+    with pytest.raises(TypeError, match='no field "kq"'):
         telesync.ControllerParams.paper(3, kq=1.0)
-    with pytest.raises(ValueError, match="joints"):
+    with pytest.raises(ValueError, match="the robot needs 3"):
         telesync.Controller(telesync.Robot.builtin("slave_planar3"), telesync.ControllerParams.paper(7))
 
 
