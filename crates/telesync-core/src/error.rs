@@ -6,12 +6,17 @@ use thiserror::Error;
 #[derive(Debug, Clone, Error, PartialEq)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// A body's mass is not strictly positive and finite.
-    #[error("{body} has mass {mass} kg; a mass must be positive and finite")]
+    /// A body's mass is negative or not finite (zero is a massless frame).
+    #[error("{body} has mass {mass} kg; a mass must be finite and ≥ 0")]
     NonPositiveMass { body: String, mass: f64 },
-    /// A body's inertia tensor about its centre of mass is not symmetric positive definite.
-    #[error("{body} has an inertia tensor that is not positive definite (eigenvalues {eigenvalues:?} kg·m²)")]
+    /// A body's inertia tensor about its centre of mass is not finite, symmetric and positive
+    /// semi-definite.
+    #[error("{body} has an inertia tensor that is not symmetric positive semi-definite (eigenvalues {eigenvalues:?} kg·m²)")]
     InertiaNotPositiveDefinite { body: String, eigenvalues: [f64; 3] },
+    /// A body's principal moments of inertia break the triangle inequality I₁ ≤ I₂ + I₃: no
+    /// distribution of mass has them.
+    #[error("{body} has principal moments of inertia {moments:?} kg·m²; one exceeds the sum of the other two, which no rigid body can (triangle inequality)")]
+    InertiaBreaksTriangleInequality { body: String, moments: [f64; 3] },
     /// A joint axis has zero length or is not finite.
     #[error("joint `{joint}` has axis {axis:?}; an axis must be a non-zero finite vector")]
     BadAxis { joint: String, axis: [f64; 3] },
@@ -26,6 +31,22 @@ pub enum ModelError {
     /// The model has no moving joint.
     #[error("the chain from `{base}` to `{tool}` has no moving joint")]
     NoJoints { base: String, tool: String },
+    /// The chain has more moving joints than the algorithms' fixed-size buffers take.
+    #[error("the chain from `{base}` to `{tool}` has {count} moving joints; telesync takes at most {max}")]
+    TooManyJoints {
+        base: String,
+        tool: String,
+        count: usize,
+        max: usize,
+    },
+    /// A joint moves no inertia at any configuration: M(q) has a zero row and forward dynamics
+    /// is undefined.
+    #[error("joint `{joint}` moves no inertia (every body after it is massless, or lies on its axis, and it has no rotor inertia): the mass matrix is singular and forward dynamics undefined; give it a rotor inertia or end the chain before it")]
+    JointMovesNoInertia { joint: String },
+    /// A joint moves only inertia that the joints before it already move in the same way: M(q)
+    /// is singular at every configuration tried.
+    #[error("joint `{joint}` moves no inertia that the joints before it do not already move the same way (mass matrix singular at pivot {index}): forward dynamics undefined")]
+    JointsMoveSameInertia { joint: String, index: usize },
     /// A vector argument has the wrong length.
     #[error("{what} has {given} entries, the model needs {required}")]
     SizeMismatch {

@@ -1,14 +1,12 @@
-//! From URDF text to a robot model.
+//! From a parsed URDF to the robot model of one chain.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use telesync_core::{Inertial, Joint, JointKind, JointLimits, ModelError, RobotModel};
-use urdf_rs::JointType;
 
-use crate::source::Source;
-use crate::{transmission, UrdfError};
+use crate::description::{JointType, Link, Urdf, UrdfJoint};
+use crate::{UrdfError, Warning};
 
 /// Which chain to take from the URDF, and under which gravity.
 #[derive(Debug, Clone)]
@@ -32,273 +30,203 @@ impl LoadOptions {
     }
 }
 
-/// Loads the chain described by `options` from a URDF file.
+/// A chain's model, with the warnings about its links and joints.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub model: RobotModel,
+    /// Warnings about the file as a whole and about the links and joints of this chain.
+    pub warnings: Vec<Warning>,
+    file: PathBuf,
+    /// Line of each moving joint of `model`.
+    joint_lines: Vec<u32>,
+}
+
+impl Loaded {
+    /// Whether forward dynamics is defined for the chain ([`RobotModel::check_dynamics`]), the
+    /// error naming the joint and its line.
+    pub fn check_dynamics(&self) -> Result<(), UrdfError> {
+        self.model.check_dynamics().map_err(|source| {
+            let joint = match &source {
+                ModelError::JointMovesNoInertia { joint }
+                | ModelError::JointsMoveSameInertia { joint, .. } => Some(joint),
+                _ => None,
+            };
+            let line = joint
+                .and_then(|name| self.model.joints.iter().position(|j| &j.name == name))
+                .map_or(1, |i| self.joint_lines[i]);
+            UrdfError::Model {
+                file: self.file.clone(),
+                line,
+                source,
+            }
+        })
+    }
+}
+
+/// Loads the chain described by `options` from a URDF file, for forward dynamics: a chain in
+/// which some joint moves no inertia is refused ([`Loaded::check_dynamics`]).
 pub fn load_file(path: impl AsRef<Path>, options: &LoadOptions) -> Result<RobotModel, UrdfError> {
-    let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    load_str(&text, path, options)
+    let loaded = Urdf::read_file(path)?.chain(options)?;
+    loaded.check_dynamics()?;
+    Ok(loaded.model)
 }
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
-        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    )
-}
-
-/// Loads the chain from URDF text; `file` names it in errors.
+/// [`load_file`] from URDF text; `file` names it in errors.
 pub fn load_str(text: &str, file: &Path, options: &LoadOptions) -> Result<RobotModel, UrdfError> {
-    let file_buf: PathBuf = file.to_path_buf();
-    let doc = roxmltree::Document::parse(text).map_err(|e| {
-        let pos = e.pos();
-        UrdfError::Xml {
-            file: file_buf.clone(),
-            line: pos.row,
-            column: pos.col,
-            message: e.to_string(),
-        }
-    })?;
-    let source = Source { doc };
-    if !source.doc.root_element().has_tag_name("robot") {
-        return Err(UrdfError::Element {
-            file: file_buf,
-            line: source.line(source.doc.root_element()),
-            element: source.doc.root_element().tag_name().name().to_string(),
-            message: "expected the root element <robot>".into(),
-        });
-    }
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Urdf {
-        file: file_buf.clone(),
-        message: e.to_string(),
-    })?;
-    let actuators = transmission::read(&source).map_err(|(line, message)| UrdfError::Chain {
-        file: file_buf.clone(),
-        line,
-        message,
-    })?;
+    let loaded = Urdf::parse(text, file)?.chain(options)?;
+    loaded.check_dynamics()?;
+    Ok(loaded.model)
+}
 
-    let links: HashMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    let missing = |link: &str, role| UrdfError::MissingLink {
-        file: file_buf.clone(),
-        link: link.to_string(),
-        role,
-        available: robot
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-    };
-    if !links.contains_key(options.tool.as_str()) {
-        return Err(missing(&options.tool, "tool"));
-    }
-    if let Some(base) = &options.base {
-        if !links.contains_key(base.as_str()) {
-            return Err(missing(base, "base"));
-        }
-    }
-    // Each link has at most one parent joint in a tree.
-    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-    for joint in &robot.joints {
-        for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
-            if !links.contains_key(link.as_str()) {
-                return Err(UrdfError::Chain {
-                    file: file_buf.clone(),
-                    line: source.line_of("joint", &joint.name, &[role]),
-                    message: format!(
-                        "joint `{}` names {role} link `{link}`, which does not exist",
-                        joint.name
-                    ),
-                });
-            }
-        }
-        if let Some(previous) = parent_joint.insert(joint.child.link.as_str(), joint) {
-            return Err(UrdfError::Chain {
-                file: file_buf.clone(),
-                line: source.line_of("joint", &joint.name, &[]),
-                message: format!(
-                    "link `{}` is the child of both `{}` and `{}`: the links must form a tree",
-                    joint.child.link, previous.name, joint.name
-                ),
-            });
-        }
-    }
-    // Walk from the tool up to the base.
-    let mut path: Vec<&urdf_rs::Joint> = Vec::new();
-    let mut link = options.tool.as_str();
-    loop {
-        if options.base.as_deref() == Some(link) {
-            break;
-        }
-        match parent_joint.get(link) {
-            Some(joint) => {
-                if path.len() > robot.joints.len() {
-                    return Err(UrdfError::Chain {
-                        file: file_buf.clone(),
-                        line: source.line_of("joint", &joint.name, &[]),
-                        message: "the joints form a loop".into(),
-                    });
-                }
-                path.push(joint);
-                link = joint.parent.link.as_str();
-            }
-            None if options.base.is_none() => break,
-            None => {
-                return Err(UrdfError::Chain {
-                    file: file_buf.clone(),
-                    line: source.line_of("link", link, &[]),
-                    message: format!(
-                        "no chain from base `{}` to tool `{}`: going up from the tool ends at `{link}`, on another branch",
-                        options.base.as_deref().unwrap_or(""),
-                        options.tool
-                    ),
-                });
-            }
-        }
-    }
-    path.reverse();
-    let base_name = options.base.clone().unwrap_or_else(|| link.to_string());
-
-    let inertial_of = |link_name: &str| -> Result<Inertial, UrdfError> {
-        if !source.has_child("link", link_name, "inertial") {
-            return Ok(Inertial::massless());
-        }
-        let inertial = &links[link_name].inertial;
-        let model_error = |path: &[&str], e: ModelError| UrdfError::Model {
-            file: file_buf.clone(),
-            line: source.line_of("link", link_name, path),
-            source: e,
+impl Urdf {
+    /// The model of the chain `options` names: fixed joints folded into the bodies and frames
+    /// around them, links off the chain ignored. Kinematics and the mass matrix are defined;
+    /// [`Loaded::check_dynamics`] says whether forward dynamics is.
+    pub fn chain(&self, options: &LoadOptions) -> Result<Loaded, UrdfError> {
+        let (path, base) = self.path(&options.tool, options.base.as_deref())?;
+        let model_error = |line, source| UrdfError::Model {
+            file: self.file.clone(),
+            line,
+            source,
         };
-        let mass = inertial.mass.value;
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(model_error(
-                &["inertial", "mass"],
-                ModelError::NonPositiveMass {
-                    body: format!("link `{link_name}`"),
-                    mass,
-                },
-            ));
-        }
-        let i = &inertial.inertia;
-        let tensor = Matrix3::new(
-            i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-        );
-        let body = Inertial {
-            mass,
-            com: Vector3::zeros(),
-            inertia: tensor,
-        };
-        body.validate(&format!("link `{link_name}`"))
-            .map_err(|e| model_error(&["inertial", "inertia"], e))?;
-        Ok(body.expressed_in(&pose(&inertial.origin)))
-    };
-
-    // Fold fixed joints: `pending` is the pose of the current frame in the last moving body.
-    let mut joints: Vec<Joint> = Vec::new();
-    let mut pending = Isometry3::identity();
-    for urdf_joint in &path {
-        let child = urdf_joint.child.link.as_str();
-        let origin = pending * pose(&urdf_joint.origin);
-        let line = source.line_of("joint", &urdf_joint.name, &[]);
-        let kind = match urdf_joint.joint_type {
-            JointType::Fixed => {
-                pending = origin;
-                if let Some(body) = joints.last_mut() {
-                    let merged = body
-                        .body
-                        .merged(&inertial_of(child)?.expressed_in(&pending));
-                    body.body = merged;
+        let mut joints: Vec<Joint> = Vec::new();
+        let mut joint_lines = Vec::new();
+        // Pose of the current frame in the last moving body (the base before the first joint).
+        let mut pending = Isometry3::identity();
+        for urdf_joint in &path {
+            let origin = pending * urdf_joint.origin;
+            let child = self.link(&urdf_joint.child).ok_or_else(|| {
+                self.joint_error(urdf_joint, format!("no link `{}`", urdf_joint.child))
+            })?;
+            let body = self.body(child)?;
+            let kind = match urdf_joint.kind {
+                JointType::Fixed => {
+                    pending = origin;
+                    // Bodies welded to the base do not move; others join the last moving body.
+                    if let Some(last) = joints.last_mut() {
+                        last.body = last.body.merged(&body.expressed_in(&pending));
+                    }
+                    continue;
                 }
-                continue;
-            }
-            JointType::Revolute => JointKind::Revolute { continuous: false },
-            JointType::Continuous => JointKind::Revolute { continuous: true },
-            JointType::Prismatic => JointKind::Prismatic,
-            ref other => {
-                return Err(UrdfError::Element {
-                    file: file_buf.clone(),
-                    line,
-                    element: "joint".into(),
+                JointType::Revolute => JointKind::Revolute { continuous: false },
+                JointType::Continuous => JointKind::Revolute { continuous: true },
+                JointType::Prismatic => JointKind::Prismatic,
+                JointType::Floating | JointType::Planar => {
+                    return Err(self.joint_error(urdf_joint, format!(
+                        "joint `{}` has type {}; telesync's serial chains take revolute, continuous, prismatic and fixed joints",
+                        urdf_joint.name, urdf_joint.kind.name()
+                    )));
+                }
+            };
+            if let Some((of, line)) = &urdf_joint.mimic {
+                return Err(UrdfError::Chain {
+                    file: self.file.clone(),
+                    line: *line,
                     message: format!(
-                        "joint `{}` has type {other:?}; telesync's serial chains take revolute, continuous, prismatic and fixed joints",
+                        "joint `{}` mimics `{of}`: coupled (mimic) joints are not supported on a chain; end the chain before it or make it fixed",
                         urdf_joint.name
                     ),
                 });
             }
-        };
-        let model_error = |e: ModelError| UrdfError::Model {
-            file: file_buf.clone(),
-            line,
-            source: e,
-        };
-        let axis = Vector3::from(urdf_joint.axis.xyz.0);
-        let mut joint = Joint::new(&urdf_joint.name, kind, origin, axis, inertial_of(child)?)
-            .map_err(model_error)?;
-        let limit = &urdf_joint.limit;
-        let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
-        let has_limit = source.has_child("joint", &urdf_joint.name, "limit");
-        let (lower, upper) = match kind {
-            JointKind::Revolute { continuous: true } => (f64::NEG_INFINITY, f64::INFINITY),
-            _ if has_limit => (limit.lower, limit.upper),
-            _ => (f64::NEG_INFINITY, f64::INFINITY),
-        };
-        let (effort, velocity) = if has_limit {
-            (
-                positive_or_inf(limit.effort),
-                positive_or_inf(limit.velocity),
-            )
-        } else {
-            (f64::INFINITY, f64::INFINITY)
-        };
-        joint = joint
-            .with_limits(JointLimits {
-                lower,
-                upper,
-                effort,
-                velocity,
-            })
-            .map_err(|e| UrdfError::Model {
-                file: file_buf.clone(),
-                line: source.line_of("joint", &urdf_joint.name, &["limit"]),
-                source: e,
-            })?;
-        if let Some(dynamics) = &urdf_joint.dynamics {
-            joint = joint
-                .with_damping(dynamics.damping)
-                .map_err(|e| UrdfError::Model {
-                    file: file_buf.clone(),
-                    line: source.line_of("joint", &urdf_joint.name, &["dynamics"]),
-                    source: e,
-                })?;
+            let joint = Joint::new(&urdf_joint.name, kind, origin, urdf_joint.axis, body)
+                .map_err(|e| model_error(urdf_joint.axis_line, e))?;
+            joints.push(self.configure(joint, urdf_joint)?);
+            joint_lines.push(urdf_joint.line);
+            pending = Isometry3::identity();
         }
-        if let Some(actuator) = actuators.get(&urdf_joint.name) {
+        let tool_line = self.link(&options.tool).map_or(1, |l| l.line);
+        let model = RobotModel::new(
+            self.name.clone(),
+            base,
+            options.tool.clone(),
+            joints,
+            pending,
+            options.gravity,
+        )
+        .map_err(|e| model_error(tool_line, e))?;
+        let on_chain = |subject: &str| {
+            subject == model.base || path.iter().any(|j| j.name == subject || j.child == subject)
+        };
+        let warnings = self
+            .warnings
+            .iter()
+            .filter(|w| w.subject.as_deref().is_none_or(on_chain))
+            .cloned()
+            .collect();
+        Ok(Loaded {
+            model,
+            warnings,
+            file: self.file.clone(),
+            joint_lines,
+        })
+    }
+
+    fn joint_error(&self, joint: &UrdfJoint, message: String) -> UrdfError {
+        UrdfError::Element {
+            file: self.file.clone(),
+            line: joint.line,
+            element: "joint".into(),
+            message,
+        }
+    }
+
+    /// A link's mass properties in its own frame, checked: massless links are frames.
+    fn body(&self, link: &Link) -> Result<Inertial, UrdfError> {
+        let Some(inertial) = &link.inertial else {
+            return Ok(Inertial::massless());
+        };
+        let body = Inertial {
+            mass: inertial.mass,
+            com: Vector3::zeros(),
+            inertia: inertial.inertia,
+        };
+        body.validate(&format!("link `{}`", link.name))
+            .map_err(|source| {
+                let line = match source {
+                    ModelError::NonPositiveMass { .. } => inertial.mass_line,
+                    _ => inertial.inertia_line,
+                };
+                UrdfError::Model {
+                    file: self.file.clone(),
+                    line,
+                    source,
+                }
+            })?;
+        Ok(body.expressed_in(&inertial.origin))
+    }
+
+    /// Limits (infinite where the URDF has none), damping and rotor inertia of a moving joint.
+    fn configure(&self, joint: Joint, urdf_joint: &UrdfJoint) -> Result<Joint, UrdfError> {
+        let error = |line, source| UrdfError::Model {
+            file: self.file.clone(),
+            line,
+            source,
+        };
+        let mut limits = JointLimits::default();
+        if let Some(limit) = &urdf_joint.limit {
+            // URDF: effort and velocity 0 mean no limit; lower and upper default to 0.
+            let none_if_zero = |x: Option<f64>| match x {
+                Some(x) if x > 0.0 => x,
+                _ => f64::INFINITY,
+            };
+            limits.effort = none_if_zero(limit.effort);
+            limits.velocity = none_if_zero(limit.velocity);
+            if urdf_joint.kind != JointType::Continuous {
+                limits.lower = limit.lower.unwrap_or(0.0);
+                limits.upper = limit.upper.unwrap_or(0.0);
+            }
+        }
+        let line_of_limit = urdf_joint.limit.map_or(urdf_joint.line, |l| l.line);
+        let mut joint = joint
+            .with_limits(limits)
+            .map_err(|e| error(line_of_limit, e))?
+            .with_damping(urdf_joint.damping)
+            .map_err(|e| error(urdf_joint.dynamics_line, e))?;
+        if let Some(actuator) = self.actuators.get(&urdf_joint.name) {
             joint = joint
                 .with_armature(actuator.armature())
-                .map_err(|e| UrdfError::Model {
-                    file: file_buf.clone(),
-                    line: actuator.line,
-                    source: e,
-                })?;
+                .map_err(|e| error(actuator.line, e))?;
         }
-        joints.push(joint);
-        pending = Isometry3::identity();
+        Ok(joint)
     }
-    RobotModel::new(
-        robot.name.clone(),
-        base_name,
-        options.tool.clone(),
-        joints,
-        pending,
-        options.gravity,
-    )
-    .map_err(|e| UrdfError::Model {
-        file: file_buf.clone(),
-        line: 1,
-        source: e,
-    })
 }

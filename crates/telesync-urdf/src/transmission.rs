@@ -1,8 +1,9 @@
 //! Reflected rotor inertia from `<transmission>` blocks (Drake's convention).
 
-use std::collections::HashMap;
+use roxmltree::Node;
 
-use crate::source::Source;
+use crate::source::{child, elements, Source};
+use crate::UrdfError;
 
 /// A joint's actuator as its transmission describes it.
 #[derive(Debug, Clone, Copy)]
@@ -19,52 +20,39 @@ impl Actuator {
     }
 }
 
-/// Reads every `<transmission>`: joint name → actuator. A value that is not a number is an
-/// error naming its line.
-pub(crate) fn read(source: &Source) -> Result<HashMap<String, Actuator>, (u32, String)> {
-    let mut actuators = HashMap::new();
-    for tr in source
-        .doc
-        .root_element()
-        .children()
-        .filter(|n| n.has_tag_name("transmission"))
-    {
-        let Some(joint) = tr.children().find(|c| c.has_tag_name("joint")) else {
-            continue;
-        };
-        let Some(joint_name) = joint.attribute("name") else {
-            return Err((
-                source.line(joint),
-                "<joint> in <transmission> needs a name".into(),
-            ));
-        };
-        let Some(actuator) = tr.children().find(|c| c.has_tag_name("actuator")) else {
-            continue;
-        };
-        let value = |local: &str, default: f64| -> Result<f64, (u32, String)> {
-            match actuator.children().find(|c| c.tag_name().name() == local) {
-                None => Ok(default),
-                Some(node) => {
-                    let text = node.attribute("value").unwrap_or("");
-                    text.trim()
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|v| v.is_finite() && *v >= 0.0)
-                        .ok_or((
-                            source.line(node),
-                            format!("<{local} value=\"{text}\">: expected a finite number ≥ 0"),
-                        ))
-                }
-            }
-        };
-        actuators.insert(
-            joint_name.to_string(),
-            Actuator {
-                rotor_inertia: value("rotor_inertia", 0.0)?,
-                gear_ratio: value("gear_ratio", 1.0)?,
-                line: source.line(actuator),
-            },
-        );
+/// Reads one `<transmission>`: the joint it drives and its actuator, or `None` when it has no
+/// joint or no `<actuator>` with Drake's `rotor_inertia` or `gear_ratio` (ROS transmissions:
+/// hardware interfaces and mechanical reductions, which do not change the dynamics). A value
+/// that is not a finite number ≥ 0 is an error naming its line.
+pub(crate) fn read(
+    source: &Source,
+    transmission: Node,
+) -> Result<Option<(String, Actuator)>, UrdfError> {
+    let Some(joint) = child(transmission, "joint") else {
+        return Ok(None);
+    };
+    let joint_name = source.required(joint, "name", "the name of the joint driven")?;
+    let Some(actuator) = child(transmission, "actuator") else {
+        return Ok(None);
+    };
+    let drake = |local: &str| elements(actuator).find(|c| c.tag_name().name() == local);
+    if drake("rotor_inertia").is_none() && drake("gear_ratio").is_none() {
+        return Ok(None);
     }
-    Ok(actuators)
+    let value = |local: &str, default: f64| -> Result<f64, UrdfError> {
+        match drake(local) {
+            None => Ok(default),
+            Some(node) => source
+                .numbers::<1>(node, "value", None, |v| v >= 0.0, "a finite number ≥ 0")
+                .map(|[v]| v),
+        }
+    };
+    Ok(Some((
+        joint_name.to_string(),
+        Actuator {
+            rotor_inertia: value("rotor_inertia", 0.0)?,
+            gear_ratio: value("gear_ratio", 1.0)?,
+            line: source.line(actuator),
+        },
+    )))
 }

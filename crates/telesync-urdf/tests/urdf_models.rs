@@ -193,25 +193,26 @@ fn a_link_with_two_parents_is_not_a_chain() {
     );
     let message = error_text(load(&text, "tip"));
     assert!(
-        message.contains("child of both `j2` and `again`"),
+        message.contains("child of both `j2` (line 11) and `again`"),
         "{message}"
     );
 }
 
 #[test]
-fn a_non_positive_mass_is_rejected_at_its_line() {
-    let message = error_text(load(&small("0", "0.01"), "tip"));
-    assert!(message.starts_with("small.urdf:5:"), "{message}");
-    assert!(message.contains("mass 0 kg"), "{message}");
+fn a_negative_mass_is_rejected_at_its_line() {
     let message = error_text(load(&small("-2", "0.01"), "tip"));
+    assert!(message.starts_with("small.urdf:5: link `a`"), "{message}");
     assert!(message.contains("mass -2 kg"), "{message}");
 }
 
 #[test]
-fn an_inertia_that_is_not_positive_definite_is_rejected() {
+fn an_inertia_that_is_not_positive_semi_definite_is_rejected() {
     let message = error_text(load(&small("1.0", "-0.01"), "tip"));
-    assert!(message.starts_with("small.urdf:5:"), "{message}");
-    assert!(message.contains("not positive definite"), "{message}");
+    assert!(message.starts_with("small.urdf:5: link `a`"), "{message}");
+    assert!(
+        message.contains("not symmetric positive semi-definite"),
+        "{message}"
+    );
 }
 
 #[test]
