@@ -6,6 +6,7 @@ mod detect;
 mod log;
 mod model;
 mod run;
+mod urdf;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -67,6 +68,8 @@ enum Command {
     Scenario,
     /// Kinematics and dynamics of a URDF chain at one state, as JSON.
     Model(model::ModelArgs),
+    /// The links, joints and chains of a URDF as telesync reads them, and what it ignores.
+    Urdf(urdf::UrdfArgs),
     /// Find obstacles in an image or a folder of frames.
     Detect(detect::DetectArgs),
     /// Write a camera calibration (pixel → workspace homography) as TOML.
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Model(args) => model::model(&args),
+        Command::Urdf(args) => urdf::urdf(&args),
         Command::Detect(args) => detect::detect(&args),
         Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Bench(args) => bench::bench(&args),

@@ -1,4 +1,8 @@
 //! `telesync model`: one state of a URDF chain, as JSON.
+//!
+//! A chain without forward dynamics (some joint moves no inertia) still gets its kinematics,
+//! mass matrix and bias forces; the acceleration is left out, `acceleration_unavailable` says
+//! why, and the command exits with an error after printing.
 
 use std::path::PathBuf;
 
@@ -12,21 +16,21 @@ use telesync_core::dynamics::{
 };
 use telesync_core::kinematics::{forward_kinematics, tool_jacobian};
 use telesync_core::RobotData;
-use telesync_urdf::LoadOptions;
+use telesync_urdf::{LoadOptions, Urdf};
 
 #[derive(Args)]
 pub struct ModelArgs {
     /// URDF file.
     urdf: PathBuf,
-    /// Tool link (end of the chain).
+    /// Tool link (end of the chain); without it, the command lists the chains' ends.
     #[arg(long)]
-    tool: String,
+    tool: Option<String>,
     /// Base link (start of the chain); the root of the tool's tree if omitted.
     #[arg(long)]
     base: Option<String>,
     /// Joint positions, comma-separated (rad or m).
     #[arg(long, allow_hyphen_values = true)]
-    q: String,
+    q: Option<String>,
     /// Joint velocities (zeros if omitted).
     #[arg(long, allow_hyphen_values = true)]
     v: Option<String>,
@@ -62,14 +66,33 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     if gravity.len() != 3 {
         bail!("--gravity needs 3 numbers, got {}", gravity.len());
     }
+    let urdf = Urdf::read_file(&args.urdf)?;
+    let Some(tool) = &args.tool else {
+        bail!("{}", tools_hint(&urdf));
+    };
     let options = LoadOptions {
         base: args.base.clone(),
-        tool: args.tool.clone(),
+        tool: tool.clone(),
         gravity: Vector3::new(gravity[0], gravity[1], gravity[2]),
     };
-    let model = telesync_urdf::load_file(&args.urdf, &options)?;
+    let loaded = urdf.chain(&options)?;
+    for warning in &loaded.warnings {
+        eprintln!("telesync: warning: {warning}");
+    }
+    let model = &loaded.model;
     let n = model.dof();
-    let q = parse_list("q", &args.q)?;
+    let Some(q) = &args.q else {
+        bail!(
+            "--q is required: {n} joint positions ({})",
+            model
+                .joints
+                .iter()
+                .map(|j| j.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    };
+    let q = parse_list("q", q)?;
     let v = match &args.v {
         Some(text) => parse_list("v", text)?,
         None => vec![0.0; n],
@@ -81,22 +104,21 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     model.check_joint_vector("q", &q)?;
     model.check_joint_vector("v", &v)?;
     model.check_joint_vector("tau", &tau)?;
-    let mut data = RobotData::<f64>::new(&model);
-    forward_kinematics(&model, &mut data, &q);
-    tool_jacobian(&model, &mut data);
+    let mut data = RobotData::<f64>::new(model);
+    forward_kinematics(model, &mut data, &q);
+    tool_jacobian(model, &mut data);
     let jacobian: Vec<Vec<f64>> = (0..3)
         .map(|r| data.jacobian.row(r).iter().copied().collect())
         .collect();
-    gravity_at_kinematics(&model, &mut data);
+    gravity_at_kinematics(model, &mut data);
     let gravity_torque: Vec<f64> = data.tau.iter().copied().collect();
-    bias_at_kinematics(&model, &mut data, &v);
+    bias_at_kinematics(model, &mut data, &v);
     let bias: Vec<f64> = data.tau.iter().copied().collect();
-    mass_matrix_at_kinematics(&model, &mut data);
+    mass_matrix_at_kinematics(model, &mut data);
     let mass = rows(&data.mass_matrix);
     let kinetic = kinetic_energy_from_mass_matrix(&data, &v);
-    let potential = potential_energy_at_kinematics(&model, &data);
-    forward_dynamics_at_kinematics(&model, &mut data, &q, &v, &tau)?;
-    let out = json!({
+    let potential = potential_energy_at_kinematics(model, &data);
+    let mut out = json!({
         "robot": model.name,
         "base": model.base,
         "tool": model.tool,
@@ -107,10 +129,77 @@ pub fn model(args: &ModelArgs) -> Result<()> {
         "mass_matrix": mass,
         "gravity_torque": gravity_torque,
         "bias": bias,
-        "acceleration": data.qdd.iter().copied().collect::<Vec<f64>>(),
         "kinetic_energy": kinetic,
         "potential_energy": potential,
     });
+    let dynamics = loaded.check_dynamics();
+    match &dynamics {
+        Ok(()) => {
+            forward_dynamics_at_kinematics(model, &mut data, &q, &v, &tau)?;
+            out["acceleration"] = json!(data.qdd.iter().copied().collect::<Vec<f64>>());
+        }
+        Err(e) => out["acceleration_unavailable"] = json!(e.to_string()),
+    }
+    check_finite(&out, "")?;
     crate::outln!("{}", serde_json::to_string_pretty(&out)?);
+    if let Err(e) = dynamics {
+        bail!("no acceleration for this chain: {e}");
+    }
     Ok(())
+}
+
+/// Refuses a result with a non-finite number (JSON would print it as null), naming it.
+fn check_finite(value: &serde_json::Value, path: &str) -> Result<()> {
+    match value {
+        serde_json::Value::Null => bail!("{path} is not finite (the state is too large for f64)"),
+        serde_json::Value::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                check_finite(item, &format!("{path}[{i}]"))?;
+            }
+        }
+        serde_json::Value::Object(map) => {
+            for (key, item) in map {
+                check_finite(item, key)?;
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Which tools (chain ends) the URDF offers, for a command run without `--tool`.
+fn tools_hint(urdf: &Urdf) -> String {
+    let (chains, _) = crate::urdf::chains(urdf);
+    let tools: Vec<String> = chains
+        .iter()
+        .map(|c| match (&c.loaded, &c.dynamics) {
+            (Ok(l), Ok(())) => format!(
+                "  {} (from {}, {} moving joints)",
+                c.tool,
+                c.root,
+                l.model.dof()
+            ),
+            (Ok(l), Err(_)) => format!(
+                "  {} (from {}, {} moving joints; no forward dynamics)",
+                c.tool,
+                c.root,
+                l.model.dof()
+            ),
+            (Err(_), _) => format!(
+                "  {} (from {}; cannot be loaded, see `telesync urdf`)",
+                c.tool, c.root
+            ),
+        })
+        .collect();
+    if tools.is_empty() {
+        return format!(
+            "{}: --tool is required, but no link has a moving joint above it",
+            urdf.file.display()
+        );
+    }
+    format!(
+        "--tool is required; the chains of {} end at:\n{}",
+        urdf.file.display(),
+        tools.join("\n")
+    )
 }
