@@ -81,7 +81,10 @@ fn the_urdf_command_speaks_json_for_tools() {
         assert_eq!(wrist["type"], "continuous");
         assert!(wrist.get("lower").is_none() && wrist.get("upper").is_none());
         assert_eq!(wrist["effort"], 28.0);
-        assert_eq!(chain["joints"][0]["lower"], -6.2831853);
+        // The shoulder's limits as the file writes them ("-6.2831853", "3.15").
+        let shoulder = &chain["joints"][0];
+        assert_eq!(shoulder["upper"], "6.2831853".parse::<f64>().unwrap());
+        assert_eq!(shoulder["velocity"], 3.15);
     }
     assert_eq!(json["fixed_frames"], serde_json::json!(["base"]));
     assert_eq!(json["links"].as_array().unwrap().len(), 12);
