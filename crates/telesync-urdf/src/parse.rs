@@ -32,10 +32,20 @@ impl Urdf {
             source,
         };
         let file = std::fs::File::open(path).map_err(io)?;
-        let mut text = String::new();
+        let size = file.metadata().map_err(io)?.len();
+        let mut bytes = Vec::new();
         file.take(MAX_BYTES + 1)
-            .read_to_string(&mut text)
+            .read_to_end(&mut bytes)
             .map_err(io)?;
+        if bytes.len() as u64 > MAX_BYTES {
+            return Err(UrdfError::TooLarge {
+                file: path.to_path_buf(),
+                bytes: size.max(bytes.len() as u64),
+                limit: MAX_BYTES,
+            });
+        }
+        let text = String::from_utf8(bytes)
+            .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
         Self::parse(&text, path)
     }
 

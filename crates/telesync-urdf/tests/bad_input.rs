@@ -104,8 +104,27 @@ fn a_file_beyond_the_size_bound_is_refused_before_parsing() {
     std::fs::write(&path, &text).unwrap();
     let message = refused(load_file(&path, &LoadOptions::tool("tip")));
     std::fs::remove_file(&path).ok();
+    assert_eq!(
+        message,
+        format!(
+            "{}: {} bytes; a URDF may have at most {MAX_BYTES} bytes",
+            path.display(),
+            text.len()
+        )
+    );
+}
+
+#[test]
+fn a_file_that_is_not_text_names_the_file() {
+    let path = std::env::temp_dir().join(format!("telesync-binary-{}.urdf", std::process::id()));
+    std::fs::write(&path, [0x3c, 0x72, 0xff, 0xfe, 0x00]).unwrap();
+    let message = refused(load_file(&path, &LoadOptions::tool("tip")));
+    std::fs::remove_file(&path).ok();
     assert!(
-        message.contains(&format!("at most {MAX_BYTES} bytes")),
+        message.starts_with(&format!(
+            "{}: cannot read the file: invalid utf-8",
+            path.display()
+        )),
         "{message}"
     );
 }
