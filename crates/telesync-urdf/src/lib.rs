@@ -15,9 +15,9 @@
 //!   element and what was expected. Duplicate link or joint names are refused with both lines;
 //!   the links must form a tree.
 //! - A link with mass 0, or without `<inertial>`, is a frame (a non-zero tensor with mass 0 is
-//!   dropped with a warning, as Drake does). A mass > 0 with an all-zero tensor is a point
-//!   mass. Otherwise the tensor about the centre of mass must be positive semi-definite and
-//!   its principal moments obey the triangle inequality (within
+//!   dropped with a warning: rotational inertia needs mass). A mass > 0 with an all-zero
+//!   tensor is a point mass. Otherwise the tensor about the centre of mass must be positive
+//!   semi-definite and its principal moments obey the triangle inequality (within
 //!   [`telesync_core::Inertial::TOLERANCE`]); a negative mass is refused. These physical
 //!   checks apply to the links of the chain taken, so a bad finger does not stop the arm.
 //! - A chain in which some joint moves no inertia (every body after it massless or on its
