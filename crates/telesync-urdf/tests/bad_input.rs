@@ -264,3 +264,38 @@ fn a_malformed_file_names_its_line_and_column_once() {
         "small.urdf:2: <robt>: expected the root element <robot>"
     );
 }
+
+/// A chain of `joints` revolute joints, each carrying a 1 kg link.
+fn long_chain(joints: usize) -> String {
+    let mut text = String::from("<robot name=\"snake\">\n<link name=\"l0\"/>\n");
+    for i in 1..=joints {
+        text.push_str(&format!(
+            "<link name=\"l{i}\"><inertial><origin xyz=\"0.05 0 0\"/><mass value=\"1\"/><inertia ixx=\"0.001\" ixy=\"0\" ixz=\"0\" iyy=\"0.001\" iyz=\"0\" izz=\"0.001\"/></inertial></link>\n\
+             <joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0.1 0 0\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n",
+            i - 1
+        ));
+    }
+    text + "</robot>"
+}
+
+#[test]
+fn a_chain_longer_than_the_algorithms_take_is_refused_with_the_bound() {
+    let max = telesync_core::RobotModel::MAX_DOF;
+    let options = LoadOptions::tool(format!("l{max}"));
+    let model = load_str(&long_chain(max), Path::new("snake.urdf"), &options).unwrap();
+    assert_eq!(model.dof(), max);
+    let tool = format!("l{}", max + 1);
+    let message = refused(load_str(
+        &long_chain(max + 1),
+        Path::new("snake.urdf"),
+        &LoadOptions::tool(tool.as_str()),
+    ));
+    assert_eq!(
+        message,
+        format!(
+            "snake.urdf:{}: the chain from `l0` to `{tool}` has {} moving joints; telesync takes at most {max}",
+            2 * (max + 1) + 1,
+            max + 1
+        )
+    );
+}
