@@ -131,7 +131,9 @@ fn paper_runs(vision: bool) -> Result<(f64, f64)> {
     let start = Instant::now();
     for optimal in [true, false] {
         let mut camera: Box<dyn ObstacleCamera> = if vision {
-            Box::new(VisionCamera::from_scenario(&experiment.setup.camera))
+            Box::new(VisionCamera::from_config(&crate::run::camera_config(
+                &experiment.setup.camera,
+            ))?)
         } else {
             Box::new(TruePositionCamera::new(0.0, 1))
         };
@@ -149,7 +151,9 @@ fn vision_frame_ms(frames: usize) -> f64 {
             .build()
             .expect("the paper scenario builds"),
     );
-    let mut camera = VisionCamera::from_scenario(&experiment.setup.camera);
+    let mut camera =
+        VisionCamera::from_config(&crate::run::camera_config(&experiment.setup.camera))
+            .expect("the paper's camera is valid");
     let obstacles = [(Vector3::new(-0.05, -0.28, 0.0), 0.02)];
     let links = [
         (Vector3::zeros(), Vector3::new(0.1, -0.17, 0.0)),

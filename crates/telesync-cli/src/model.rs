@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Args;
 use nalgebra::Vector3;
 use serde_json::json;
@@ -25,30 +25,38 @@ pub struct ModelArgs {
     #[arg(long)]
     base: Option<String>,
     /// Joint positions, comma-separated (rad or m).
-    #[arg(long, allow_hyphen_values = true)]
-    q: String,
+    #[arg(long, allow_hyphen_values = true, required = true, value_delimiter = ',', value_parser = number)]
+    q: Vec<f64>,
     /// Joint velocities (zeros if omitted).
-    #[arg(long, allow_hyphen_values = true)]
-    v: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number)]
+    v: Option<Vec<f64>>,
     /// Joint torques for the forward dynamics (zeros if omitted).
-    #[arg(long, allow_hyphen_values = true)]
-    tau: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number)]
+    tau: Option<Vec<f64>>,
     /// Gravity in the base frame (m/s²).
-    #[arg(long, allow_hyphen_values = true, default_value = "0,0,-9.81")]
-    gravity: String,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number,
+          default_value = "0,0,-9.81")]
+    gravity: Vec<f64>,
 }
 
-/// Parses "a,b,c" into numbers, naming the option on error.
-pub fn parse_list(option: &str, text: &str) -> Result<Vec<f64>> {
-    text.split(',')
-        .map(|s| s.trim())
-        .filter(|s| !s.is_empty())
-        .enumerate()
-        .map(|(i, s)| {
-            s.parse::<f64>()
-                .with_context(|| format!("--{option}: entry {} ({s:?}) is not a number", i + 1))
-        })
-        .collect()
+/// One entry of a comma-separated list: a number, and an empty entry is an error.
+pub fn number(text: &str) -> Result<f64, String> {
+    let text = text.trim();
+    if text.is_empty() {
+        return Err(
+            "an empty entry (two commas in a row, or one at an end): expected a number".into(),
+        );
+    }
+    text.parse::<f64>()
+        .map_err(|_| format!("{text:?} is not a number"))
+}
+
+/// Every entry of a result finite, or an error naming the quantity.
+fn check_finite<'a>(name: &str, values: impl IntoIterator<Item = &'a f64>) -> Result<()> {
+    if let Some((i, x)) = values.into_iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        bail!("{name} is not finite at this state (entry {i} is {x}): the model or the state is out of range");
+    }
+    Ok(())
 }
 
 fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -58,7 +66,7 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 pub fn model(args: &ModelArgs) -> Result<()> {
-    let gravity = parse_list("gravity", &args.gravity)?;
+    let gravity = &args.gravity;
     if gravity.len() != 3 {
         bail!("--gravity needs 3 numbers, got {}", gravity.len());
     }
@@ -69,15 +77,9 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     };
     let model = telesync_urdf::load_file(&args.urdf, &options)?;
     let n = model.dof();
-    let q = parse_list("q", &args.q)?;
-    let v = match &args.v {
-        Some(text) => parse_list("v", text)?,
-        None => vec![0.0; n],
-    };
-    let tau = match &args.tau {
-        Some(text) => parse_list("tau", text)?,
-        None => vec![0.0; n],
-    };
+    let q = args.q.clone();
+    let v = args.v.clone().unwrap_or_else(|| vec![0.0; n]);
+    let tau = args.tau.clone().unwrap_or_else(|| vec![0.0; n]);
     model.check_joint_vector("q", &q)?;
     model.check_joint_vector("v", &v)?;
     model.check_joint_vector("tau", &tau)?;
@@ -96,6 +98,18 @@ pub fn model(args: &ModelArgs) -> Result<()> {
     let kinetic = kinetic_energy_from_mass_matrix(&data, &v);
     let potential = potential_energy_at_kinematics(&model, &data);
     forward_dynamics_at_kinematics(&model, &mut data, &q, &v, &tau)?;
+    check_finite("tool_position", data.tool_position.iter())?;
+    check_finite(
+        "link_end_positions",
+        data.link_end.iter().flat_map(|p| p.iter()),
+    )?;
+    check_finite("jacobian", jacobian.iter().flatten())?;
+    check_finite("mass_matrix", mass.iter().flatten())?;
+    check_finite("gravity_torque", &gravity_torque)?;
+    check_finite("bias", &bias)?;
+    check_finite("acceleration", data.qdd.iter())?;
+    check_finite("kinetic_energy", [&kinetic])?;
+    check_finite("potential_energy", [&potential])?;
     let out = json!({
         "robot": model.name,
         "base": model.base,

@@ -8,9 +8,10 @@ use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
-use telesync_sim::sensors::{ObstacleCamera, TruePositionCamera};
+use telesync_sim::scenario::CameraSection;
+use telesync_sim::sensors::ObstacleCamera;
 use telesync_sim::{Experiment, RunSummary, Scenario};
-use telesync_vision::VisionCamera;
+use telesync_vision::{CameraConfig, CameraMode, Threshold};
 
 use crate::log::CsvLog;
 
@@ -19,14 +20,34 @@ const FIGURE_DECIMATION: usize = 5;
 /// Interval of the animation's snapshots (s).
 const ANIMATION_INTERVAL: f64 = 0.1;
 
-/// The obstacle camera a scenario asks for.
-pub fn camera_for(experiment: &Experiment) -> Box<dyn ObstacleCamera> {
-    let camera = &experiment.setup.camera;
-    if camera.mode == "vision" {
-        Box::new(VisionCamera::from_scenario(camera))
-    } else {
-        Box::new(TruePositionCamera::new(camera.noise_m, camera.seed))
+/// The scenario's `[camera]` section as the vision crate's typed settings.
+pub fn camera_config(camera: &CameraSection) -> CameraConfig {
+    CameraConfig {
+        mode: if camera.mode == "vision" {
+            CameraMode::Vision
+        } else {
+            CameraMode::TruePosition
+        },
+        rate_hz: camera.rate_hz,
+        latency_s: camera.latency_s,
+        noise_m: camera.noise_m,
+        width_px: camera.width_px,
+        height_px: camera.height_px,
+        view_center_m: camera.view_center_m,
+        pixels_per_m: camera.pixels_per_m,
+        pixel_noise: camera.pixel_noise,
+        blur_px: camera.blur_px,
+        threshold: u8::try_from(camera.threshold).map_or(Threshold::Otsu, Threshold::Fixed),
+        min_area_px: camera.min_area_px,
+        seed: camera.seed,
     }
+}
+
+/// The obstacle camera a scenario asks for, its settings checked.
+pub fn camera_for(experiment: &Experiment) -> Result<Box<dyn ObstacleCamera>> {
+    Ok(camera_config(&experiment.setup.camera)
+        .build()
+        .context("the scenario's [camera] section")?)
 }
 
 /// Runs one pass of the experiment into `log_path`, collecting the figures' series.
@@ -61,7 +82,7 @@ fn run_once(
         .progress_chars("=> "),
     );
     bar.set_prefix(format!("{} ({label})", setup.name));
-    let mut camera = camera_for(experiment);
+    let mut camera = camera_for(experiment)?;
     let summary = experiment
         .run(
             optimal,
@@ -159,6 +180,8 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
         None => Scenario::paper(),
     };
     let experiment = Experiment::new(scenario.build()?);
+    // The camera's settings are checked before anything is written.
+    camera_for(&experiment)?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     let name = experiment.setup.name.clone();

@@ -212,7 +212,8 @@ fn detection_finds_a_rendered_obstacle_through_a_written_calibration() {
         &config,
         &mut telesync_sim::stats::Gaussian::new(1),
         &mut frame,
-    );
+    )
+    .unwrap();
     frame.save(dir.join("frame_000.png")).unwrap();
     let output = telesync()
         .arg("detect")

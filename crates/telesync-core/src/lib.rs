@@ -19,6 +19,7 @@ pub mod master;
 pub mod model;
 pub mod planar;
 pub mod scalar;
+pub mod sensing;
 pub mod verify;
 
 pub use error::ModelError;

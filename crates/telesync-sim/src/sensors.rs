@@ -1,9 +1,15 @@
-//! Sensors: joint encoders sampled at the control rate, and the obstacle camera.
+//! Sensors: joint encoders sampled at the control rate, and the obstacle camera's frames.
+//!
+//! The camera abstraction ([`ObstacleCamera`], [`SceneView`]) and the true-position camera live
+//! in `telesync_core::sensing`, shared with `telesync-vision`; a camera's settings and the
+//! camera they describe are `telesync-vision`'s [`CameraConfig`]. Both are re-exported here.
 
 use std::collections::VecDeque;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 use telesync_core::control::ObstacleObservation;
+pub use telesync_core::sensing::{ObstacleCamera, SceneView, TruePositionCamera};
+pub use telesync_vision::{CameraConfig, CameraMode};
 
 use crate::stats::Gaussian;
 
@@ -44,74 +50,6 @@ impl Encoders {
             self.reading[i] = x;
         }
         self.reading.as_slice()
-    }
-}
-
-/// What the camera looks at: the true obstacles and the slave's links.
-#[derive(Debug, Clone, Copy)]
-pub struct SceneView<'a> {
-    /// Time of the frame (s).
-    pub time: f64,
-    /// Obstacle centres (m) and radii (m).
-    pub obstacles: &'a [(Vector3<f64>, f64)],
-    /// Link segments of the slave (start, end) in its world frame (m).
-    pub links: &'a [(Vector3<f64>, Vector3<f64>)],
-    /// Half-width of the links (m).
-    pub link_radius: f64,
-}
-
-/// A camera that turns a scene into obstacle observations stamped with the frame time.
-pub trait ObstacleCamera {
-    /// Short name for logs and summaries.
-    fn name(&self) -> &str;
-    /// Measures the obstacles of one frame into `out` (cleared first).
-    fn capture(
-        &mut self,
-        scene: &SceneView,
-        out: &mut Vec<ObstacleObservation>,
-    ) -> Result<(), String>;
-}
-
-/// The obstacles' true positions, with optional Gaussian noise (m): the camera before vision.
-#[derive(Debug, Clone)]
-pub struct TruePositionCamera {
-    pub noise: f64,
-    gaussian: Gaussian,
-}
-
-impl TruePositionCamera {
-    pub fn new(noise: f64, seed: u64) -> Self {
-        Self {
-            noise,
-            gaussian: Gaussian::new(seed),
-        }
-    }
-}
-
-impl ObstacleCamera for TruePositionCamera {
-    fn name(&self) -> &str {
-        "true_position"
-    }
-
-    fn capture(
-        &mut self,
-        scene: &SceneView,
-        out: &mut Vec<ObstacleObservation>,
-    ) -> Result<(), String> {
-        out.clear();
-        for &(p, radius) in scene.obstacles {
-            let mut position = p;
-            if self.noise > 0.0 {
-                position.x += self.noise * self.gaussian.sample();
-                position.y += self.noise * self.gaussian.sample();
-            }
-            out.push(ObstacleObservation {
-                position,
-                radius,
-                stamp: scene.time,
-            });
-        }
-        Ok(())
     }
 }
 

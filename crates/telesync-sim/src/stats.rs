@@ -1,35 +1,7 @@
 //! Small statistics helpers: seeded Gaussian noise and percentiles.
 
-use telesync_core::verify::SplitMix64;
-
-/// Seeded normal deviates (Box–Muller on SplitMix64).
-#[derive(Debug, Clone)]
-pub struct Gaussian {
-    rng: SplitMix64,
-    spare: Option<f64>,
-}
-
-impl Gaussian {
-    pub fn new(seed: u64) -> Self {
-        Self {
-            rng: SplitMix64::new(seed),
-            spare: None,
-        }
-    }
-
-    /// A standard normal deviate.
-    pub fn sample(&mut self) -> f64 {
-        if let Some(s) = self.spare.take() {
-            return s;
-        }
-        let u1 = self.rng.uniform(f64::MIN_POSITIVE, 1.0);
-        let u2 = self.rng.uniform(0.0, 1.0);
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
-    }
-}
+/// The seeded noise source, shared with the camera crates (`telesync_core::sensing`).
+pub use telesync_core::sensing::Gaussian;
 
 /// The p-th percentile (0–100) of `values` by nearest rank; sorts them. NaN for none.
 pub fn percentile(values: &mut [f64], p: f64) -> f64 {

@@ -1,7 +1,7 @@
 //! One 640 × 480 frame: rendering it, and threshold-to-positions. `cargo bench -p telesync-vision`.
 
 use nalgebra::Vector3;
-use telesync_sim::sensors::{ObstacleCamera, SceneView};
+use telesync_core::sensing::{Gaussian, ObstacleCamera, SceneView};
 use telesync_vision::{
     detect, render_scene, Calibration, DetectorConfig, RenderConfig, Threshold, VisionCamera,
 };
@@ -14,7 +14,7 @@ fn config() -> RenderConfig {
     RenderConfig {
         width: 640,
         height: 480,
-        view: Calibration::for_view(640, 480, [0.0, -0.225], 640.0),
+        view: Calibration::for_view(640, 480, [0.0, -0.225], 640.0).unwrap(),
         link_level: 40,
         pixel_noise: 0.0,
         blur: 0.0,
@@ -44,9 +44,9 @@ fn render_frame(bencher: divan::Bencher) {
         link_radius: 0.01,
     };
     let config = config();
-    let mut noise = telesync_sim::stats::Gaussian::new(1);
+    let mut noise = Gaussian::new(1);
     let mut frame = image::GrayImage::new(640, 480);
-    bencher.bench_local(|| render_scene(&scene, &config, &mut noise, &mut frame));
+    bencher.bench_local(|| render_scene(&scene, &config, &mut noise, &mut frame).unwrap());
 }
 
 #[divan::bench]
@@ -60,17 +60,12 @@ fn detect_frame(bencher: divan::Bencher) {
     };
     let config = config();
     let mut frame = image::GrayImage::new(640, 480);
-    render_scene(
-        &scene,
-        &config,
-        &mut telesync_sim::stats::Gaussian::new(1),
-        &mut frame,
-    );
+    render_scene(&scene, &config, &mut Gaussian::new(1), &mut frame).unwrap();
     let detector = DetectorConfig {
         threshold: Threshold::Fixed(128),
         min_area: 20,
     };
-    bencher.bench_local(|| detect(&frame, &detector).len());
+    bencher.bench_local(|| detect(&frame, &detector).unwrap().len());
 }
 
 #[divan::bench]
@@ -89,7 +84,8 @@ fn camera_frame_render_and_detect(bencher: divan::Bencher) {
             min_area: 20,
         },
         1,
-    );
+    )
+    .unwrap();
     let mut out = Vec::new();
     bencher.bench_local(|| camera.capture(&scene, &mut out).unwrap());
 }

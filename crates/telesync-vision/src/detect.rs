@@ -2,17 +2,49 @@
 
 use std::path::Path;
 
-use image::GrayImage;
+use image::{GrayImage, ImageReader};
+use serde::Deserialize;
 
+use crate::limits::MAX_IMAGE_SIDE_PX;
 use crate::VisionError;
 
 /// How pixels are split into obstacle (white) and background.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// In TOML: a grey level (`threshold = 128`) or `threshold = "otsu"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(from = "ThresholdSetting")]
 pub enum Threshold {
     /// Pixels brighter than this level (0–255) are obstacle.
     Fixed(u8),
     /// Otsu's level, computed per frame.
     Otsu,
+}
+
+/// The two spellings of a threshold in a file; `expecting` replaces serde's "did not match any
+/// variant" with what the user may write.
+#[derive(Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a grey level 0-255, or \"otsu\" for Otsu's threshold"
+)]
+enum ThresholdSetting {
+    Level(u8),
+    Named(ThresholdName),
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum ThresholdName {
+    Otsu,
+}
+
+impl From<ThresholdSetting> for Threshold {
+    fn from(setting: ThresholdSetting) -> Self {
+        match setting {
+            ThresholdSetting::Level(level) => Threshold::Fixed(level),
+            ThresholdSetting::Named(ThresholdName::Otsu) => Threshold::Otsu,
+        }
+    }
 }
 
 /// Detector settings.
@@ -41,29 +73,55 @@ pub struct Detection {
     pub area: u32,
 }
 
-/// Reads an image file as 8-bit grayscale; an unreadable or empty image is an error.
+/// Reads an image file as 8-bit grayscale, its format (PNG or JPEG) taken from its content, not
+/// its name. An unreadable, empty or larger than [`MAX_IMAGE_SIDE_PX`]-a-side image is an error;
+/// the size is checked from the header, before anything is decoded.
 pub fn load_gray(path: &Path) -> Result<GrayImage, VisionError> {
-    let image = image::open(path).map_err(|e| VisionError::Image {
+    let error = |message: String| VisionError::Image {
         file: path.into(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let reader = || {
+        ImageReader::open(path)
+            .and_then(|r| r.with_guessed_format())
+            .map_err(|e| error(e.to_string()))
+    };
+    let (width, height) = reader()?
+        .into_dimensions()
+        .map_err(|e| error(e.to_string()))?;
+    check_frame_size(path, width, height)?;
+    let image = reader()?.decode().map_err(|e| error(e.to_string()))?;
     let gray = image.to_luma8();
-    if gray.width() == 0 || gray.height() == 0 {
+    check_frame_size(path, gray.width(), gray.height())?;
+    Ok(gray)
+}
+
+/// A frame must have 1 to [`MAX_IMAGE_SIDE_PX`] pixels on each side.
+fn check_frame_size(path: &Path, width: u32, height: u32) -> Result<(), VisionError> {
+    if width == 0 || height == 0 {
         return Err(VisionError::EmptyImage {
             file: path.into(),
-            width: gray.width(),
-            height: gray.height(),
+            width,
+            height,
         });
     }
-    Ok(gray)
+    if width > MAX_IMAGE_SIDE_PX || height > MAX_IMAGE_SIDE_PX {
+        return Err(VisionError::ImageTooLarge {
+            file: path.into(),
+            width,
+            height,
+            max: MAX_IMAGE_SIDE_PX,
+        });
+    }
+    Ok(())
 }
 
 /// A horizontal run of pixels above the threshold: row, first and last column.
 #[derive(Debug, Clone, Copy)]
 struct Run {
-    y: u32,
-    x0: u32,
-    x1: u32,
+    y: usize,
+    x0: usize,
+    x1: usize,
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {
@@ -85,12 +143,25 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 /// The components are labelled run by run (union–find over horizontal runs) rather than with
 /// imageproc's per-pixel labelling: a frame is mostly background, and runs make one frame about
 /// ten times cheaper, which keeps the camera pipeline inside the experiment's time budget.
-pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
+///
+/// A frame wider or taller than [`MAX_IMAGE_SIDE_PX`] is refused; an empty one has no blob.
+pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Result<Vec<Detection>, VisionError> {
+    let (w, h) = frame.dimensions();
+    if w > MAX_IMAGE_SIDE_PX || h > MAX_IMAGE_SIDE_PX {
+        return Err(VisionError::FrameTooLarge {
+            width: w,
+            height: h,
+            max: MAX_IMAGE_SIDE_PX,
+        });
+    }
+    if w == 0 || h == 0 {
+        return Ok(Vec::new());
+    }
     let level = match config.threshold {
         Threshold::Fixed(level) => level,
         Threshold::Otsu => imageproc::contrast::otsu_level(frame),
     };
-    let (w, h) = frame.dimensions();
+    let (w, h) = (w as usize, h as usize);
     let raw = frame.as_raw();
     // Weights are grey levels above half the threshold, so that dark robot pixels around a blob
     // (below that floor) do not pull its centroid.
@@ -99,20 +170,16 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
     let mut parent: Vec<usize> = Vec::new();
     let mut previous_row = 0..0;
     for y in 0..h {
-        let row = &raw[(y * w) as usize..((y + 1) * w) as usize];
+        let row = &raw[y * w..(y + 1) * w];
         let row_start = runs.len();
         let mut x = 0;
-        while x < w as usize {
+        while x < w {
             if row[x] > level {
                 let x0 = x;
-                while x < w as usize && row[x] > level {
+                while x < w && row[x] > level {
                     x += 1;
                 }
-                let run = Run {
-                    y,
-                    x0: x0 as u32,
-                    x1: (x - 1) as u32,
-                };
+                let run = Run { y, x0, x1: x - 1 };
                 let id = runs.len();
                 runs.push(run);
                 parent.push(id);
@@ -134,11 +201,11 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
     // Blobs: area and bounding box per root, in order of first run.
     #[derive(Clone, Copy)]
     struct Blob {
-        area: u32,
-        x0: u32,
-        y0: u32,
-        x1: u32,
-        y1: u32,
+        area: usize,
+        x0: usize,
+        y0: usize,
+        x1: usize,
+        y1: usize,
         sw: f64,
         su: f64,
         sv: f64,
@@ -151,8 +218,8 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
             blob_of_root[root] = blobs.len();
             blobs.push(Blob {
                 area: 0,
-                x0: u32::MAX,
-                y0: u32::MAX,
+                x0: usize::MAX,
+                y0: usize::MAX,
                 x1: 0,
                 y1: 0,
                 sw: 0.0,
@@ -168,19 +235,22 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
         b.y0 = b.y0.min(r.y);
         b.y1 = b.y1.max(r.y);
         for x in r.x0..=r.x1 {
-            let g = raw[(r.y * w + x) as usize] as f64 - floor;
+            let g = raw[r.y * w + x] as f64 - floor;
             b.sw += g;
             b.su += g * (x as f64 + 0.5);
             b.sv += g * (r.y as f64 + 0.5);
         }
     }
     let mut detections = Vec::new();
-    for b in blobs.iter_mut().filter(|b| b.area >= config.min_area) {
+    for b in blobs
+        .iter_mut()
+        .filter(|b| b.area >= config.min_area as usize)
+    {
         let (x0, y0) = (b.x0.saturating_sub(2), b.y0.saturating_sub(2));
         let (x1, y1) = ((b.x1 + 2).min(w - 1), (b.y1 + 2).min(h - 1));
         for y in y0..=y1 {
             for x in x0..=x1 {
-                let g = raw[(y * w + x) as usize];
+                let g = raw[y * w + x];
                 if g <= level && g as f64 > floor {
                     let g = g as f64 - floor;
                     b.sw += g;
@@ -192,9 +262,10 @@ pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Vec<Detection> {
         if b.sw > 0.0 {
             detections.push(Detection {
                 pixel: [b.su / b.sw, b.sv / b.sw],
-                area: b.area,
+                // At most MAX_IMAGE_SIDE_PX² pixels, which fits a u32.
+                area: b.area as u32,
             });
         }
     }
-    detections
+    Ok(detections)
 }

@@ -2,7 +2,9 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
-/// What can go wrong reading frames or calibrations.
+use crate::ConfigError;
+
+/// What can go wrong reading frames or calibrations, or setting up a camera.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum VisionError {
@@ -14,6 +16,15 @@ pub enum VisionError {
         width: u32,
         height: u32,
     },
+    #[error("{file}: the image is {width} × {height} pixels; at most {max} × {max} are read")]
+    ImageTooLarge {
+        file: PathBuf,
+        width: u32,
+        height: u32,
+        max: u32,
+    },
+    #[error("a {width} × {height} frame is too large: at most {max} × {max} pixels")]
+    FrameTooLarge { width: u32, height: u32, max: u32 },
     #[error("{file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Calibration {
         file: PathBuf,
@@ -24,4 +35,6 @@ pub enum VisionError {
     NoFrames { path: PathBuf },
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
 }

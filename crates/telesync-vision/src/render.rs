@@ -1,10 +1,10 @@
 //! A simulated camera: the true scene drawn into a grayscale frame.
 
 use image::GrayImage;
-use telesync_sim::sensors::SceneView;
-use telesync_sim::stats::Gaussian;
+use telesync_core::sensing::{Gaussian, SceneView};
 
-use crate::Calibration;
+use crate::limits::{check_range, check_side, MAX_BLUR_PX, PIXEL_NOISE};
+use crate::{Calibration, ConfigError};
 
 /// Rendering settings: frame size, the view, grey levels, noise and blur.
 #[derive(Debug, Clone)]
@@ -19,6 +19,17 @@ pub struct RenderConfig {
     pub pixel_noise: f64,
     /// Standard deviation of a Gaussian blur (pixels); 0 for none.
     pub blur: f64,
+}
+
+impl RenderConfig {
+    /// Frame sides 1 to [`crate::MAX_IMAGE_SIDE_PX`], noise within
+    /// [`crate::limits::PIXEL_NOISE`] grey levels, blur 0 to [`MAX_BLUR_PX`] pixels.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        check_side("width_px", self.width)?;
+        check_side("height_px", self.height)?;
+        check_range("pixel_noise", self.pixel_noise, &PIXEL_NOISE, "grey levels")?;
+        check_range("blur_px", self.blur, &(0.0..=MAX_BLUR_PX), "px")
+    }
 }
 
 /// Coverage of pixel (x, y) by a disk (centre c, radius r, pixels), 4 × 4 supersampled on its rim.
@@ -48,12 +59,14 @@ fn disk_coverage(x: u32, y: u32, c: [f64; 2], r: f64) -> f64 {
 
 /// Draws `scene` into `frame` (resized to the configured size if needed): black background,
 /// links in `link_level`, white anti-aliased obstacle disks in front, then noise and blur.
+/// A configuration outside [`RenderConfig::check`] is refused before anything is drawn.
 pub fn render_scene(
     scene: &SceneView,
     config: &RenderConfig,
     noise: &mut Gaussian,
     frame: &mut GrayImage,
-) {
+) -> Result<(), ConfigError> {
+    config.check()?;
     if frame.dimensions() != (config.width, config.height) {
         *frame = GrayImage::new(config.width, config.height);
     }
@@ -106,8 +119,10 @@ pub fn render_scene(
             }
         }
     }
-    if config.blur > 0.0 {
-        *frame = imageproc::filter::gaussian_blur_f32(frame, config.blur as f32);
+    // imageproc asserts σ > 0 in f32: a σ that rounds to 0 there is no blur.
+    let sigma = config.blur as f32;
+    if sigma > 0.0 {
+        *frame = imageproc::filter::gaussian_blur_f32(frame, sigma);
     }
     if config.pixel_noise > 0.0 {
         for p in frame.pixels_mut() {
@@ -115,4 +130,5 @@ pub fn render_scene(
             p[0] = g.round().clamp(0.0, 255.0) as u8;
         }
     }
+    Ok(())
 }

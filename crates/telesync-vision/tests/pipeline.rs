@@ -3,12 +3,11 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use telesync_sim::sensors::SceneView;
-use telesync_sim::stats::Gaussian;
+use telesync_core::sensing::{Gaussian, SceneView};
 use telesync_vision::*;
 
 fn view() -> Calibration {
-    Calibration::for_view(640, 480, [0.0, -0.225], 640.0)
+    Calibration::for_view(640, 480, [0.0, -0.225], 640.0).unwrap()
 }
 
 fn frame_with(disks: &[([f64; 2], f64)], noise: f64, seed: u64) -> image::GrayImage {
@@ -32,7 +31,7 @@ fn frame_with(disks: &[([f64; 2], f64)], noise: f64, seed: u64) -> image::GrayIm
         blur: 0.0,
     };
     let mut frame = image::GrayImage::new(1, 1);
-    render_scene(&scene, &config, &mut Gaussian::new(seed), &mut frame);
+    render_scene(&scene, &config, &mut Gaussian::new(seed), &mut frame).unwrap();
     frame
 }
 
@@ -49,7 +48,8 @@ fn centroid_errors(noise: f64, threshold: Threshold) -> f64 {
                 threshold,
                 min_area: 20,
             },
-        );
+        )
+        .unwrap();
         assert_eq!(found.len(), 1, "one disk, one detection (k = {k})");
         let expected = calibration.to_pixel(p);
         let e = ((found[0].pixel[0] - expected[0]).powi(2)
@@ -126,7 +126,7 @@ fn detected_obstacles_land_within_half_a_millimetre_of_the_truth() {
         .enumerate()
     {
         let frame = frame_with(&[(p, 0.02)], 0.0, k as u64);
-        let found = detect(&frame, &DetectorConfig::default());
+        let found = detect(&frame, &DetectorConfig::default()).unwrap();
         let w = calibration.to_workspace(found[0].pixel);
         let error = ((w[0] - p[0]).powi(2) + (w[1] - p[1]).powi(2)).sqrt();
         eprintln!(
@@ -147,6 +147,7 @@ fn no_obstacle_gives_no_detection_and_two_give_two() {
             min_area: 20
         }
     )
+    .unwrap()
     .is_empty());
     let two = frame_with(&[([-0.2, -0.3], 0.02), ([0.15, -0.1], 0.025)], 10.0, 2);
     let found = detect(
@@ -155,10 +156,11 @@ fn no_obstacle_gives_no_detection_and_two_give_two() {
             threshold: Threshold::Fixed(128),
             min_area: 20,
         },
-    );
+    )
+    .unwrap();
     assert_eq!(found.len(), 2);
     // The robot's dark links are never an obstacle, even with Otsu's threshold on a busy frame.
-    let found = detect(&two, &DetectorConfig::default());
+    let found = detect(&two, &DetectorConfig::default()).unwrap();
     assert_eq!(found.len(), 2);
 }
 
