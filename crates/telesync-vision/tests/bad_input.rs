@@ -216,7 +216,45 @@ fn frames_are_read_by_content_and_bounded_in_size() {
         message.contains("wide.png") && message.contains("5000 × 1") && message.contains("4096"),
         "{message}"
     );
+    // A header claiming 100 000 × 100 000 pixels (a 10 GB frame) is refused before decoding.
+    let bomb = dir.join("bomb.png");
+    std::fs::write(&bomb, png_header(100_000, 100_000)).unwrap();
+    let message = load_gray(&bomb).unwrap_err().to_string();
+    assert!(
+        message.contains("100000 × 100000") && message.contains("at most 4096 × 4096"),
+        "{message}"
+    );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A PNG signature, IHDR chunk (8-bit grey), an empty IDAT and IEND: a header, no pixels.
+fn png_header(width: u32, height: u32) -> Vec<u8> {
+    // CRC-32 (IEEE, reflected), bit by bit: enough for one 17-byte chunk.
+    let crc = |bytes: &[u8]| {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 == 1 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    };
+    let mut header = b"IHDR".to_vec();
+    header.extend(width.to_be_bytes());
+    header.extend(height.to_be_bytes());
+    header.extend([8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    for chunk in [header, b"IDAT".to_vec(), b"IEND".to_vec()] {
+        png.extend((chunk.len() as u32 - 4).to_be_bytes());
+        png.extend(&chunk);
+        png.extend(crc(&chunk).to_be_bytes());
+    }
+    png
 }
 
 /// The line and message of a calibration file's error.
