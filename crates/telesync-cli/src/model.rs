@@ -134,7 +134,22 @@ pub fn model(args: &ModelArgs) -> Result<()> {
         }
         Err(e) => out["acceleration_unavailable"] = json!(e.to_string()),
     }
-    check_finite(&out, "")?;
+    // In the order they are computed, so that the first quantity named is the cause.
+    for key in [
+        "tool_position",
+        "link_end_positions",
+        "jacobian",
+        "mass_matrix",
+        "gravity_torque",
+        "bias",
+        "kinetic_energy",
+        "potential_energy",
+        "acceleration",
+    ] {
+        if let Some(value) = out.get(key) {
+            check_finite(value, key)?;
+        }
+    }
     crate::outln!("{}", serde_json::to_string_pretty(&out)?);
     if let Err(e) = dynamics {
         bail!("no acceleration for this chain: {e}");

@@ -203,7 +203,7 @@ fn model_refuses_empty_entries_and_never_prints_null() {
         "--v",
         "1e200,1e200,1e200",
     ]);
-    assert_refused(&output, &["bias is not finite"], "--v 1e200");
+    assert_refused(&output, &["bias[0] is not finite"], "--v 1e200");
     assert!(!String::from_utf8_lossy(&output.stdout).contains("null"));
     let output = telesync(&["model", &urdf, "--tool", "tool", "--q", "0,0.5,-0.2"]);
     assert!(output.status.success());
