@@ -4,10 +4,9 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use telesync_sim::scenario::ExperimentSetup;
-use telesync_sim::sensors::{ObstacleCamera, TruePositionCamera};
+use telesync_sim::scenario::{CameraSection, ExperimentSetup};
 use telesync_sim::{Experiment, TickRecord};
-use telesync_vision::VisionCamera;
+use telesync_vision::{CameraConfig, CameraMode, Threshold};
 
 use crate::convert::array1;
 
@@ -25,13 +24,27 @@ pub fn check_camera(mode: &str) -> PyResult<()> {
     }
 }
 
-/// The obstacle camera a scenario asks for (as `telesync run` builds it).
-fn camera_for(setup: &ExperimentSetup) -> Box<dyn ObstacleCamera> {
-    let camera = &setup.camera;
-    if camera.mode == "vision" {
-        Box::new(VisionCamera::from_scenario(camera))
-    } else {
-        Box::new(TruePositionCamera::new(camera.noise_m, camera.seed))
+/// The scenario's `[camera]` section as the vision crate's typed settings (as `telesync run`
+/// converts it).
+fn camera_config(camera: &CameraSection) -> CameraConfig {
+    CameraConfig {
+        mode: if camera.mode == "vision" {
+            CameraMode::Vision
+        } else {
+            CameraMode::TruePosition
+        },
+        rate_hz: camera.rate_hz,
+        latency_s: camera.latency_s,
+        noise_m: camera.noise_m,
+        width_px: camera.width_px,
+        height_px: camera.height_px,
+        view_center_m: camera.view_center_m,
+        pixels_per_m: camera.pixels_per_m,
+        pixel_noise: camera.pixel_noise,
+        blur_px: camera.blur_px,
+        threshold: u8::try_from(camera.threshold).map_or(Threshold::Otsu, Threshold::Fixed),
+        min_area_px: camera.min_area_px,
+        seed: camera.seed,
     }
 }
 
@@ -115,7 +128,10 @@ pub fn run_experiment(
         setup.obstacles.len(),
         ticks,
     );
-    let mut camera = camera_for(&setup);
+    let mut camera = match camera_config(&setup.camera).build() {
+        Ok(camera) => camera,
+        Err(e) => return (Err(format!("the scenario's [camera] section: {e}")), log),
+    };
     let experiment = Experiment::new(setup);
     let result = experiment.run(
         optimal,
