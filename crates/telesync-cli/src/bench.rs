@@ -131,7 +131,7 @@ fn paper_runs(vision: bool) -> Result<(f64, f64)> {
     let start = Instant::now();
     for optimal in [true, false] {
         let mut camera: Box<dyn ObstacleCamera> = if vision {
-            Box::new(VisionCamera::from_scenario(&experiment.setup.camera))
+            experiment.setup.obstacle_camera(crate::run::vision_camera)
         } else {
             Box::new(TruePositionCamera::new(0.0, 1))
         };

@@ -1,29 +1,63 @@
 //! The per-tick CSV log, written in whole rows so that a run stopped midway leaves complete rows.
+//!
+//! Rows are formatted into a buffer that only ever holds whole rows, and the buffer is written
+//! at once. If a write fails (a full disk), the file is cut back to the end of the last write
+//! that succeeded, so that it still ends on a whole row.
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::Write as _;
+use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use telesync_sim::TickRecord;
 
+/// Where a log's bytes go: a file that can be cut back to a length.
+pub trait RowSink: Write {
+    /// Cuts the sink back to its first `len` bytes and continues writing from there.
+    fn truncate_to(&mut self, len: u64) -> io::Result<()>;
+    /// Makes what was written durable.
+    fn sync(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl RowSink for File {
+    fn truncate_to(&mut self, len: u64) -> io::Result<()> {
+        self.set_len(len)?;
+        self.seek(SeekFrom::Start(len)).map(|_| ())
+    }
+
+    fn sync(&mut self) -> io::Result<()> {
+        self.sync_all()
+    }
+}
+
 /// A CSV file of tick records. Rows are formatted into a buffer and written whole, 64 KiB at a
 /// time; `finish` writes the rest.
-pub struct CsvLog {
+pub struct CsvLog<W: RowSink = File> {
     path: PathBuf,
-    file: File,
+    file: W,
     buffer: String,
     obstacles: usize,
+    /// Bytes of whole rows known written.
+    committed: u64,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
-impl CsvLog {
+impl CsvLog<File> {
     /// Creates the file and writes the header for n joints, the task axes and k obstacles.
     pub fn create(path: &Path, n: usize, task_axes: &[usize], obstacles: usize) -> Result<Self> {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Self::new(file, path, n, task_axes, obstacles))
+    }
+}
+
+impl<W: RowSink> CsvLog<W> {
+    /// A log into `file` (named `path` in errors) for n joints, the task axes and k obstacles.
+    pub fn new(file: W, path: &Path, n: usize, task_axes: &[usize], obstacles: usize) -> Self {
         let mut header = String::from("t");
         let joints = |h: &mut String, name: &str| {
             for i in 1..=n {
@@ -49,9 +83,10 @@ impl CsvLog {
             file,
             buffer: String::with_capacity(1 << 17),
             obstacles,
+            committed: 0,
         };
         log.buffer.push_str(&header);
-        Ok(log)
+        log
     }
 
     /// Appends one tick. Measured obstacles are matched to the true ones by proximity; a true
@@ -94,10 +129,27 @@ impl CsvLog {
         Ok(())
     }
 
+    /// Writes the buffered rows; on a failed write, cuts the file back to its last whole row.
     fn flush(&mut self) -> Result<()> {
-        self.file
+        let written = self
+            .file
             .write_all(self.buffer.as_bytes())
-            .with_context(|| format!("cannot write {}", self.path.display()))?;
+            .and_then(|()| self.file.flush());
+        if let Err(e) = written {
+            let cut = self.file.truncate_to(self.committed);
+            return Err(anyhow::Error::new(e)).with_context(|| match cut {
+                Ok(()) => format!(
+                    "cannot write {} (kept its {} bytes of whole rows)",
+                    self.path.display(),
+                    self.committed
+                ),
+                Err(c) => format!(
+                    "cannot write {}, nor cut it back to its last whole row ({c})",
+                    self.path.display()
+                ),
+            });
+        }
+        self.committed += self.buffer.len() as u64;
         self.buffer.clear();
         Ok(())
     }
@@ -105,7 +157,87 @@ impl CsvLog {
     /// Writes what is buffered and closes the file.
     pub fn finish(mut self) -> Result<()> {
         self.flush()?;
-        self.file.sync_all().ok();
-        Ok(())
+        self.file
+            .sync()
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    /// A disk that fills up after `capacity` bytes, accepting part of the write that overflows.
+    struct SmallDisk {
+        bytes: Vec<u8>,
+        capacity: usize,
+    }
+
+    impl Write for SmallDisk {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            let room = self.capacity - self.bytes.len();
+            if room == 0 {
+                return Err(io::Error::new(io::ErrorKind::StorageFull, "disk full"));
+            }
+            let n = room.min(buf.len());
+            self.bytes.extend_from_slice(&buf[..n]);
+            Ok(n)
+        }
+
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl RowSink for SmallDisk {
+        fn truncate_to(&mut self, len: u64) -> io::Result<()> {
+            self.bytes.truncate(len as usize);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_full_disk_leaves_the_log_on_a_whole_row() {
+        let disk = SmallDisk {
+            bytes: Vec::new(),
+            capacity: 300_000,
+        };
+        let mut log = CsvLog::new(disk, Path::new("log.csv"), 3, &[0, 1], 1);
+        let (q, e) = ([0.1, -0.2, 0.3], [1e-3, -2e-3]);
+        let truth = [(Vector3::new(-0.3, -0.28, 0.0), 0.02)];
+        let mut failed = None;
+        for k in 0..10_000 {
+            let record = TickRecord {
+                t: k as f64 * 0.002,
+                q: &q,
+                v: &q,
+                target: &e,
+                tool: &e,
+                error: &e,
+                tau: &q,
+                tau_o: &q,
+                measured: &[],
+                truth: &truth,
+                clearance: &q,
+                objective: 0.5,
+            };
+            if let Err(error) = log.row(&record) {
+                failed = Some(format!("{error:#}"));
+                break;
+            }
+        }
+        let message = failed.expect("the disk fills up");
+        assert!(message.contains("disk full"), "{message}");
+        let text = String::from_utf8(log.file.bytes.clone()).unwrap();
+        assert!(text.len() > 100_000 && text.len() < 300_000);
+        assert!(text.ends_with('\n'), "the log ends on a whole row");
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        assert!(lines.all(|l| l.split(',').count() == columns));
+        println!(
+            "full disk at 300 000 bytes: the log kept {} bytes of whole rows",
+            text.len()
+        );
     }
 }

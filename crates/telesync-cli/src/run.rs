@@ -1,14 +1,23 @@
 //! `telesync run`: the paper's experiment (or any scenario), its logs, summary and figures.
+//!
+//! The output folder always tells a complete run from an incomplete one: the files a previous
+//! run wrote there are removed first, the logs are written in whole rows, and `summary.json` is
+//! written last, atomically (a temporary file in the same folder, renamed). A run that failed
+//! leaves no `summary.json`; one that was interrupted (Ctrl-C) or whose controller rejected
+//! steps has one saying so (`completed: false`), without the paper's outcomes, and the command
+//! exits with a failure status.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
-use telesync_sim::sensors::{ObstacleCamera, TruePositionCamera};
+use telesync_sim::scenario::CameraSection;
+use telesync_sim::sensors::ObstacleCamera;
 use telesync_sim::{Experiment, RunSummary, Scenario};
 use telesync_vision::VisionCamera;
 
@@ -19,14 +28,63 @@ const FIGURE_DECIMATION: usize = 5;
 /// Interval of the animation's snapshots (s).
 const ANIMATION_INTERVAL: f64 = 0.1;
 
-/// The obstacle camera a scenario asks for.
-pub fn camera_for(experiment: &Experiment) -> Box<dyn ObstacleCamera> {
-    let camera = &experiment.setup.camera;
-    if camera.mode == "vision" {
-        Box::new(VisionCamera::from_scenario(camera))
-    } else {
-        Box::new(TruePositionCamera::new(camera.noise_m, camera.seed))
+/// The stems of the figures `run` draws (each as .png and .svg).
+const FIGURES: [&str; 4] = [
+    "fig4_trajectories",
+    "fig5_errors",
+    "fig6_configurations",
+    "fig7_joints",
+];
+/// The other files `run` writes.
+const FILES: [&str; 5] = [
+    "log.csv",
+    "log_pid_only.csv",
+    "animation.svg",
+    "summary.json",
+    "summary.json.tmp",
+];
+
+/// Set by Ctrl-C: the run stops before its next tick.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The vision pipeline as the scenario's camera (see `ExperimentSetup::obstacle_camera`).
+pub fn vision_camera(camera: &CameraSection) -> Box<dyn ObstacleCamera> {
+    Box::new(VisionCamera::from_scenario(camera))
+}
+
+/// Removes what an earlier run wrote into `out` (only the files `run` itself writes).
+fn remove_stale_outputs(out: &Path) -> Result<()> {
+    let figures = FIGURES
+        .iter()
+        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")]);
+    for name in figures.chain(FILES.iter().map(|f| f.to_string())) {
+        let path = out.join(name);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(e).with_context(|| format!("cannot remove the old {}", path.display()))
+            }
+        }
     }
+    Ok(())
+}
+
+/// Writes `value` to `path` atomically: a temporary file beside it, synced, then renamed.
+fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let temporary = path.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(value)? + "\n";
+    let written = (|| {
+        use std::io::Write;
+        let mut file = std::fs::File::create(&temporary)?;
+        file.write_all(text.as_bytes())?;
+        file.sync_all()?;
+        std::fs::rename(&temporary, path)
+    })();
+    if written.is_err() {
+        std::fs::remove_file(&temporary).ok();
+    }
+    written.with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Runs one pass of the experiment into `log_path`, collecting the figures' series.
@@ -61,9 +119,9 @@ fn run_once(
         .progress_chars("=> "),
     );
     bar.set_prefix(format!("{} ({label})", setup.name));
-    let mut camera = camera_for(experiment);
+    let mut camera = setup.obstacle_camera(vision_camera);
     let summary = experiment
-        .run(
+        .run_until(
             optimal,
             camera.as_mut(),
             &mut |r| {
@@ -119,6 +177,7 @@ fn run_once(
                 Ok(())
             },
             &mut |fraction| bar.set_position((fraction * 1000.0) as u64),
+            &INTERRUPTED,
         )
         .with_context(|| format!("the {label} run failed"))?;
     bar.finish_and_clear();
@@ -132,8 +191,26 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
         .iter()
         .map(|c| format!("{:+.1}", 1e3 * c))
         .collect();
+    let mut status = String::new();
+    if s.interrupted {
+        status = format!(
+            "INTERRUPTED after {} of {} ticks; ",
+            s.ticks, s.ticks_planned
+        );
+    }
+    if s.rejected_steps > 0 {
+        status += &format!(
+            "REJECTED {} of {} steps, the first at t = {:.3} s ({}); ",
+            s.rejected_steps,
+            s.ticks,
+            s.first_rejected_step_s.unwrap_or(f64::NAN),
+            s.first_rejection_reason
+                .as_deref()
+                .unwrap_or("no reason given")
+        );
+    }
     crate::outln!(
-        "{name} [{label}, camera {}]: max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); max |τ_O| {:.3} N·m; max |S| {:.2}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
+        "{name} [{label}, camera {}]: {status}max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); max |τ_O| {:.3} N·m; max |S| {:.2}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
         s.camera,
         s.transient_s,
         1e3 * s.max_error_m_after_transient,
@@ -153,42 +230,37 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
     );
 }
 
-pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> Result<()> {
-    let scenario = match scenario {
-        Some(path) => Scenario::load(path)?,
-        None => Scenario::paper(),
-    };
-    let experiment = Experiment::new(scenario.build()?);
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
-    let name = experiment.setup.name.clone();
-    let mut written: Vec<PathBuf> = Vec::new();
-
-    let log = out.join("log.csv");
-    let (optimal, optimal_series) = run_once(&experiment, true, &log, "optimal term on", quiet)?;
-    written.push(log);
-    print_summary(&name, "optimal term on", &optimal);
-    let mut runs = serde_json::Map::new();
-    runs.insert("optimal".into(), serde_json::to_value(&optimal)?);
-    let mut pid = None;
-    if experiment.setup.compare_pid_only {
-        let log = out.join("log_pid_only.csv");
-        let (summary, series) = run_once(&experiment, false, &log, "τ_O = 0", quiet)?;
-        written.push(log);
-        print_summary(&name, "τ_O = 0", &summary);
-        runs.insert("pid_only".into(), serde_json::to_value(&summary)?);
-        pid = Some((summary, series));
+/// Why a run's results do not describe the run asked for, if they do not.
+fn incomplete(label: &str, s: &RunSummary) -> Option<String> {
+    if s.interrupted {
+        return Some(format!(
+            "the {label} run was interrupted after {} of {} ticks",
+            s.ticks, s.ticks_planned
+        ));
     }
-    // The paper's claims, as this run measured them.
+    if s.rejected_steps > 0 {
+        return Some(format!(
+            "the {label} run: the controller rejected {} of {} steps, the first at t = {:.3} s ({})",
+            s.rejected_steps,
+            s.ticks,
+            s.first_rejected_step_s.unwrap_or(f64::NAN),
+            s.first_rejection_reason.as_deref().unwrap_or("no reason given"),
+        ));
+    }
+    (!s.completed).then(|| format!("the {label} run did not complete"))
+}
+
+/// The paper's claims, as the runs measured them.
+fn paper_outcomes(optimal: &RunSummary, pid: Option<&RunSummary>) -> serde_json::Value {
     let mut outcomes = serde_json::Map::new();
     let error_ok = |s: &RunSummary| s.max_error_m_after_transient < 0.01;
-    outcomes.insert("optimal_error_below_10mm".into(), json!(error_ok(&optimal)));
+    outcomes.insert("optimal_error_below_10mm".into(), json!(error_ok(optimal)));
     outcomes.insert("optimal_no_collision".into(), json!(!optimal.collided));
     outcomes.insert(
         "optimal_joint_limits_respected".into(),
         json!(optimal.joint_limits_respected),
     );
-    if let Some((p, _)) = &pid {
+    if let Some(p) = pid {
         outcomes.insert("pid_only_error_below_10mm".into(), json!(error_ok(p)));
         outcomes.insert(
             "pid_only_link2_collides".into(),
@@ -199,66 +271,106 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
             json!(p.joint_limits_respected),
         );
     }
-    let summary = json!({ "scenario": name, "runs": runs, "paper_outcomes": outcomes });
-    let summary_path = out.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )
-    .with_context(|| format!("cannot write {}", summary_path.display()))?;
-    written.push(summary_path);
-    crate::outln!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
+    serde_json::Value::Object(outcomes)
+}
 
-    if figures {
-        let pid_series = pid.as_ref().map(|(_, s)| s);
-        let transient = experiment.setup.transient;
-        let limit = experiment
-            .setup
-            .params
-            .joint_limit
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let plot = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure failed: {e}");
-        written.extend(
-            telesync_plot::fig4_trajectories(
-                &out.join("fig4_trajectories"),
-                &optimal_series,
-                pid_series,
-            )
-            .map_err(plot)?,
-        );
-        written.extend(
-            telesync_plot::fig5_errors(
-                &out.join("fig5_errors"),
-                &optimal_series,
-                pid_series,
-                transient,
-            )
-            .map_err(plot)?,
-        );
-        written.extend(
-            telesync_plot::fig6_configurations(
-                &out.join("fig6_configurations"),
-                &optimal_series,
-                pid_series,
-            )
-            .map_err(plot)?,
-        );
-        written.extend(
-            telesync_plot::fig7_joints(
-                &out.join("fig7_joints"),
-                &optimal_series,
-                pid_series,
-                limit,
-            )
-            .map_err(plot)?,
-        );
-        let animation =
-            telesync_plot::animation_svg(&out.join("animation"), &optimal_series, pid_series)
-                .context("cannot write the animation")?;
-        written.push(animation);
+/// Draws the figures and the animation into `out`; returns the files written.
+fn draw_figures(
+    experiment: &Experiment,
+    out: &Path,
+    optimal: &RunSeries,
+    pid: Option<&RunSeries>,
+) -> Result<Vec<PathBuf>> {
+    let transient = experiment.setup.transient;
+    let limit = experiment
+        .setup
+        .params
+        .joint_limit
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let plot = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure failed: {e}");
+    let mut written = Vec::new();
+    written.extend(
+        telesync_plot::fig4_trajectories(&out.join(FIGURES[0]), optimal, pid).map_err(plot)?,
+    );
+    written.extend(
+        telesync_plot::fig5_errors(&out.join(FIGURES[1]), optimal, pid, transient).map_err(plot)?,
+    );
+    written.extend(
+        telesync_plot::fig6_configurations(&out.join(FIGURES[2]), optimal, pid).map_err(plot)?,
+    );
+    written.extend(
+        telesync_plot::fig7_joints(&out.join(FIGURES[3]), optimal, pid, limit).map_err(plot)?,
+    );
+    written.push(
+        telesync_plot::animation_svg(&out.join("animation"), optimal, pid)
+            .context("cannot write the animation")?,
+    );
+    Ok(written)
+}
+
+pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> Result<()> {
+    let scenario = match scenario {
+        Some(path) => Scenario::load(path)?,
+        None => Scenario::paper(),
+    };
+    let experiment = Experiment::new(scenario.build()?);
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    remove_stale_outputs(out)?;
+    // Without the handler Ctrl-C ends the process at once: the logs still end on a whole row.
+    if let Err(e) = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed)) {
+        eprintln!("telesync: Ctrl-C will not stop the run cleanly: {e}");
     }
+    let name = experiment.setup.name.clone();
+    let mut written: Vec<PathBuf> = Vec::new();
+    let mut runs = serde_json::Map::new();
+    let mut problems = Vec::new();
+
+    let log = out.join("log.csv");
+    let (optimal, optimal_series) = run_once(&experiment, true, &log, "optimal term on", quiet)?;
+    written.push(log);
+    print_summary(&name, "optimal term on", &optimal);
+    runs.insert("optimal".into(), serde_json::to_value(&optimal)?);
+    problems.extend(incomplete("optimal term on", &optimal));
+    let mut pid = None;
+    if experiment.setup.compare_pid_only && !optimal.interrupted {
+        let log = out.join("log_pid_only.csv");
+        let (summary, series) = run_once(&experiment, false, &log, "τ_O = 0", quiet)?;
+        written.push(log);
+        print_summary(&name, "τ_O = 0", &summary);
+        runs.insert("pid_only".into(), serde_json::to_value(&summary)?);
+        problems.extend(incomplete("τ_O = 0", &summary));
+        pid = Some((summary, series));
+    }
+    let interrupted = optimal.interrupted || pid.as_ref().is_some_and(|(p, _)| p.interrupted);
+    if figures && !interrupted {
+        written.extend(draw_figures(
+            &experiment,
+            out,
+            &optimal_series,
+            pid.as_ref().map(|(_, s)| s),
+        )?);
+    }
+    let completed = problems.is_empty();
+    let mut summary = json!({
+        "scenario": name,
+        "completed": completed,
+        "interrupted": interrupted,
+        "runs": runs,
+    });
+    if completed {
+        let outcomes = paper_outcomes(&optimal, pid.as_ref().map(|(p, _)| p));
+        crate::outln!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
+        summary["paper_outcomes"] = outcomes;
+    } else {
+        summary["incomplete"] = json!(problems);
+        crate::outln!("paper outcomes not claimed: {}", problems.join("; "));
+    }
+    let summary_path = out.join("summary.json");
+    write_json_atomically(&summary_path, &summary)?;
+    written.push(summary_path);
     crate::outln!(
         "wrote {}",
         written
@@ -267,5 +379,8 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if !completed {
+        bail!("the run did not complete: {}", problems.join("; "));
+    }
     Ok(())
 }

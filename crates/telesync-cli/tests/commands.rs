@@ -252,8 +252,8 @@ fn detection_finds_a_rendered_obstacle_through_a_written_calibration() {
 fn a_run_stopped_midway_leaves_complete_rows() {
     let dir = temp_dir("stopped");
     let long = telesync_sim::scenario::PAPER_SCENARIO
-        .replace("duration_s = 60.0", "duration_s = 6000.0")
-        .replace("write_end_s = 57.0", "write_end_s = 5000.0")
+        .replace("duration_s = 60.0", "duration_s = 3600.0")
+        .replace("write_end_s = 57.0", "write_end_s = 3500.0")
         .replace("mode = \"vision\"", "mode = \"true_position\"");
     std::fs::write(dir.join("long.toml"), long).unwrap();
     let mut child = telesync()

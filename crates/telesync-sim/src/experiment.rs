@@ -1,5 +1,12 @@
 //! Runs a scenario: plant, sensors, operator and obstacles around the controller, tick by tick.
+//!
+//! Each tick: the true scene (link segments, obstacle centres, clearances) from the plant's
+//! state; a camera frame when one is due and the frames whose latency has passed; the encoders'
+//! reading and the master's target; one controller step (a rejected step holds the previous
+//! torque and is counted, with the first time and reason); the tick's record to the caller; the
+//! plant advanced over one period with the torque held.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector3;
@@ -11,7 +18,7 @@ use thiserror::Error;
 use crate::plant::Plant;
 use crate::scenario::ExperimentSetup;
 use crate::sensors::{Encoders, FrameSchedule, ObstacleCamera, SceneView};
-use crate::summary::{RunSummary, SummaryAccumulator};
+use crate::summary::{RunSummary, SummaryAccumulator, TickSample};
 
 /// Everything logged at one control tick (n joints, m task axes, k obstacles).
 #[derive(Debug, Clone, Copy)]
@@ -59,6 +66,9 @@ pub struct Experiment {
     pub setup: ExperimentSetup,
 }
 
+/// Receives each tick's record; an error stops the run ([`RunError::Log`]).
+pub type TickSink<'a> = dyn FnMut(&TickRecord) -> Result<(), String> + 'a;
+
 impl Experiment {
     pub fn new(setup: ExperimentSetup) -> Self {
         Self { setup }
@@ -70,147 +80,42 @@ impl Experiment {
         &self,
         optimal: bool,
         camera: &mut dyn ObstacleCamera,
-        on_tick: &mut dyn FnMut(&TickRecord) -> Result<(), String>,
+        on_tick: &mut TickSink,
         progress: &mut dyn FnMut(f64),
+    ) -> Result<RunSummary, RunError> {
+        self.run_until(optimal, camera, on_tick, progress, &AtomicBool::new(false))
+    }
+
+    /// [`Experiment::run`], stopping before the next tick once `stop` is set: the summary then
+    /// says the run was interrupted, with the ticks done.
+    pub fn run_until(
+        &self,
+        optimal: bool,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut TickSink,
+        progress: &mut dyn FnMut(f64),
+        stop: &AtomicBool,
     ) -> Result<RunSummary, RunError> {
         let wall = Instant::now();
         let s = &self.setup;
-        let n = s.slave.dof();
-        let m = s.params.task_dim();
-        let mut params = s.params.clone();
-        params.optimal_term = optimal;
-        let h = params.period;
-        let ticks = (s.duration / h).round() as usize;
-        let mut master = MasterTarget::new(Box::new(s.master), &params);
-        let mut controller: Box<dyn SlaveController> =
-            Box::new(Controller::new(s.slave.clone(), params)?);
-        let mut plant = Plant::new(s.slave.clone(), &s.slave_q0);
-        let mut encoders = Encoders::new(
-            n,
-            s.encoders.counts_per_rev,
-            s.encoders.noise_rad,
-            s.encoders.seed,
-        );
-        let mut schedule = FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s);
-        let mut summary = SummaryAccumulator::new(n, ticks, s.transient, &s.params.joint_center);
-        let mut truth: Vec<(Vector3<f64>, f64)> = s
-            .obstacles
-            .iter()
-            .map(|o| (o.position(0.0), o.radius))
-            .collect();
-        let mut links = vec![(Vector3::zeros(), Vector3::zeros()); n];
-        let mut clearance = vec![f64::INFINITY; n];
-        let mut tau = vec![0.0; n];
-        let mut tau_o = vec![0.0; n];
-        let (mut target, mut tool, mut error) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-        let mut objective = 0.0;
-        let mut master_q = s.master_start();
-        let link_radius = s.params.link_radius;
+        let mut loop_ = Loop::new(s, optimal)?;
         let mut next_progress = 0;
-        for k in 0..ticks {
-            let t = k as f64 * h;
-            // The true scene.
-            plant.kinematics();
-            let data = plant.data();
-            for i in 0..n {
-                links[i] = (data.link_start[i], data.link_end[i]);
+        for k in 0..s.ticks {
+            if stop.load(Ordering::Relaxed) {
+                loop_.summary.interrupt();
+                break;
             }
-            for (slot, obstacle) in truth.iter_mut().zip(&s.obstacles) {
-                slot.0 = obstacle.position(t);
-            }
-            for i in 0..n {
-                clearance[i] = truth
-                    .iter()
-                    .map(|(p, r)| segment_distance(p, &links[i].0, &links[i].1) - r - link_radius)
-                    .fold(f64::INFINITY, f64::min);
-            }
-            // Sensors.
-            if schedule.frame_due(t) {
-                let scene = SceneView {
-                    time: t,
-                    obstacles: &truth,
-                    links: &links,
-                    link_radius,
-                };
-                schedule
-                    .capture(camera, &scene)
-                    .map_err(|message| RunError::Camera { t, message })?;
-            }
-            schedule.deliver(t);
-            if let Some(q) = s.operator.joints(t) {
-                master_q = q;
-            }
-            let q_read = encoders.read(&plant.q);
-            let started = Instant::now();
-            let result = master.target(t, &master_q).and_then(|target| {
-                controller.step(&ControlInput {
-                    time: t,
-                    q: q_read,
-                    v: plant.v.as_slice(),
-                    target,
-                    obstacles: &schedule.held,
-                })
-            });
-            let step_ns = started.elapsed().as_nanos() as f64;
-            let (rejected, saturated, clamped, sensitivity) = match result {
-                Ok(report) => {
-                    tau.copy_from_slice(report.tau.as_slice());
-                    tau_o.copy_from_slice(report.tau_o.as_slice());
-                    target = report.target;
-                    tool = report.tool;
-                    error = report.error;
-                    objective = report.objective;
-                    (
-                        false,
-                        report.saturated_joints > 0,
-                        report.sensitivity_clamped,
-                        report.max_abs_sensitivity,
-                    )
-                }
-                Err(_) => (true, false, false, 0.0),
-            };
-            let error_norm = error[..m].iter().map(|e| e * e).sum::<f64>().sqrt();
-            summary.tick(
-                t,
-                error_norm,
-                &clearance,
-                plant.q.as_slice(),
-                &tau,
-                &tau_o,
-                sensitivity,
-                saturated,
-                clamped,
-                rejected,
-                step_ns,
-            );
-            let record = TickRecord {
-                t,
-                q: plant.q.as_slice(),
-                v: plant.v.as_slice(),
-                target: &target[..m],
-                tool: &tool[..m],
-                error: &error[..m],
-                tau: &tau,
-                tau_o: &tau_o,
-                measured: &schedule.held,
-                truth: &truth,
-                clearance: &clearance,
-                objective,
-            };
-            on_tick(&record).map_err(|message| RunError::Log { t, message })?;
-            plant
-                .advance(&tau, h, s.substeps)
-                .map_err(|source| RunError::Plant { t, source })?;
-            if k * 100 >= next_progress * ticks {
-                progress(k as f64 / ticks as f64);
+            let t = k as f64 * loop_.period;
+            loop_.tick(t, camera, on_tick)?;
+            if k * 100 >= next_progress * s.ticks {
+                progress(k as f64 / s.ticks as f64);
                 next_progress += 1;
             }
         }
         progress(1.0);
-        let camera_name = camera.name().to_string();
-        Ok(summary.finish(
+        Ok(loop_.summary.finish(
             optimal,
-            &camera_name,
+            camera.name(),
             s.duration,
             &s.params.joint_limit,
             wall.elapsed().as_secs_f64(),
@@ -218,11 +123,169 @@ impl Experiment {
     }
 }
 
-impl ExperimentSetup {
-    /// The master's joints at t = 0.
-    pub fn master_start(&self) -> [f64; 3] {
-        self.operator
-            .joints(0.0)
-            .unwrap_or([0.0, std::f64::consts::FRAC_PI_2, 0.0])
+/// The state of one run between ticks (preallocated: nothing is allocated per tick).
+struct Loop<'s> {
+    setup: &'s ExperimentSetup,
+    period: f64,
+    master: MasterTarget,
+    controller: Box<dyn SlaveController>,
+    plant: Plant,
+    encoders: Encoders,
+    schedule: FrameSchedule,
+    summary: SummaryAccumulator,
+    truth: Vec<(Vector3<f64>, f64)>,
+    links: Vec<(Vector3<f64>, Vector3<f64>)>,
+    clearance: Vec<f64>,
+    tau: Vec<f64>,
+    tau_o: Vec<f64>,
+    target: [f64; 3],
+    tool: [f64; 3],
+    error: [f64; 3],
+    objective: f64,
+    master_q: [f64; 3],
+}
+
+impl<'s> Loop<'s> {
+    fn new(s: &'s ExperimentSetup, optimal: bool) -> Result<Self, RunError> {
+        let n = s.slave.dof();
+        let mut params = s.params.clone();
+        params.optimal_term = optimal;
+        let e = &s.encoders;
+        Ok(Self {
+            setup: s,
+            period: params.period,
+            master: MasterTarget::new(Box::new(s.master), &params),
+            controller: Box::new(Controller::new(s.slave.clone(), params)?),
+            plant: Plant::new(s.slave.clone(), &s.slave_q0),
+            encoders: Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed),
+            schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s),
+            summary: SummaryAccumulator::new(n, s.ticks, s.transient, &s.params.joint_center),
+            truth: s
+                .obstacles
+                .iter()
+                .map(|o| (o.position(0.0), o.radius))
+                .collect(),
+            links: vec![(Vector3::zeros(), Vector3::zeros()); n],
+            clearance: vec![f64::INFINITY; n],
+            tau: vec![0.0; n],
+            tau_o: vec![0.0; n],
+            target: [0.0; 3],
+            tool: [0.0; 3],
+            error: [0.0; 3],
+            objective: 0.0,
+            master_q: s.master_start(),
+        })
+    }
+
+    /// One control tick at time t.
+    fn tick(
+        &mut self,
+        t: f64,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut TickSink,
+    ) -> Result<(), RunError> {
+        self.observe_scene(t);
+        self.sense(t, camera)?;
+        self.control(t);
+        let m = self.setup.params.task_dim();
+        let record = TickRecord {
+            t,
+            q: self.plant.q.as_slice(),
+            v: self.plant.v.as_slice(),
+            target: &self.target[..m],
+            tool: &self.tool[..m],
+            error: &self.error[..m],
+            tau: &self.tau,
+            tau_o: &self.tau_o,
+            measured: &self.schedule.held,
+            truth: &self.truth,
+            clearance: &self.clearance,
+            objective: self.objective,
+        };
+        on_tick(&record).map_err(|message| RunError::Log { t, message })?;
+        self.plant
+            .advance(&self.tau, self.period, self.setup.substeps)
+            .map_err(|source| RunError::Plant { t, source })
+    }
+
+    /// The true link segments, obstacle centres and clearances at time t.
+    fn observe_scene(&mut self, t: f64) {
+        self.plant.kinematics();
+        let data = self.plant.data();
+        for (link, (start, end)) in self
+            .links
+            .iter_mut()
+            .zip(data.link_start.iter().zip(&data.link_end))
+        {
+            *link = (*start, *end);
+        }
+        for (slot, obstacle) in self.truth.iter_mut().zip(&self.setup.obstacles) {
+            slot.0 = obstacle.position(t);
+        }
+        let link_radius = self.setup.params.link_radius;
+        for (c, (a, b)) in self.clearance.iter_mut().zip(&self.links) {
+            *c = self
+                .truth
+                .iter()
+                .map(|(p, r)| segment_distance(p, a, b) - r - link_radius)
+                .fold(f64::INFINITY, f64::min);
+        }
+    }
+
+    /// A camera frame when one is due, the frames whose latency has passed, the master's joints.
+    fn sense(&mut self, t: f64, camera: &mut dyn ObstacleCamera) -> Result<(), RunError> {
+        if self.schedule.frame_due(t) {
+            let scene = SceneView {
+                time: t,
+                obstacles: &self.truth,
+                links: &self.links,
+                link_radius: self.setup.params.link_radius,
+            };
+            self.schedule
+                .capture(camera, &scene)
+                .map_err(|message| RunError::Camera { t, message })?;
+        }
+        self.schedule.deliver(t);
+        if let Some(q) = self.setup.operator.joints(t) {
+            self.master_q = q;
+        }
+        Ok(())
+    }
+
+    /// One controller step on the encoders' reading; a rejected step holds the previous torque.
+    fn control(&mut self, t: f64) {
+        let q_read = self.encoders.read(&self.plant.q);
+        let started = Instant::now();
+        let controller = &mut self.controller;
+        let result = self.master.target(t, &self.master_q).and_then(|target| {
+            controller.step(&ControlInput {
+                time: t,
+                q: q_read,
+                v: self.plant.v.as_slice(),
+                target,
+                obstacles: &self.schedule.held,
+            })
+        });
+        let step_ns = started.elapsed().as_nanos() as f64;
+        if let Ok(report) = &result {
+            self.tau.copy_from_slice(report.tau.as_slice());
+            self.tau_o.copy_from_slice(report.tau_o.as_slice());
+            self.target = report.target;
+            self.tool = report.tool;
+            self.error = report.error;
+            self.objective = report.objective;
+        }
+        let m = self.setup.params.task_dim();
+        let error_norm = self.error[..m].iter().map(|e| e * e).sum::<f64>().sqrt();
+        self.summary.tick(&TickSample {
+            t,
+            error_norm,
+            clearance: &self.clearance,
+            q: self.plant.q.as_slice(),
+            tau: &self.tau,
+            tau_o: &self.tau_o,
+            step: result.as_ref().copied(),
+            step_ns,
+        });
     }
 }

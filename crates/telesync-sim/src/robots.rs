@@ -24,12 +24,16 @@ pub fn arm7() -> RobotModel {
 /// The paper's gains on a 3-D task (x, y, z) for a spatial arm: the joint-limit barrier spans
 /// each joint's URDF range, and gravity is compensated (a spatial arm cannot hold itself up
 /// through a Cartesian PID alone). `offset` places the master's workspace in the arm's (m).
+///
+/// The gains are [`ControllerParams::paper`]'s (the one source of the paper's values in code),
+/// the x gain repeated on z.
 pub fn spatial_params(model: &RobotModel, offset: [f64; 3]) -> ControllerParams {
     let mut params = ControllerParams::paper(model.dof());
     params.task_axes = vec![0, 1, 2];
-    params.kp = vec![1000.0; 3];
-    params.kd = vec![70.0; 3];
-    params.ki = vec![50.0; 3];
+    let on_xyz = |gains: &[f64]| vec![gains[0], gains[1], gains[0]];
+    params.kp = on_xyz(&params.kp);
+    params.kd = on_xyz(&params.kd);
+    params.ki = on_xyz(&params.ki);
     params.master_offset = offset.to_vec();
     params.gravity_compensation = true;
     params.joint_limit = model

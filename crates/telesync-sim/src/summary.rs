@@ -1,6 +1,14 @@
 //! The numbers that summarize one run (the `runs` entries of `summary.json`).
+//!
+//! A run is `completed` when it ran every tick it was asked for and the controller produced a
+//! torque at every one of them. Any rejected step makes it incomplete: at a rejected tick the
+//! previous torque is held, so the arm was not under the controller being evaluated, and no
+//! fraction of such ticks is small enough to leave the paper's outcomes meaningful (one rejected
+//! tick at the closest approach decides a collision). An incomplete run says how many steps were
+//! rejected, when the first was, and why.
 
 use serde::Serialize;
+use telesync_core::control::{StepError, StepReport};
 
 use crate::stats::percentile;
 
@@ -16,6 +24,12 @@ pub struct StepTimes {
 /// obstacle radius and the link half-width (m); negative means collision.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RunSummary {
+    /// Every planned tick ran and no step was rejected: the results describe the run asked for.
+    pub completed: bool,
+    /// The run was stopped (Ctrl-C) before its last tick.
+    pub interrupted: bool,
+    /// Ticks the scenario asked for (`ticks` is those that ran).
+    pub ticks_planned: u64,
     pub optimal_term: bool,
     pub camera: String,
     pub duration_s: f64,
@@ -43,11 +57,36 @@ pub struct RunSummary {
     pub sensitivity_clamped_ticks: u64,
     /// Ticks where the controller rejected its input (the previous torque was held).
     pub rejected_steps: u64,
+    /// Time of the first rejected step (s).
+    pub first_rejected_step_s: Option<f64>,
+    /// Why the controller rejected its first rejected step.
+    pub first_rejection_reason: Option<String>,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
 }
 
-/// Accumulates a [`RunSummary`] tick by tick (preallocated; no allocation per tick).
+/// What one tick contributes to the summary (n joints).
+#[derive(Debug, Clone, Copy)]
+pub struct TickSample<'a> {
+    /// Time (s).
+    pub t: f64,
+    /// |e| on the task axes (m).
+    pub error_norm: f64,
+    /// True clearance of each link (n, m).
+    pub clearance: &'a [f64],
+    /// True joint positions (n, rad).
+    pub q: &'a [f64],
+    /// Applied torque and its optimal part (n, N·m).
+    pub tau: &'a [f64],
+    pub tau_o: &'a [f64],
+    /// The controller's step: its report, or why it produced no torque.
+    pub step: Result<&'a StepReport, &'a StepError>,
+    /// Duration of the step (ns).
+    pub step_ns: f64,
+}
+
+/// Accumulates a [`RunSummary`] tick by tick (preallocated; nothing is allocated per tick but
+/// the first rejection's reason).
 #[derive(Debug, Clone)]
 pub struct SummaryAccumulator {
     transient: f64,
@@ -67,8 +106,11 @@ pub struct SummaryAccumulator {
     saturated: u64,
     clamped: u64,
     rejected: u64,
+    first_rejection: Option<(f64, String)>,
     step_ns: Vec<f64>,
     ticks: u64,
+    ticks_planned: u64,
+    interrupted: bool,
 }
 
 impl SummaryAccumulator {
@@ -92,26 +134,31 @@ impl SummaryAccumulator {
             saturated: 0,
             clamped: 0,
             rejected: 0,
+            first_rejection: None,
             step_ns: Vec::with_capacity(ticks),
             ticks: 0,
+            ticks_planned: ticks as u64,
+            interrupted: false,
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub fn tick(
-        &mut self,
-        t: f64,
-        error_norm: f64,
-        clearance: &[f64],
-        q: &[f64],
-        tau: &[f64],
-        tau_o: &[f64],
-        sensitivity: f64,
-        saturated: bool,
-        clamped: bool,
-        rejected: bool,
-        step_ns: f64,
-    ) {
+    /// The run was stopped before its last tick.
+    pub fn interrupt(&mut self) {
+        self.interrupted = true;
+    }
+
+    /// Adds one tick.
+    pub fn tick(&mut self, sample: &TickSample) {
+        let TickSample {
+            t,
+            error_norm,
+            clearance,
+            q,
+            tau,
+            tau_o,
+            step,
+            step_ns,
+        } = *sample;
         self.ticks += 1;
         if t >= self.transient {
             self.max_error = self.max_error.max(error_norm);
@@ -135,10 +182,19 @@ impl SummaryAccumulator {
         }
         self.max_abs_tau = tau.iter().fold(self.max_abs_tau, |m, x| m.max(x.abs()));
         self.max_abs_tau_o = tau_o.iter().fold(self.max_abs_tau_o, |m, x| m.max(x.abs()));
-        self.max_abs_sensitivity = self.max_abs_sensitivity.max(sensitivity);
-        self.saturated += saturated as u64;
-        self.clamped += clamped as u64;
-        self.rejected += rejected as u64;
+        match step {
+            Ok(report) => {
+                self.max_abs_sensitivity = self.max_abs_sensitivity.max(report.max_abs_sensitivity);
+                self.saturated += (report.saturated_joints > 0) as u64;
+                self.clamped += report.sensitivity_clamped as u64;
+            }
+            Err(e) => {
+                self.rejected += 1;
+                if self.first_rejection.is_none() {
+                    self.first_rejection = Some((t, e.to_string()));
+                }
+            }
+        }
         if self.step_ns.len() < self.step_ns.capacity() {
             self.step_ns.push(step_ns);
         }
@@ -160,7 +216,11 @@ impl SummaryAccumulator {
         let p50 = percentile(&mut self.step_ns, 50.0);
         let p99 = percentile(&mut self.step_ns, 99.0);
         let max = self.step_ns.last().copied().unwrap_or(f64::NAN);
+        let (first_rejected_step_s, first_rejection_reason) = self.first_rejection.unzip();
         RunSummary {
+            completed: !self.interrupted && self.ticks == self.ticks_planned && self.rejected == 0,
+            interrupted: self.interrupted,
+            ticks_planned: self.ticks_planned,
             optimal_term,
             camera: camera.to_string(),
             duration_s: duration,
@@ -189,6 +249,8 @@ impl SummaryAccumulator {
             saturated_ticks: self.saturated,
             sensitivity_clamped_ticks: self.clamped,
             rejected_steps: self.rejected,
+            first_rejected_step_s,
+            first_rejection_reason,
             controller_step_ns: StepTimes { p50, p99, max },
             wall_s,
         }

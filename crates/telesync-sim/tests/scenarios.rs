@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use telesync_sim::scenario::{Scenario, PAPER_SCENARIO};
+use telesync_core::control::ControllerParams;
+use telesync_sim::scenario::{Method, Problem, Scenario, ScenarioError, PAPER_SCENARIO};
 
 fn build_error(text: &str) -> String {
     match Scenario::parse(text, Path::new("bad.toml")) {
@@ -134,4 +135,350 @@ fn a_character_the_font_lacks_is_named() {
     let text = PAPER_SCENARIO.replace("text = \"meca\"", "text = \"mécanique\"");
     let message = build_error(&text);
     assert!(message.contains("'é' (position 2)"), "{message}");
+}
+
+/// The error of a scenario that must be refused, as a value.
+fn refusal(text: &str) -> ScenarioError {
+    match Scenario::parse(text, Path::new("bad.toml")) {
+        Err(e) => e,
+        Ok(s) => s.build().expect_err("the scenario must be refused"),
+    }
+}
+
+/// Replaces `from` (which must be in the paper scenario) by `to`.
+fn paper_with(from: &str, to: &str) -> String {
+    assert!(PAPER_SCENARIO.contains(from), "{from}");
+    PAPER_SCENARIO.replacen(from, to, 1)
+}
+
+/// The line of `needle` in the paper scenario after the first line containing `after`.
+fn line_after(after: &str, needle: &str) -> usize {
+    let start = line_of(after);
+    PAPER_SCENARIO
+        .lines()
+        .enumerate()
+        .skip(start)
+        .find(|(_, l)| l.contains(needle))
+        .expect("the key is in the scenario")
+        .0
+        + 1
+}
+
+fn assert_refused_at(text: &str, line: usize, key: &str, says: &[&str]) -> ScenarioError {
+    let e = refusal(text);
+    let message = e.to_string();
+    assert_eq!(e.file, Path::new("bad.toml"), "{message}");
+    assert_eq!(e.line, Some(line), "{message}");
+    assert!(
+        message.starts_with(&format!("bad.toml:{line}: ")),
+        "{message}"
+    );
+    assert!(message.contains(key), "{message} names {key}");
+    for s in says {
+        assert!(message.contains(s), "{message} says {s}");
+    }
+    e
+}
+
+#[test]
+fn fixed_size_arrays_take_exactly_their_size() {
+    let text = paper_with(
+        "gravity = [0.0, -9.81, 0.0]",
+        "gravity = [0.0, -9.81, 0.0, 1.0]",
+    );
+    assert_refused_at(
+        &text,
+        line_of("gravity ="),
+        "invalid length 4",
+        &["exactly 3 numbers"],
+    );
+    let text = paper_with("origin_m = [0.10, -0.3025]", "origin_m = [0.10]");
+    assert_refused_at(
+        &text,
+        line_of("origin_m ="),
+        "invalid length 1",
+        &["exactly 2"],
+    );
+    // A flat path is not one waypoint.
+    let start = PAPER_SCENARIO.find("path = [\n").unwrap();
+    let end = start + PAPER_SCENARIO[start..].find("\n]\n").unwrap() + 3;
+    let text = format!(
+        "{}path = [0.0, -0.30, -0.28, 20.0, -0.30, -0.28]\n{}",
+        &PAPER_SCENARIO[..start],
+        &PAPER_SCENARIO[end..]
+    );
+    let e = refusal(&text);
+    assert!(e.to_string().contains("expected a sequence"), "{e}");
+    assert_eq!(e.line, Some(line_of("path = [")), "{e}");
+    let text = paper_with("[26.0, 0.03, -0.28]", "[26.0, 0.03, -0.28, 1.0]");
+    let e = refusal(&text);
+    assert!(
+        e.to_string().contains("each entry exactly 3 numbers"),
+        "{e}"
+    );
+}
+
+#[test]
+fn what_a_run_may_ask_for_is_bounded_and_the_bound_is_said() {
+    for huge in ["1e9", "1e6", "3601.0"] {
+        let text = paper_with("duration_s = 60.0", &format!("duration_s = {huge}"));
+        let e = assert_refused_at(&text, line_of("duration_s"), "duration_s", &["3600 s"]);
+        assert!(matches!(e.problem, Problem::OutOfRange { .. }), "{e}");
+    }
+    for period in ["1e-12", "1000.0", "0.0", "nan"] {
+        let text = paper_with("period_s = 0.002", &format!("period_s = {period}"));
+        assert_refused_at(
+            &text,
+            line_of("period_s"),
+            "controller.period_s",
+            &["0.0001 s ≤ period_s ≤ 0.1 s"],
+        );
+    }
+    // 3600 s at 10 kHz: 3.6·10⁷ ticks.
+    let text = paper_with("duration_s = 60.0", "duration_s = 3600.0").replacen(
+        "period_s = 0.002",
+        "period_s = 0.0001",
+        1,
+    );
+    assert_refused_at(
+        &text,
+        line_of("duration_s"),
+        "duration_s",
+        &["at most 10000000"],
+    );
+    // Shorter than one period: no tick at all.
+    let text = paper_with("duration_s = 60.0", "duration_s = 0.0009").replacen(
+        "transient_s = 3.0",
+        "transient_s = 0.0",
+        1,
+    );
+    assert_refused_at(&text, line_of("duration_s"), "duration_s", &["no tick"]);
+    for substeps in ["1000000000", "0", "1001"] {
+        let text = paper_with("substeps = 2", &format!("substeps = {substeps}"));
+        assert_refused_at(
+            &text,
+            line_of("substeps = 2"),
+            "plant.substeps",
+            &["1 ≤ substeps ≤ 1000"],
+        );
+    }
+    // 1000 substeps are allowed, but not for 1.8·10⁶ ticks.
+    let text = paper_with("substeps = 2", "substeps = 1000").replacen(
+        "duration_s = 60.0",
+        "duration_s = 3600.0",
+        1,
+    );
+    assert_refused_at(
+        &text,
+        line_of("substeps = 2"),
+        "plant.substeps",
+        &["100000000 plant steps"],
+    );
+}
+
+#[test]
+fn infinite_noise_is_refused() {
+    for value in ["inf", "nan", "-0.1"] {
+        let text = paper_with("noise_rad = 0.0", &format!("noise_rad = {value}"));
+        assert_refused_at(
+            &text,
+            line_of("noise_rad"),
+            "encoders.noise_rad",
+            &["finite number ≥ 0"],
+        );
+        let text = paper_with("noise_m = 0.0", &format!("noise_m = {value}"));
+        assert_refused_at(
+            &text,
+            line_of("noise_m"),
+            "camera.noise_m",
+            &["finite number ≥ 0"],
+        );
+    }
+}
+
+#[test]
+fn errors_are_blamed_on_their_own_key() {
+    let text = paper_with("tool_link = \"tool\"", "tool_link = \"hand\"");
+    assert_refused_at(&text, line_of("tool_link"), "slave.tool_link", &["`hand`"]);
+    let text = paper_with("base_link = \"base\"", "base_link = \"floor\"");
+    assert_refused_at(&text, line_of("base_link"), "slave.base_link", &["`floor`"]);
+    let text = paper_with("gravity = [0.0, -9.81, 0.0]", "gravity = [0.0, nan, 0.0]");
+    assert_refused_at(&text, line_of("gravity ="), "slave.gravity", &["NaN"]);
+    let text = paper_with(
+        "initial_q = [0.0, 1.5707963267948966, 0.0]",
+        "initial_q = [0.0, nan, 0.0]",
+    );
+    assert_refused_at(
+        &text,
+        line_after("[master]", "initial_q"),
+        "master.initial_q",
+        &["finite joint angles"],
+    );
+}
+
+#[test]
+fn messages_do_not_repeat_themselves() {
+    let cases = [
+        paper_with("period_s = 0.002", "period_s = -0.002"),
+        paper_with("kp = [1000.0, 1000.0]", "kp = [1000.0, nan]"),
+        paper_with("rho = [0.001]", "rho = [0.0]"),
+        paper_with("tool_link = \"tool\"", "tool_link = \"hand\""),
+        paper_with("text = \"meca\"", "text = \"mécanique\""),
+    ];
+    for text in cases {
+        let message = refusal(&text).to_string();
+        let parts: Vec<&str> = message.split(": ").collect();
+        for pair in parts.windows(2) {
+            assert_ne!(pair[0], pair[1], "{message}");
+        }
+        assert!(!message.contains("controller parameter"), "{message}");
+    }
+}
+
+#[test]
+fn a_start_that_cannot_work_is_refused_before_the_run() {
+    // The slave hangs along −y at q = 0: an obstacle at (0, −0.2) m sits on link 1 or 2.
+    let text = paper_with("[0.0, -0.30, -0.28]", "[0.0, 0.0, -0.2]");
+    let e = refusal(&text);
+    assert!(matches!(e.problem, Problem::Infeasible(_)), "{e}");
+    assert!(e.to_string().contains("overlaps link"), "{e}");
+    assert_eq!(e.line, Some(line_of("[0.0, -0.30, -0.28]")), "{e}");
+    for q in ["2.618", "-2.618", "3.0"] {
+        let text = paper_with(
+            "initial_q = [0.0, 0.0, 0.0]",
+            &format!("initial_q = [{q}, 0.0, 0.0]"),
+        );
+        assert_refused_at(
+            &text,
+            line_of("initial_q = [0.0, 0.0"),
+            "slave.initial_q",
+            &["strictly inside its limits -2.6180 … 2.6180 rad"],
+        );
+    }
+    let text = paper_with("initial_q = [0.0, 0.0, 0.0]", "initial_q = [0.0, 0.0]");
+    assert_refused_at(
+        &text,
+        line_of("initial_q = [0.0, 0.0"),
+        "slave.initial_q",
+        &["one per joint (3)"],
+    );
+}
+
+#[test]
+fn methods_are_parsed_and_those_not_built_are_refused() {
+    let paper = Scenario::paper();
+    assert_eq!(paper.method, Method::Paper);
+    assert_eq!(paper.build().unwrap().method, Method::Paper);
+    let text = paper_with("method = \"paper\"\n", "");
+    assert_eq!(
+        Scenario::parse(&text, Path::new("a.toml")).unwrap().method,
+        Method::Paper
+    );
+    for (name, method) in [
+        ("cbf", Method::Cbf),
+        ("potential_field", Method::PotentialField),
+    ] {
+        let text = paper_with("method = \"paper\"", &format!("method = \"{name}\""));
+        assert_eq!(
+            Scenario::parse(&text, Path::new("a.toml")).unwrap().method,
+            method
+        );
+        let e = assert_refused_at(
+            &text,
+            line_of("method ="),
+            "method",
+            &[&format!("method `{name}` is not available in this build")],
+        );
+        assert_eq!(e.problem, Problem::Unavailable(method.name()));
+    }
+    let text = paper_with("method = \"paper\"", "method = \"mpc\"");
+    assert_refused_at(
+        &text,
+        line_of("method ="),
+        "unknown variant `mpc`",
+        &["closest_point"],
+    );
+    let text = paper_with(
+        "obstacle_distance = \"link_end\"",
+        "obstacle_distance = \"closest\"",
+    );
+    assert_refused_at(
+        &text,
+        line_of("obstacle_distance ="),
+        "unknown variant `closest`",
+        &["link_end"],
+    );
+}
+
+#[test]
+fn a_scenario_writes_back_as_toml_that_builds_the_same_run() {
+    let paper = Scenario::paper();
+    let text = paper.to_toml().unwrap();
+    let again = Scenario::parse(&text, Path::new("written.toml")).unwrap();
+    assert_eq!(again.to_toml().unwrap(), text);
+    let (a, b) = (paper.build().unwrap(), again.build().unwrap());
+    assert_eq!(a.params, b.params);
+    assert_eq!(a.obstacles, b.obstacles);
+    assert_eq!(a.slave_q0, b.slave_q0);
+    assert_eq!(a.ticks, 30_000);
+}
+
+#[test]
+fn the_paper_scenario_is_the_papers_controller() {
+    // One source each: the scenario file for the experiment, ControllerParams::paper in code.
+    let setup = Scenario::paper().build().unwrap();
+    assert_eq!(setup.params, ControllerParams::paper(3));
+}
+
+#[test]
+fn urdf_arms_use_their_own_limits_unless_the_scenario_overrides_them() {
+    let arm7 = PAPER_SCENARIO
+        .replacen(
+            "urdf = \"builtin:slave_planar3\"",
+            "urdf = \"builtin:arm7\"",
+            1,
+        )
+        .replacen("base_link = \"base\"", "base_link = \"panda_link0\"", 1)
+        .replacen("tool_link = \"tool\"", "tool_link = \"panda_link8\"", 1)
+        .replacen(
+            "gravity = [0.0, -9.81, 0.0]",
+            "gravity = [0.0, 0.0, -9.81]",
+            1,
+        )
+        .replacen(
+            "initial_q = [0.0, 0.0, 0.0]",
+            "initial_q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]",
+            1,
+        );
+    let setup = Scenario::parse(&arm7, Path::new("arm7.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
+    let model = &setup.slave;
+    for (i, j) in model.joints.iter().enumerate() {
+        let (lo, hi) = (j.limits.lower, j.limits.upper);
+        assert!((setup.params.joint_center[i] - 0.5 * (lo + hi)).abs() < 1e-12);
+        assert!((setup.params.joint_limit[i] - 0.5 * (hi - lo)).abs() < 1e-12);
+    }
+    // Joint 4 of the Panda: −3.0718 … −0.0698 rad, not symmetric.
+    assert!((setup.params.joint_center[3] - 0.5 * (-3.0718 - 0.0698)).abs() < 1e-12);
+    // Starting outside joint 4's range is refused, although inside ±2.618.
+    let outside = arm7.replacen("-2.356, 0.0, 1.571", "-0.01, 0.0, 1.571", 1);
+    let e = refusal(&outside);
+    assert!(
+        e.to_string()
+            .contains("joint 4 strictly inside its limits -3.0718 … -0.0698 rad"),
+        "{e}"
+    );
+    let overridden = arm7.replacen(
+        "barrier_margin_rad",
+        "joint_limit_rad = [2.8]\nbarrier_margin_rad",
+        1,
+    );
+    let setup = Scenario::parse(&overridden, Path::new("arm7.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(setup.params.joint_limit, vec![2.8; 7]);
+    assert_eq!(setup.params.joint_center, vec![0.0; 7]);
 }

@@ -1,0 +1,266 @@
+//! The scenario file's schema: what a TOML scenario may say, as serde types.
+//!
+//! Reading and writing are symmetric: a [`Scenario`] parsed from TOML is written back by
+//! `toml::to_string` as an equivalent file. Unknown keys are refused (`deny_unknown_fields`),
+//! fixed-size arrays must have exactly their size, and the strings that choose a variant
+//! (`method`, `obstacle_distance`, `sensitivity_scheme`) are enums in lowercase snake case.
+//! Ranges and the feasibility of the run are checked when the scenario is built
+//! ([`Scenario::build`]).
+
+use std::path::PathBuf;
+
+use serde::de::Error as _;
+use serde::{Deserialize, Deserializer, Serialize};
+use telesync_core::control;
+
+/// The slave controller a scenario runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The paper's controller: PID in task space and the on-line optimal term τ_O.
+    #[default]
+    Paper,
+    /// The optimal term measured from each link's closest point instead of its far end.
+    ClosestPoint,
+    /// The PID alone (τ_O ≡ 0).
+    PidOnly,
+    /// An artificial potential field on the links instead of the optimal term.
+    PotentialField,
+    /// A control-barrier-function filter on the PID's torque.
+    Cbf,
+}
+
+impl Method {
+    /// The name as written in a scenario.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::ClosestPoint => "closest_point",
+            Method::PidOnly => "pid_only",
+            Method::PotentialField => "potential_field",
+            Method::Cbf => "cbf",
+        }
+    }
+}
+
+/// Which point of each link the obstacle term measures from (see
+/// [`control::ObstacleDistance`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleDistance {
+    /// The far end of each link, the paper's eq (19).
+    LinkEnd,
+    /// The closest point of each link segment.
+    ClosestPoint,
+}
+
+impl From<ObstacleDistance> for control::ObstacleDistance {
+    fn from(d: ObstacleDistance) -> Self {
+        match d {
+            ObstacleDistance::LinkEnd => control::ObstacleDistance::LinkEnd,
+            ObstacleDistance::ClosestPoint => control::ObstacleDistance::ClosestPoint,
+        }
+    }
+}
+
+/// How the sensitivity equation is stepped (see [`control::SensitivityScheme`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensitivityScheme {
+    ImplicitTrapezoid,
+    ImplicitExplicit,
+}
+
+impl From<SensitivityScheme> for control::SensitivityScheme {
+    fn from(s: SensitivityScheme) -> Self {
+        match s {
+            SensitivityScheme::ImplicitTrapezoid => control::SensitivityScheme::ImplicitTrapezoid,
+            SensitivityScheme::ImplicitExplicit => control::SensitivityScheme::ImplicitExplicit,
+        }
+    }
+}
+
+/// One value for every joint, or one per joint.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum PerJoint {
+    One(f64),
+    List(Vec<f64>),
+}
+
+impl PerJoint {
+    /// The n values; fails with the count given when it is neither 1 nor n.
+    pub fn expand(&self, n: usize) -> Result<Vec<f64>, usize> {
+        match self {
+            PerJoint::One(x) => Ok(vec![*x; n]),
+            PerJoint::List(v) if v.len() == 1 => Ok(vec![v[0]; n]),
+            PerJoint::List(v) if v.len() == n => Ok(v.clone()),
+            PerJoint::List(v) => Err(v.len()),
+        }
+    }
+}
+
+/// Deserializes `[f64; N]` from an array of exactly N numbers (serde's own array impl ignores
+/// entries past the N-th).
+fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let values = Vec::<f64>::deserialize(d)?;
+    let expected = format!("exactly {N} numbers");
+    <[f64; N]>::try_from(values.as_slice())
+        .map_err(|_| D::Error::invalid_length(values.len(), &expected.as_str()))
+}
+
+/// Deserializes a list of `[f64; N]`, each of exactly N numbers.
+fn exact_each<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Vec<[f64; N]>, D::Error> {
+    let rows = Vec::<Vec<f64>>::deserialize(d)?;
+    rows.iter()
+        .map(|row| {
+            <[f64; N]>::try_from(row.as_slice()).map_err(|_| {
+                let expected = format!("each entry exactly {N} numbers");
+                D::Error::invalid_length(row.len(), &expected.as_str())
+            })
+        })
+        .collect()
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlaveSection {
+    /// `builtin:slave_planar3`, `builtin:arm7`, or a URDF path relative to the scenario.
+    pub urdf: String,
+    pub base_link: Option<String>,
+    pub tool_link: String,
+    /// Gravitational acceleration in the base frame (m/s², 3).
+    #[serde(deserialize_with = "exact")]
+    pub gravity: [f64; 3],
+    /// Joint positions at t = 0 (n, rad).
+    pub initial_q: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MasterSection {
+    pub l2_m: f64,
+    pub l3_m: f64,
+    /// The master's joints at rest (3, rad).
+    #[serde(deserialize_with = "exact")]
+    pub initial_q: [f64; 3],
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    pub period_s: f64,
+    pub task_axes: Vec<usize>,
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    pub gamma: PerJoint,
+    pub alpha: PerJoint,
+    pub rho: PerJoint,
+    pub mu: PerJoint,
+    /// Half-ranges of the joint-limit barrier (rad); the URDF's limits if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limit_rad: Option<PerJoint>,
+    /// Centres of the joint ranges (rad); the URDF's if absent (0 when `joint_limit_rad` is
+    /// given without centres: symmetric limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_center_rad: Option<PerJoint>,
+    pub barrier_margin_rad: f64,
+    pub master_scale: f64,
+    pub master_offset_m: Vec<f64>,
+    pub master_velocity_filter_s: f64,
+    pub obstacle_distance: ObstacleDistance,
+    pub link_radius_m: f64,
+    pub sensitivity_limit: f64,
+    /// Add the model's gravity torque to τ (not in the paper).
+    #[serde(default)]
+    pub gravity_compensation: bool,
+    pub sensitivity_scheme: SensitivityScheme,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorSection {
+    pub text: String,
+    pub x_height_m: f64,
+    /// Width of the whole text (m); the letters are scaled horizontally to it. Natural
+    /// proportions if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width_m: Option<f64>,
+    #[serde(deserialize_with = "exact")]
+    pub origin_m: [f64; 2],
+    pub hold_s: f64,
+    pub approach_s: f64,
+    pub write_end_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSection {
+    pub radius_m: f64,
+    /// Waypoints [t (s), x (m), y (m)].
+    #[serde(deserialize_with = "exact_each")]
+    pub path: Vec<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    pub substeps: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EncoderSection {
+    pub counts_per_rev: u32,
+    pub noise_rad: f64,
+    pub seed: u64,
+}
+
+/// The camera's settings; `mode` picks the true-position camera or the vision pipeline.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    pub mode: String,
+    pub rate_hz: f64,
+    pub latency_s: f64,
+    pub noise_m: f64,
+    pub width_px: u32,
+    pub height_px: u32,
+    #[serde(deserialize_with = "exact")]
+    pub view_center_m: [f64; 2],
+    pub pixels_per_m: f64,
+    pub pixel_noise: f64,
+    pub blur_px: f64,
+    pub threshold: i32,
+    pub min_area_px: u32,
+    pub seed: u64,
+}
+
+/// A scenario as written in TOML.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    /// The slave controller; the paper's if absent.
+    #[serde(default)]
+    pub method: Method,
+    pub duration_s: f64,
+    pub compare_pid_only: bool,
+    pub transient_s: f64,
+    pub slave: SlaveSection,
+    pub master: MasterSection,
+    pub controller: ControllerSection,
+    pub operator: OperatorSection,
+    pub plant: PlantSection,
+    pub encoders: EncoderSection,
+    pub camera: CameraSection,
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSection>,
+    /// Where the scenario came from (for errors and relative URDF paths); not in the TOML.
+    #[serde(skip)]
+    pub source: PathBuf,
+    /// The text it was parsed from (for the lines of errors); empty for a scenario made in code.
+    #[serde(skip)]
+    pub(crate) text: String,
+}
