@@ -48,7 +48,18 @@ fn the_default_experiment_reproduces_the_papers_outcomes() {
         );
         assert_eq!(run["joint_limits_respected"], true);
         assert_eq!(run["rejected_steps"], 0);
+        assert_eq!(run["completed"], true);
+        assert_eq!(run["interrupted"], false);
+        assert_eq!(run["ticks"], run["ticks_planned"]);
     }
+    assert_eq!(summary["completed"], true);
+    assert_eq!(summary["interrupted"], false);
+    assert!(summary["paper_outcomes"]
+        .as_object()
+        .unwrap()
+        .values()
+        .all(|v| v == true));
+    assert!(!out.join("summary.json.tmp").exists());
     // τ_O = 0: link 2 hits the obstacle. Optimal term on: nothing does.
     assert_eq!(pid["collided"], true);
     assert!(pid["collision_links"]
@@ -314,4 +325,140 @@ fn the_benchmark_reports_every_measure() {
         .map(|s| s["dof"].as_u64().unwrap())
         .collect();
     assert_eq!(dofs, vec![3, 7, 14, 28]);
+}
+
+/// The paper's experiment cut to 6 s with the true-position camera and one run, edited.
+fn short_scenario(dir: &Path, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text = telesync_sim::scenario::PAPER_SCENARIO
+        .replacen("duration_s = 60.0", "duration_s = 6.0", 1)
+        .replacen("write_end_s = 57.0", "write_end_s = 5.9", 1)
+        .replacen("compare_pid_only = true", "compare_pid_only = false", 1)
+        .replacen("mode = \"vision\"", "mode = \"true_position\"", 1);
+    for (from, to) in edits {
+        assert!(text.contains(from), "{from}");
+        text = text.replacen(from, to, 1);
+    }
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn read_summary(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_run_with_rejected_steps_claims_nothing_and_leaves_nothing_stale() {
+    let dir = temp_dir("rejected");
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // What an earlier, complete run left.
+    let old = r#"{"completed": true, "paper_outcomes": {"optimal_no_collision": true}}"#;
+    std::fs::write(out.join("summary.json"), old).unwrap();
+    for name in [
+        "fig4_trajectories.png",
+        "fig7_joints.svg",
+        "animation.svg",
+        "log_pid_only.csv",
+    ] {
+        std::fs::write(out.join(name), "old").unwrap();
+    }
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let scenario = short_scenario(&dir, &[("kp = [1000.0, 1000.0]", "kp = [1e300, 1e300]")]);
+    let output = telesync()
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--no-figures", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("REJECTED") && stdout.contains("paper outcomes not claimed"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("did not complete"), "{stderr}");
+    let summary = read_summary(&out);
+    assert_eq!(summary["completed"], false);
+    assert!(summary["paper_outcomes"].is_null(), "{summary}");
+    let run = &summary["runs"]["optimal"];
+    assert_eq!(run["completed"], false);
+    assert!(run["rejected_steps"].as_u64().unwrap() > 0);
+    assert!(run["first_rejected_step_s"].as_f64().is_some());
+    assert!(run["first_rejection_reason"].as_str().is_some());
+    for name in [
+        "fig4_trajectories.png",
+        "fig7_joints.svg",
+        "animation.svg",
+        "log_pid_only.csv",
+    ] {
+        assert!(!out.join(name).exists(), "{name} is stale");
+    }
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn ctrl_c_stops_the_run_with_complete_logs_and_an_interrupted_summary() {
+    let dir = temp_dir("interrupted");
+    let long = telesync_sim::scenario::PAPER_SCENARIO
+        .replace("duration_s = 60.0", "duration_s = 3600.0")
+        .replace("write_end_s = 57.0", "write_end_s = 3500.0")
+        .replace("mode = \"vision\"", "mode = \"true_position\"");
+    std::fs::write(dir.join("long.toml"), long).unwrap();
+    let out = dir.join("out");
+    let mut child = telesync()
+        .arg("run")
+        .arg(dir.join("long.toml"))
+        .args(["--quiet", "--no-figures", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = out.join("log.csv");
+    let start = Instant::now();
+    while std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) < 500_000
+        && start.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > Duration::from_secs(120) {
+            child.kill().ok();
+            panic!("the run did not stop after Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(!status.success(), "an interrupted run fails");
+    let summary = read_summary(&out);
+    assert_eq!(summary["interrupted"], true);
+    assert_eq!(summary["completed"], false);
+    assert!(summary["paper_outcomes"].is_null(), "{summary}");
+    let run = &summary["runs"]["optimal"];
+    assert_eq!(run["interrupted"], true);
+    let ticks = run["ticks"].as_u64().unwrap();
+    assert!(ticks > 100 && ticks < run["ticks_planned"].as_u64().unwrap());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.ends_with('\n'));
+    let mut lines = text.lines();
+    let columns = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len() as u64, ticks, "one complete row per tick run");
+    assert!(rows.iter().all(|r| r.split(',').count() == columns));
+    assert!(!out.join("log_pid_only.csv").exists());
+    println!("interrupted after {ticks} ticks, {} log rows", rows.len());
+    std::fs::remove_dir_all(&dir).ok();
 }
