@@ -98,17 +98,18 @@ impl Experiment {
     ) -> Result<RunSummary, RunError> {
         let wall = Instant::now();
         let s = &self.setup;
+        let ticks = s.ticks();
         let mut loop_ = Loop::new(s, optimal)?;
         let mut next_progress = 0;
-        for k in 0..s.ticks {
+        for k in 0..ticks {
             if stop.load(Ordering::Relaxed) {
                 loop_.summary.interrupt();
                 break;
             }
             let t = k as f64 * loop_.period;
             loop_.tick(t, camera, on_tick)?;
-            if k * 100 >= next_progress * s.ticks {
-                progress(k as f64 / s.ticks as f64);
+            if k * 100 >= next_progress * ticks {
+                progress(k as f64 / ticks as f64);
                 next_progress += 1;
             }
         }
@@ -159,7 +160,7 @@ impl<'s> Loop<'s> {
             plant: Plant::new(s.slave.clone(), &s.slave_q0),
             encoders: Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed),
             schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s),
-            summary: SummaryAccumulator::new(n, s.ticks, s.transient, &s.params.joint_center),
+            summary: SummaryAccumulator::new(n, s.ticks(), s.transient, &s.params.joint_center),
             truth: s
                 .obstacles
                 .iter()

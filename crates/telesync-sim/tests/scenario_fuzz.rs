@@ -126,13 +126,16 @@ fn mutated_scenarios_are_refused_with_the_file_named_or_build_within_bounds() {
             Ok(Ok(setup)) => {
                 built += 1;
                 assert!(setup.duration <= MAX_DURATION_S, "case {case}");
-                assert!(setup.ticks >= 1 && setup.ticks <= MAX_TICKS, "case {case}");
+                assert!(
+                    setup.ticks() >= 1 && setup.ticks() <= MAX_TICKS,
+                    "case {case}"
+                );
                 assert!(
                     setup.substeps >= 1 && setup.substeps <= MAX_SUBSTEPS,
                     "case {case}"
                 );
                 assert!(
-                    setup.ticks * setup.substeps <= MAX_PLANT_STEPS,
+                    setup.ticks() * setup.substeps <= MAX_PLANT_STEPS,
                     "case {case}"
                 );
                 assert!(setup.encoders.noise_rad.is_finite(), "case {case}");

@@ -420,7 +420,7 @@ fn a_scenario_writes_back_as_toml_that_builds_the_same_run() {
     assert_eq!(a.params, b.params);
     assert_eq!(a.obstacles, b.obstacles);
     assert_eq!(a.slave_q0, b.slave_q0);
-    assert_eq!(a.ticks, 30_000);
+    assert_eq!(a.ticks(), 30_000);
 }
 
 #[test]

@@ -49,7 +49,6 @@ impl Scenario {
             name: self.name.clone(),
             method,
             duration: self.duration_s,
-            ticks,
             transient: self.transient_s,
             compare_pid_only: self.compare_pid_only,
             slave,

@@ -20,8 +20,6 @@ pub struct ExperimentSetup {
     pub method: Method,
     /// Length of the run (s).
     pub duration: f64,
-    /// Control ticks in the run (duration / period, at least 1).
-    pub ticks: usize,
     /// Errors before this time are left out of the error statistics (s).
     pub transient: f64,
     pub compare_pid_only: bool,
@@ -39,6 +37,11 @@ pub struct ExperimentSetup {
 }
 
 impl ExperimentSetup {
+    /// Control ticks in the run: duration / period, rounded (at least 1 for a built scenario).
+    pub fn ticks(&self) -> usize {
+        super::bounds::ticks(self.duration, self.params.period) as usize
+    }
+
     /// The master's joints at t = 0.
     pub fn master_start(&self) -> [f64; 3] {
         self.operator
