@@ -509,11 +509,8 @@ impl Check<'_> {
         self.non_negative("camera.noise_m", cam.noise_m)?;
         self.non_negative("camera.pixel_noise", cam.pixel_noise)?;
         self.non_negative("camera.blur_px", cam.blur_px)?;
-        for (key, v) in [
-            ("view_center_m", cam.view_center_m[0]),
-            ("view_center_m", cam.view_center_m[1]),
-        ] {
-            self.range(&format!("camera.{key}"), v, true, "a finite point (m)")?;
+        for x in cam.view_center_m {
+            self.range("camera.view_center_m", x, true, "a finite point (m)")?;
         }
         if !(-1..=255).contains(&cam.threshold) {
             return Err(self.error(
