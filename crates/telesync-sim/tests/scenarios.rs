@@ -390,6 +390,7 @@ fn methods_are_parsed_and_those_not_built_are_refused() {
             &[&format!("method `{name}` is not available in this build")],
         );
         assert_eq!(e.problem, Problem::Unavailable(method.name()));
+        assert!(!e.to_string().contains("method: method"), "{e}");
     }
     let text = paper_with("method = \"paper\"", "method = \"mpc\"");
     assert_refused_at(

@@ -90,7 +90,7 @@ impl Check<'_> {
             Err(self.error(
                 key,
                 Problem::OutOfRange {
-                    value: value.to_string(),
+                    value: format!("{value:?}"),
                     allowed: allowed.to_string(),
                 },
             ))

@@ -28,12 +28,27 @@ pub enum Problem {
 }
 
 /// A scenario that cannot run, with the file and, where known, the line and the key.
+///
+/// Shown as `file:line: key: problem` (the key left out where the problem names it).
 #[derive(Debug, Clone, PartialEq, Error)]
-#[error("{}{}: {}{problem}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), if key.is_empty() { String::new() } else { format!("{key}: ") })]
 pub struct ScenarioError {
     pub file: PathBuf,
     pub line: Option<usize>,
     /// The key as a path (`controller.period_s`, `obstacles[0].path[2]`); empty for the file.
     pub key: String,
     pub problem: Problem,
+}
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        let names_its_key = matches!(self.problem, Problem::Unavailable(_));
+        if !self.key.is_empty() && !names_its_key {
+            write!(f, ": {}", self.key)?;
+        }
+        write!(f, ": {}", self.problem)
+    }
 }
