@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Args;
 use nalgebra::Vector3;
 use serde_json::json;
@@ -29,30 +29,30 @@ pub struct ModelArgs {
     #[arg(long)]
     base: Option<String>,
     /// Joint positions, comma-separated (rad or m).
-    #[arg(long, allow_hyphen_values = true)]
-    q: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number)]
+    q: Option<Vec<f64>>,
     /// Joint velocities (zeros if omitted).
-    #[arg(long, allow_hyphen_values = true)]
-    v: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number)]
+    v: Option<Vec<f64>>,
     /// Joint torques for the forward dynamics (zeros if omitted).
-    #[arg(long, allow_hyphen_values = true)]
-    tau: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number)]
+    tau: Option<Vec<f64>>,
     /// Gravity in the base frame (m/s²).
-    #[arg(long, allow_hyphen_values = true, default_value = "0,0,-9.81")]
-    gravity: String,
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', value_parser = number,
+          default_value = "0,0,-9.81")]
+    gravity: Vec<f64>,
 }
 
-/// Parses "a,b,c" into numbers, naming the option on error.
-pub fn parse_list(option: &str, text: &str) -> Result<Vec<f64>> {
-    text.split(',')
-        .map(|s| s.trim())
-        .filter(|s| !s.is_empty())
-        .enumerate()
-        .map(|(i, s)| {
-            s.parse::<f64>()
-                .with_context(|| format!("--{option}: entry {} ({s:?}) is not a number", i + 1))
-        })
-        .collect()
+/// One entry of a comma-separated list: a number, and an empty entry is an error.
+pub fn number(text: &str) -> Result<f64, String> {
+    let text = text.trim();
+    if text.is_empty() {
+        return Err(
+            "an empty entry (two commas in a row, or one at an end): expected a number".into(),
+        );
+    }
+    text.parse::<f64>()
+        .map_err(|_| format!("{text:?} is not a number"))
 }
 
 fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -62,7 +62,7 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 pub fn model(args: &ModelArgs) -> Result<()> {
-    let gravity = parse_list("gravity", &args.gravity)?;
+    let gravity = &args.gravity;
     if gravity.len() != 3 {
         bail!("--gravity needs 3 numbers, got {}", gravity.len());
     }
@@ -92,15 +92,9 @@ pub fn model(args: &ModelArgs) -> Result<()> {
                 .join(", ")
         );
     };
-    let q = parse_list("q", q)?;
-    let v = match &args.v {
-        Some(text) => parse_list("v", text)?,
-        None => vec![0.0; n],
-    };
-    let tau = match &args.tau {
-        Some(text) => parse_list("tau", text)?,
-        None => vec![0.0; n],
-    };
+    let q = q.clone();
+    let v = args.v.clone().unwrap_or_else(|| vec![0.0; n]);
+    let tau = args.tau.clone().unwrap_or_else(|| vec![0.0; n]);
     model.check_joint_vector("q", &q)?;
     model.check_joint_vector("v", &v)?;
     model.check_joint_vector("tau", &tau)?;
@@ -140,7 +134,22 @@ pub fn model(args: &ModelArgs) -> Result<()> {
         }
         Err(e) => out["acceleration_unavailable"] = json!(e.to_string()),
     }
-    check_finite(&out, "")?;
+    // In the order they are computed, so that the first quantity named is the cause.
+    for key in [
+        "tool_position",
+        "link_end_positions",
+        "jacobian",
+        "mass_matrix",
+        "gravity_torque",
+        "bias",
+        "kinetic_energy",
+        "potential_energy",
+        "acceleration",
+    ] {
+        if let Some(value) = out.get(key) {
+            check_finite(value, key)?;
+        }
+    }
     crate::outln!("{}", serde_json::to_string_pretty(&out)?);
     if let Err(e) = dynamics {
         bail!("no acceleration for this chain: {e}");

@@ -16,10 +16,7 @@ use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
-use telesync_sim::scenario::CameraSection;
-use telesync_sim::sensors::ObstacleCamera;
 use telesync_sim::{Experiment, RunSummary, Scenario};
-use telesync_vision::VisionCamera;
 
 use crate::log::CsvLog;
 
@@ -46,11 +43,6 @@ const FILES: [&str; 5] = [
 
 /// Set by Ctrl-C: the run stops before its next tick.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-/// The vision pipeline as the scenario's camera (see `ExperimentSetup::obstacle_camera`).
-pub fn vision_camera(camera: &CameraSection) -> Box<dyn ObstacleCamera> {
-    Box::new(VisionCamera::from_scenario(camera))
-}
 
 /// Removes what an earlier run wrote into `out` (only the files `run` itself writes).
 fn remove_stale_outputs(out: &Path) -> Result<()> {
@@ -119,7 +111,9 @@ fn run_once(
         .progress_chars("=> "),
     );
     bar.set_prefix(format!("{} ({label})", setup.name));
-    let mut camera = setup.obstacle_camera(vision_camera);
+    let mut camera = setup
+        .obstacle_camera()
+        .context("the scenario's [camera] section")?;
     let summary = experiment
         .run_until(
             optimal,

@@ -291,7 +291,7 @@ fn infinite_noise_is_refused() {
             &text,
             line_of("noise_m"),
             "camera.noise_m",
-            &["finite number ≥ 0"],
+            &["a finite number in [0, 1] m"],
         );
     }
 }

@@ -497,21 +497,6 @@ impl Check<'_> {
                 },
             ));
         }
-        self.positive("camera.rate_hz", cam.rate_hz)?;
-        self.positive("camera.pixels_per_m", cam.pixels_per_m)?;
-        let latency = cam.latency_s;
-        self.range(
-            "camera.latency_s",
-            latency,
-            latency >= 0.0 && latency < s.duration_s,
-            "0 ≤ latency_s < duration_s",
-        )?;
-        self.non_negative("camera.noise_m", cam.noise_m)?;
-        self.non_negative("camera.pixel_noise", cam.pixel_noise)?;
-        self.non_negative("camera.blur_px", cam.blur_px)?;
-        for x in cam.view_center_m {
-            self.range("camera.view_center_m", x, true, "a finite point (m)")?;
-        }
         if !(-1..=255).contains(&cam.threshold) {
             return Err(self.error(
                 "camera.threshold",
@@ -521,6 +506,15 @@ impl Check<'_> {
                 },
             ));
         }
-        Ok(())
+        // The vision crate's bounds (rate, latency, noise, frame size, view, blur).
+        cam.config().check().map_err(|e| {
+            self.error(
+                &format!("camera.{}", e.key),
+                Problem::OutOfRange {
+                    value: e.value,
+                    allowed: e.expected,
+                },
+            )
+        })
     }
 }

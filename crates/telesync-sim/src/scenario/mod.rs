@@ -24,7 +24,7 @@ pub use schema::{
     CameraSection, ControllerSection, EncoderSection, MasterSection, Method, ObstacleSection,
     OperatorSection, PerJoint, PlantSection, Scenario, SlaveSection,
 };
-pub use setup::{ExperimentSetup, VisionCameraFactory};
+pub use setup::ExperimentSetup;
 pub use source_map::{Segment, SourceMap};
 
 /// The paper's experiment, embedded: the source of the default run.

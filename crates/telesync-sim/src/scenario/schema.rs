@@ -12,6 +12,7 @@ use std::path::PathBuf;
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer, Serialize};
 use telesync_core::control;
+use telesync_vision::{CameraConfig, CameraMode, Threshold};
 
 /// The slave controller a scenario runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -217,7 +218,9 @@ pub struct EncoderSection {
     pub seed: u64,
 }
 
-/// The camera's settings; `mode` picks the true-position camera or the vision pipeline.
+/// The camera's settings as the scenario writes them (`mode` "vision" or "true_position",
+/// `threshold` 0-255 or −1 for Otsu's); [`CameraSection::config`] gives the vision crate's typed
+/// [`CameraConfig`], which bounds them.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSection {
@@ -235,6 +238,32 @@ pub struct CameraSection {
     pub threshold: i32,
     pub min_area_px: u32,
     pub seed: u64,
+}
+
+impl CameraSection {
+    /// The vision crate's settings (a `mode` other than "vision" is the true-position camera; a
+    /// threshold outside 0-255 is Otsu's: the scenario's checks refuse both before).
+    pub fn config(&self) -> CameraConfig {
+        CameraConfig {
+            mode: if self.mode == "vision" {
+                CameraMode::Vision
+            } else {
+                CameraMode::TruePosition
+            },
+            rate_hz: self.rate_hz,
+            latency_s: self.latency_s,
+            noise_m: self.noise_m,
+            width_px: self.width_px,
+            height_px: self.height_px,
+            view_center_m: self.view_center_m,
+            pixels_per_m: self.pixels_per_m,
+            pixel_noise: self.pixel_noise,
+            blur_px: self.blur_px,
+            threshold: u8::try_from(self.threshold).map_or(Threshold::Otsu, Threshold::Fixed),
+            min_area_px: self.min_area_px,
+            seed: self.seed,
+        }
+    }
 }
 
 /// A scenario as written in TOML.

@@ -3,14 +3,12 @@
 use telesync_core::control::ControllerParams;
 use telesync_core::{PantographMaster, RobotModel};
 
+use telesync_vision::{CameraConfig, ConfigError};
+
 use super::schema::{CameraSection, EncoderSection, Method};
 use crate::obstacle_path::ScriptedObstacle;
 use crate::operator::Operator;
-use crate::sensors::{ObstacleCamera, TruePositionCamera};
-
-/// Builds the vision pipeline's camera from the camera section (the vision crate's
-/// `VisionCamera::from_scenario`, which the simulator cannot name: the vision crate depends on it).
-pub type VisionCameraFactory = fn(&CameraSection) -> Box<dyn ObstacleCamera>;
+use crate::sensors::ObstacleCamera;
 
 /// Everything a run needs, built from a scenario by [`super::Scenario::build`].
 #[derive(Debug, Clone)]
@@ -49,15 +47,14 @@ impl ExperimentSetup {
             .unwrap_or([0.0, std::f64::consts::FRAC_PI_2, 0.0])
     }
 
-    /// The obstacle camera the scenario asks for: its `mode` is "vision" (built by `vision`) or
-    /// "true_position" (the true centres with the section's noise).
-    pub fn obstacle_camera(&self, vision: VisionCameraFactory) -> Box<dyn ObstacleCamera> {
-        match self.camera.mode.as_str() {
-            "vision" => vision(&self.camera),
-            _ => Box::new(TruePositionCamera::new(
-                self.camera.noise_m,
-                self.camera.seed,
-            )),
-        }
+    /// The obstacle camera the scenario asks for (its `mode`: the vision pipeline or the true
+    /// centres), its settings checked (a built scenario's always pass).
+    pub fn obstacle_camera(&self) -> Result<Box<dyn ObstacleCamera>, ConfigError> {
+        Ok(self.camera.config().build()?)
+    }
+
+    /// The camera's settings as the vision crate types them.
+    pub fn camera_config(&self) -> CameraConfig {
+        self.camera.config()
     }
 }
