@@ -132,7 +132,7 @@ fn sensitivity_check(scheme: SensitivityScheme) {
                     let lin = closed_loop
                         .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
                         .unwrap();
-                    s.step(lin, dt).unwrap();
+                    s.step_trapezoid(lin, dt).unwrap();
                 }
                 closed_loop
                     .rate(&target, &target_velocity, &xi, p, &mut k[0])
@@ -517,7 +517,7 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                     let lin = closed_loop
                         .linearize(&target, &[0.0; 3], &q, &v, &q_i, &tau_o)
                         .unwrap();
-                    s.step(lin, 0.002).unwrap();
+                    s.step_trapezoid(lin, 0.002).unwrap();
                 }
                 SensitivityScheme::ImplicitExplicit => {
                     closed_loop.evaluate_torque(&target, &[0.0; 3], &q, &v, &q_i, &tau_o);
@@ -533,7 +533,8 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                             &[],
                         )
                         .unwrap();
-                    s.step_imex(&rates.stiff, &rates.rate_v, 0.002).unwrap();
+                    s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, 0.002)
+                        .unwrap();
                 }
             }
             history.push(s.max_abs());

@@ -154,6 +154,11 @@ impl Experiment {
             let step_ns = started.elapsed().as_nanos() as f64;
             let (rejected, saturated, clamped, sensitivity) = match result {
                 Ok(report) => {
+                    summary.safety(
+                        report.guarded_joints > 0,
+                        report.tau_o_at_bound > 0,
+                        report.optimal_term_resets,
+                    );
                     tau.copy_from_slice(report.tau.as_slice());
                     tau_o.copy_from_slice(report.tau_o.as_slice());
                     target = report.target;

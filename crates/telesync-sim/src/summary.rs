@@ -43,6 +43,12 @@ pub struct RunSummary {
     pub sensitivity_clamped_ticks: u64,
     /// Ticks where the controller rejected its input (the previous torque was held).
     pub rejected_steps: u64,
+    /// Ticks where the joint-limit guard braked some joint.
+    pub limit_guard_ticks: u64,
+    /// Ticks where τ_O was held at its bound on some joint.
+    pub tau_o_at_bound_ticks: u64,
+    /// Resets of the optimal term by the controller's divergence monitor.
+    pub optimal_term_resets: u64,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
 }
@@ -67,6 +73,9 @@ pub struct SummaryAccumulator {
     saturated: u64,
     clamped: u64,
     rejected: u64,
+    guarded: u64,
+    at_bound: u64,
+    resets: u64,
     step_ns: Vec<f64>,
     ticks: u64,
 }
@@ -92,6 +101,9 @@ impl SummaryAccumulator {
             saturated: 0,
             clamped: 0,
             rejected: 0,
+            guarded: 0,
+            at_bound: 0,
+            resets: 0,
             step_ns: Vec::with_capacity(ticks),
             ticks: 0,
         }
@@ -144,6 +156,14 @@ impl SummaryAccumulator {
         }
     }
 
+    /// What the controller's safety layer did at this tick: whether the limit guard braked,
+    /// whether τ_O sat at its bound, and the monitor's reset count so far.
+    pub fn safety(&mut self, guarded: bool, at_bound: bool, resets: u64) {
+        self.guarded += guarded as u64;
+        self.at_bound += at_bound as u64;
+        self.resets = self.resets.max(resets);
+    }
+
     pub fn finish(
         mut self,
         optimal_term: bool,
@@ -189,6 +209,9 @@ impl SummaryAccumulator {
             saturated_ticks: self.saturated,
             sensitivity_clamped_ticks: self.clamped,
             rejected_steps: self.rejected,
+            limit_guard_ticks: self.guarded,
+            tau_o_at_bound_ticks: self.at_bound,
+            optimal_term_resets: self.resets,
             controller_step_ns: StepTimes { p50, p99, max },
             wall_s,
         }

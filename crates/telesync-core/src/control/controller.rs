@@ -5,13 +5,20 @@
 //! previous tick, capped at [`MAX_STEP_PERIODS`] nominal periods so that a stalled loop does not
 //! take one huge explicit step of τ_O. The first tick integrates over one nominal period (q_I
 //! starts at the first error, so only S and τ_O move).
+//!
+//! Safety, on top of the paper's law ([`SafetyParams`]): the gradient flow is projected onto the
+//! box |τ_O,i| ≤ τ_O,max,i, the [`super::DivergenceMonitor`] resets the optimal term when S or
+//! τ_O run away, and the [`super::LimitGuardParams`] guard brakes each joint before its limit
+//! whatever the law asks. The step reports what acted in [`StepReport::status`].
 
 use nalgebra::DVector;
 
+use super::guard::{GuardAction, LimitGuard};
+use super::monitor::{DivergenceMonitor, Observation, ResetReason, StepStatus};
 use super::objective::objective_terms;
 use super::{
     segment_distance, ClosedLoop, ControlInput, ControllerParams, ObstacleObservation, ParamError,
-    SensitivityIntegrator, SensitivityScheme, SlaveController, StepError, StepReport,
+    SafetyParams, SensitivityIntegrator, SensitivityScheme, SlaveController, StepError, StepReport,
     DERIVATIVE_CHUNK,
 };
 use crate::kinematics::{lift_kinematics, Lift};
@@ -44,17 +51,45 @@ pub struct Controller {
     obstacles: Vec<ObstacleObservation>,
     report: StepReport,
     saved_integral: DVector<f64>,
+    safety: SafetyParams,
+    guard: LimitGuard,
+    monitor: DivergenceMonitor,
+}
+
+/// What [`Controller::optimize`] did to the optimal term in one step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Optimized {
+    /// Whether S was scaled back to the sensitivity limit.
+    clamped: bool,
+    /// Joints whose τ_O the box held at its bound.
+    at_bound: usize,
+    /// Why the monitor reset the optimal term, if it did.
+    reset: Option<ResetReason>,
 }
 
 /// Obstacles held per step; more are ignored beyond this many (preallocated).
 pub const MAX_OBSTACLES: usize = 32;
 
 impl Controller {
-    /// A controller for `slave`, with S(0) = 0, τ_O(0) = 0, q_I(0) = 0.
+    /// A controller for `slave`, with S(0) = 0, τ_O(0) = 0, q_I(0) = 0, and the default safety
+    /// settings of [`SafetyParams::for_model`].
     pub fn new(slave: RobotModel, params: ControllerParams) -> Result<Self, ParamError> {
+        let safety = SafetyParams::for_model(&slave, &params);
+        Self::with_safety(slave, params, safety)
+    }
+
+    /// [`Controller::new`] with the given safety settings (validated against `slave`).
+    pub fn with_safety(
+        slave: RobotModel,
+        params: ControllerParams,
+        safety: SafetyParams,
+    ) -> Result<Self, ParamError> {
+        params.validate(slave.dof())?;
+        safety.validate(&slave, &params)?;
         let n = slave.dof();
         let m = params.task_dim();
         let dual = RobotData::new(&slave);
+        let guard = LimitGuard::new(&slave, safety.limit_guard.clone());
         let closed_loop = ClosedLoop::new(slave, params)?;
         Ok(Self {
             closed_loop,
@@ -70,7 +105,15 @@ impl Controller {
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
             report: StepReport::new(n),
             saved_integral: DVector::zeros(m),
+            safety,
+            guard,
+            monitor: DivergenceMonitor::default(),
         })
+    }
+
+    /// The safety settings: the box on τ_O, the limit guard, the monitor.
+    pub fn safety(&self) -> &SafetyParams {
+        &self.safety
     }
 
     pub fn params(&self) -> &ControllerParams {
@@ -134,7 +177,7 @@ impl Controller {
             self.state.tau_o.as_slice(),
         )?;
         self.sensitivity
-            .step(lin, h)
+            .step_trapezoid(lin, h)
             .map_err(StepError::SingularSensitivityStep)?;
         Ok(objective)
     }
@@ -153,7 +196,7 @@ impl Controller {
         )?;
         self.report.gradient.copy_from(&rates.gradient);
         self.sensitivity
-            .step_imex(&rates.stiff, &rates.rate_v, h)
+            .step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, h)
             .map_err(StepError::SingularSensitivityStep)?;
         Ok(rates.objective)
     }
@@ -166,6 +209,7 @@ impl Controller {
         if params.optimal_term != on {
             params.optimal_term = on;
             self.sensitivity.reset();
+            self.monitor.restart();
             self.state.tau_o.fill(0.0);
         }
     }
@@ -177,6 +221,7 @@ impl Controller {
         self.state.previous_error = None;
         self.state.ticks = 0;
         self.sensitivity.reset();
+        self.monitor = DivergenceMonitor::default();
     }
 
     /// The interval this tick integrates over (see the module doc), or an error for a time that
@@ -258,9 +303,9 @@ impl Controller {
         (tool, error)
     }
 
-    /// τ = Jᵀ F + τ_O (+ G), cut to the effort limits into the report; returns the number of
-    /// saturated joints.
-    fn torque(&mut self, input: &ControlInput) -> Result<usize, StepError> {
+    /// τ = Jᵀ F + τ_O (+ G), cut to the effort limits, then through the limit guard, into the
+    /// report; returns the numbers of saturated and of guarded joints.
+    fn torque(&mut self, input: &ControlInput) -> Result<(usize, GuardAction), StepError> {
         self.closed_loop.torque_at_kinematics(
             &input.target.position,
             &input.target.velocity,
@@ -281,13 +326,24 @@ impl Controller {
                 t
             };
         }
+        let guarded = self.guard.apply(
+            self.closed_loop.model(),
+            self.closed_loop.params(),
+            input.q,
+            input.v,
+            self.report.tau.as_mut_slice(),
+        )?;
+        if let Some(j) = self.report.tau.iter().position(|t| !t.is_finite()) {
+            return Err(StepError::NonFiniteTorque { index: j });
+        }
         self.report.tau_o.copy_from(&self.state.tau_o);
-        Ok(saturated)
+        Ok((saturated, guarded))
     }
 
     /// With the optimal term on: ∇_τO I_a along S, the sensitivity step and the gradient flow
-    /// τ_O ← τ_O − h Γ ∇ over `h`. Returns (I_a, whether S was clamped).
-    fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, bool), StepError> {
+    /// τ_O ← P(τ_O − h Γ ∇) over `h`, P the projection onto the box |τ_O,i| ≤ τ_O,max,i; then the
+    /// divergence monitor. Returns I_a and what happened to the optimal term.
+    fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, Optimized), StepError> {
         if !self.closed_loop.params().optimal_term {
             let params = self.closed_loop.params();
             let data = self.closed_loop.data();
@@ -298,18 +354,48 @@ impl Controller {
                 &input.target.position,
                 &self.obstacles,
             );
-            return Ok((terms.total(), false));
+            return Ok((terms.total(), Optimized::default()));
         }
         let objective = match self.closed_loop.params().sensitivity_scheme {
             SensitivityScheme::ImplicitTrapezoid => self.trapezoid_step(input, h)?,
             SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
         };
         let params = self.closed_loop.params();
-        let clamped = self.sensitivity.clamp(params.sensitivity_limit);
-        for j in 0..self.state.tau_o.len() {
-            self.state.tau_o[j] -= h * params.gamma[j] * self.report.gradient[j];
+        let finite = self.report.gradient.iter().all(|g| g.is_finite())
+            && self.sensitivity.s.iter().all(|s| s.is_finite())
+            && objective.is_finite();
+        let clamped = finite && self.sensitivity.clamp(params.sensitivity_limit);
+        let mut at_bound = 0;
+        if finite {
+            for j in 0..self.state.tau_o.len() {
+                let bound = self.safety.tau_o_limit[j];
+                let flowed = self.state.tau_o[j] - h * params.gamma[j] * self.report.gradient[j];
+                self.state.tau_o[j] = flowed.clamp(-bound, bound);
+                if flowed.abs() >= bound {
+                    at_bound += 1;
+                }
+            }
         }
-        Ok((objective, clamped))
+        let observation = Observation {
+            interval: h,
+            clamped,
+            pinned: at_bound > 0,
+            objective,
+            finite,
+        };
+        let reset = self.monitor.observe(&self.safety.monitor, observation);
+        if reset.is_some() {
+            self.sensitivity.reset();
+            self.state.tau_o.fill(0.0);
+        }
+        Ok((
+            objective,
+            Optimized {
+                clamped,
+                at_bound,
+                reset,
+            },
+        ))
     }
 
     /// Clearance of each link to the nearest obstacle into the report; returns whether some
@@ -343,8 +429,8 @@ impl Controller {
         let (tool, error) = self.track(input, h);
         let result = self
             .torque(input)
-            .and_then(|saturated| Ok((saturated, self.optimize(input, h)?)));
-        let (saturated, (objective, clamped)) = match result {
+            .and_then(|torque| Ok((torque, self.optimize(input, h)?)));
+        let ((saturated, guarded), (objective, optimized)) = match result {
             Ok(values) => values,
             Err(e) => {
                 // S and τ_O change only once `optimize` can no longer fail.
@@ -366,7 +452,17 @@ impl Controller {
         r.saturated_joints = saturated;
         r.limit_violation = limit_violation;
         r.max_abs_sensitivity = self.sensitivity.max_abs();
-        r.sensitivity_clamped = clamped;
+        r.sensitivity_clamped = optimized.clamped;
+        r.guarded_joints = guarded.braking;
+        r.guard_command_scale = guarded.command_scale;
+        r.guard_saturated = guarded.saturated;
+        r.tau_o_at_bound = optimized.at_bound;
+        r.optimal_term_resets = self.monitor.resets;
+        r.status = match optimized.reset {
+            Some(reason) => StepStatus::OptimalTermReset(reason),
+            None if guarded.braking > 0 => StepStatus::LimitGuardActive,
+            None => StepStatus::Normal,
+        };
         r.obstacles_used = self.obstacles.len();
         r.obstacles_rejected = rejected;
         r.oldest_obstacle_age = oldest;

@@ -8,11 +8,14 @@
 //! - [`ControllerParams`]: gains, Γ, α, ρ, μ, q*, period and the master map (constant).
 //! - [`ClosedLoop`]: the closed-loop model f(ξ, τ_O), its linearization and the rates
 //!   Ṡ = A S + B along S, by forward-mode AD.
-//! - [`SensitivityIntegrator`]: the A-stable steps of Ṡ = A S + B (implicit–explicit, or implicit
+//! - [`analysis::SensitivityIntegrator`]: the A-stable steps of Ṡ = A S + B (implicit–explicit, or implicit
 //!   trapezoid).
 //! - [`objective`]: I_a of eq (21) generic over the scalar.
 //! - [`Controller`]: one object with parameters, state and preallocated workspaces; its
 //!   [`Controller::step`] allocates nothing.
+//! - [`SafetyParams`]: the box on τ_O, the joint-limit guard ([`LimitGuardParams`], a braking
+//!   envelope on the torque, independent of the optimal term) and the divergence monitor
+//!   ([`MonitorParams`]); each step's [`StepStatus`] says which of them acted.
 //!
 //! The seam every loop meets is in `step.rs`: a [`ControlInput`] (time, joint state, the slave's
 //! [`TaskTarget`], obstacles) in, a [`StepReport`] out, through the [`SlaveController`] trait.
@@ -21,8 +24,10 @@
 
 mod closed_loop;
 mod controller;
+mod guard;
 mod linalg;
 mod master_map;
+mod monitor;
 pub mod objective;
 mod obstacle;
 mod params;
@@ -37,15 +42,21 @@ mod target;
 /// them: call them in the order their docs give, or use [`super::Controller`].
 pub mod analysis {
     pub use super::closed_loop::{ClosedLoop, Linearization, SensitivityRates};
-    pub use super::sensitivity::SensitivityIntegrator;
+    pub use super::guard::diagonal_inertia_bound;
+    pub use super::sensitivity::{SensitivityIntegrator, StiffPart};
 }
 
 pub use closed_loop::SENSITIVITY_CHUNK;
 pub(crate) use closed_loop::{ClosedLoop, DERIVATIVE_CHUNK};
 pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIODS};
+pub use guard::{brake_torques, GuardAction, LimitGuard, LimitGuardParams};
 pub use master_map::{MasterMap, VelocityEstimator};
+pub use monitor::{DivergenceMonitor, MonitorParams, ResetReason, StepStatus};
 pub use obstacle::{segment_distance, ObstacleObservation};
-pub use params::{ControllerParams, ObstacleDistance, ParamError, SensitivityScheme};
+pub use params::{
+    ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
+    TAU_O_SHARE_OF_EFFORT,
+};
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
 pub use target::MasterTarget;

@@ -3,9 +3,9 @@
 //! The equation is stiff: it inherits the closed loop's fastest mode (|λ| ≈ 385 rad/s for the
 //! paper's slave with rotor inertia, |λ| dt ≈ 0.8 at 2 ms) beside a slow null-space mode. Two
 //! A-stable steps are offered, both with A and B frozen at the measured state over the step:
-//! [`SensitivityIntegrator::step_imex`] (the default: trapezoid on the stiff PID-and-friction
-//! part, explicit on the rest) and [`SensitivityIntegrator::step`], the implicit trapezoid rule on
-//! the whole equation, second order:
+//! [`SensitivityIntegrator::step_implicit_explicit`] (the default: trapezoid on the stiff
+//! PID-and-friction part, explicit on the rest) and [`SensitivityIntegrator::step_trapezoid`],
+//! the implicit trapezoid rule on the whole equation, second order:
 //!
 //! (I − h/2 A) S⁺ = (I + h/2 A) S + h B.
 //!
@@ -20,6 +20,35 @@
 use nalgebra::DMatrix;
 
 use super::closed_loop::Linearization;
+
+/// The blocks of A that the implicit solve of a step reads: ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂q_I and J
+/// (the position and integral rows of A are [0, I, 0] and [−J, 0, 0]). For the trapezoid they
+/// are A's own; for the implicit–explicit step, those of the stiff part L (where B's block is
+/// not needed: B enters through the explicit rate).
+#[derive(Debug, Clone, Copy)]
+pub struct StiffPart<'a> {
+    /// ∂q̈/∂q (n × n).
+    pub dqdd_dq: &'a DMatrix<f64>,
+    /// ∂q̈/∂q̇ (n × n).
+    pub dqdd_dv: &'a DMatrix<f64>,
+    /// ∂q̈/∂q_I (n × m).
+    pub dqdd_dqi: &'a DMatrix<f64>,
+    /// Task Jacobian J (m × n).
+    pub task_jacobian: &'a DMatrix<f64>,
+}
+
+impl<'a> From<&'a Linearization> for StiffPart<'a> {
+    /// The blocks of a linearization (A's, or the stiff part L the closed loop stores in one);
+    /// its B block ∂q̈/∂τ_O is not read.
+    fn from(lin: &'a Linearization) -> Self {
+        Self {
+            dqdd_dq: &lin.dqdd_dq,
+            dqdd_dv: &lin.dqdd_dv,
+            dqdd_dqi: &lin.dqdd_dqi,
+            task_jacobian: &lin.task_jacobian,
+        }
+    }
+}
 use super::linalg::{gemm_acc, solve_in_place};
 
 /// S = ∂ξ/∂τ_O ((2n + m) × n) and the scratch its step needs.
@@ -63,7 +92,7 @@ impl SensitivityIntegrator {
 
     /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
     /// if the step matrix is singular (S is then left unchanged).
-    pub fn step(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
+    pub fn step_trapezoid(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
         let s_q = self.s.rows(0, n);
@@ -90,7 +119,7 @@ impl SensitivityIntegrator {
             s_i.as_view(),
         );
         self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
-        self.solve(lin, h)
+        self.solve(lin.into(), h)
     }
 
     /// Advances S by one implicit–explicit step: the stiff linear part L (the PID acting through
@@ -102,9 +131,9 @@ impl SensitivityIntegrator {
     /// The position and integral rows of A belong to L entirely, so only the velocity rows carry
     /// an explicit part: gravity, Coriolis and the Jacobian's own variation, which are slow next
     /// to the PID's modes.
-    pub fn step_imex(
+    pub fn step_implicit_explicit(
         &mut self,
-        stiff: &Linearization,
+        stiff: &StiffPart,
         rate_v: &DMatrix<f64>,
         h: f64,
     ) -> Result<(), usize> {
@@ -134,12 +163,12 @@ impl SensitivityIntegrator {
             stiff.dqdd_dqi.as_view(),
             s_i.as_view(),
         );
-        self.solve(stiff, h)
+        self.solve(*stiff, h)
     }
 
     /// Solves (I − h/2 A) S⁺ = R for A with the blocks of `lin`, `self.r_v` holding R_v on
     /// entry; R_q = S_q + h/2 S_v and R_I = S_I − h/2 J S_q are formed here.
-    fn solve(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
+    fn solve(&mut self, lin: StiffPart, h: f64) -> Result<(), usize> {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
         let s_q = self.s.rows(0, n);
@@ -158,9 +187,9 @@ impl SensitivityIntegrator {
         );
         // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
         self.lhs.fill_with_identity();
-        self.lhs.zip_apply(&lin.dqdd_dv, |l, a| *l -= half * a);
+        self.lhs.zip_apply(lin.dqdd_dv, |l, a| *l -= half * a);
         self.lhs
-            .zip_apply(&lin.dqdd_dq, |l, a| *l -= half * half * a);
+            .zip_apply(lin.dqdd_dq, |l, a| *l -= half * half * a);
         gemm_acc(
             self.lhs.as_view_mut(),
             half * half * half,

@@ -12,7 +12,7 @@
 use nalgebra::DVector;
 use thiserror::Error;
 
-use super::{ControllerParams, ObstacleObservation};
+use super::{ControllerParams, ObstacleObservation, StepStatus};
 use crate::{ModelError, RobotModel};
 
 /// The slave's target on the task axes at one tick.
@@ -106,7 +106,8 @@ impl StepError {
 /// What a step returns: the torque and what a log needs.
 #[derive(Debug, Clone)]
 pub struct StepReport {
-    /// Joint torques to apply (n, N·m or N), finite and within the effort limits.
+    /// Joint torques to apply (n, N·m or N), finite and within the effort limits, the limit
+    /// guard's braking included.
     pub tau: DVector<f64>,
     /// τ_O used in this torque (n); zero for methods without an optimal term.
     pub tau_o: DVector<f64>,
@@ -144,6 +145,19 @@ pub struct StepReport {
     /// The interval this step integrated over (s): the measured time since the previous tick,
     /// at most [`super::MAX_STEP_PERIODS`] periods; the nominal period on the first tick.
     pub step_interval: f64,
+    /// What acted besides the paper's law in this step.
+    pub status: StepStatus,
+    /// Joints the limit guard braked in this step.
+    pub guarded_joints: usize,
+    /// Share λ of the command the guard kept beside its brake (1 where it is silent).
+    pub guard_command_scale: f64,
+    /// Whether the guard's brake did not fit the effort limits (outside its domain; the torque
+    /// was cut to them).
+    pub guard_saturated: bool,
+    /// Joints whose τ_O the box |τ_O,i| ≤ τ_O,max,i held at its bound in this step.
+    pub tau_o_at_bound: usize,
+    /// Resets of the optimal term by the divergence monitor since the controller started.
+    pub optimal_term_resets: u64,
 }
 
 impl StepReport {
@@ -168,6 +182,12 @@ impl StepReport {
             obstacles_rejected: 0,
             oldest_obstacle_age: 0.0,
             step_interval: 0.0,
+            status: StepStatus::Normal,
+            guarded_joints: 0,
+            guard_command_scale: 1.0,
+            guard_saturated: false,
+            tau_o_at_bound: 0,
+            optimal_term_resets: 0,
         }
     }
 }

@@ -1,0 +1,376 @@
+//! The joint-limit guard: a braking envelope on each joint that acts on the torque directly, so
+//! that no joint reaches its limit whatever the PID and the optimal term ask.
+//!
+//! Why not the barrier alone: the joint-limit barrier of I_a acts through the gradient flow
+//! τ̇_O = −Γ ∇I_a, whose gain (Γ = 0.1) is far too slow to hold a joint against a Cartesian PID
+//! of K_P = 1000 N/m that wants the tool where the joint cannot go. The guard therefore works on
+//! the torque sent, within the effort limits, and needs neither S nor τ_O.
+//!
+//! The envelope. Joint i has the range c_i ± q*_i; the guard stops it at the inner line
+//! c_i ± (q*_i − δ), δ = [`LimitGuardParams::margin`]. Towards the upper line let
+//! d = q*_i − δ − (q_i − c_i) be the distance left and u = q̇_i the speed towards it (towards the
+//! lower line d = q*_i − δ + (q_i − c_i), u = −q̇_i). A joint that brakes with a deceleration a_i
+//! ([`LimitGuardParams::deceleration`]) stops within d exactly when
+//!
+//!   u ≤ ū(d) = √(2 a_i max(d, 0)),
+//!
+//! the braking parabola u² = 2 a d (a control-barrier function h = d − u²/(2a) ≥ 0 on the
+//! position-velocity plane). Each joint gets a braking share over a band of speed w = a_i T_w
+//! below the parabola (T_w = [`LimitGuardParams::band`]):
+//!
+//!   σ_i = clamp(1 + (u − ū(d)) / w, 0, 1),
+//!
+//! zero wherever the joint can still stop with speed to spare, one on the parabola and beyond it
+//! (at rest on the inner line, d = 0, u = 0, too: the joint is pushed back inside).
+//!
+//! Acting on accelerations. Braking one joint by its own torque is not enough on a coupled arm:
+//! the other joints' torques reach it through M⁻¹ (a Panda's shoulder at full effort drives its
+//! wrist past any brake the wrist has). So the guard, when some σ_i > 0, works with the model:
+//! q̈_c = M⁻¹(τ_c − N) is the acceleration the commanded torque τ_c gives (N = C q̇ + B q̇ + G), and
+//! the guard asks for
+//!
+//!   q̈_i = (1 − σ_i) (λ q̈_c,i − (1 − λ) q̇_i / T_s) ∓ σ_i b_i   (∓: towards the inside),
+//!   τ = M q̈ + N,
+//!
+//! b_i = clamp(u² / (2d), a_i, 2 a_i): a_i on the parabola, more above it (a joint that one
+//! control period of commanded acceleration carried past the band is brought back to the
+//! parabola instead of sliding along a higher one),
+//!
+//! with λ ∈ [0, 1] the largest value (by bisection) for which τ is within the effort limits: the
+//! braking joints get their deceleration whatever the others do, and the rest of the command is
+//! scaled back until the brake fits, the part taken away replaced by a decay of each joint's
+//! velocity with the time constant T_s = [`SETTLE_BANDS`] T_w (a joint left coasting at speed
+//! would load the braking one through its velocity terms); where even λ = 0 does not fit, the
+//! decay is scaled back the same way, and only a brake that does not fit with neither is
+//! reported as saturated. Where the guard is silent τ = τ_c, untouched; σ and λ vary
+//! continuously, so does τ.
+//!
+//! The deceleration a_i. The default ([`LimitGuardParams::for_model`]) sizes it from the model:
+//!
+//!   a_i = ½ (τ_b,i − Ḡ_i) / M̄_ii,
+//!
+//! with τ_b,i the effort limit, M̄_ii ≥ M_ii(q) and Ḡ_i ≥ |G_i(q)| for every q (see
+//! [`diagonal_inertia_bound`]): half of what the joint's own effort gives against the worst
+//! gravity, the other half left for the coupling and velocity terms of M q̈ + N. Domain: the
+//! guarantee holds for states inside the envelope (h ≥ 0; a start at rest strictly inside the
+//! inner line is) as long as the brake fits the effort at λ = 0; where it does not (a fast arm
+//! whose velocity terms exceed the effort, or τ_b,i ≤ Ḡ_i, where a_i falls back to 5 % of
+//! τ_b,i / M̄_ii) the torque is cut to the effort limits and the step reports the guard as
+//! saturated. A joint started faster than its parabola allows is braked at once, but may pass
+//! the inner line by u² / (2a) − d. The closed-loop tests check the shipped robots from starts
+//! across their ranges, with targets beyond the limits.
+
+use nalgebra::DVector;
+
+use super::ControllerParams;
+use crate::dynamics::forward_dynamics;
+use crate::model::JointKind;
+use crate::{ModelError, RobotData, RobotModel};
+
+/// Settings of the joint-limit guard (n = number of joints).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitGuardParams {
+    /// Whether the guard acts (on by default).
+    pub enabled: bool,
+    /// Deceleration a_i the braking envelope assumes (n, rad/s² or m/s²).
+    pub deceleration: Vec<f64>,
+    /// Distance δ kept from each limit (rad or m): the envelope stops joints at c ± (q* − δ).
+    pub margin: f64,
+    /// Time T_w of the blending band (s): the brake ramps in over the speeds a T_w below the
+    /// braking parabola.
+    pub band: f64,
+}
+
+/// Acceleration assumed, for a joint without an effort limit, to size its brake (rad/s²).
+pub const UNLIMITED_JOINT_BRAKE_ACCELERATION: f64 = 50.0;
+
+/// The torque τ_b,i each joint can brake with (n, N·m or N): its effort limit, or, where the model
+/// has none, Ḡ_i + M̄_ii · [`UNLIMITED_JOINT_BRAKE_ACCELERATION`] (see [`diagonal_inertia_bound`]).
+pub fn brake_torques(model: &RobotModel) -> Vec<f64> {
+    model
+        .joints
+        .iter()
+        .zip(diagonal_inertia_bound(model))
+        .map(|(joint, (inertia, gravity))| {
+            let effort = joint.limits.effort;
+            if effort.is_finite() {
+                effort
+            } else {
+                gravity + inertia * UNLIMITED_JOINT_BRAKE_ACCELERATION
+            }
+        })
+        .collect()
+}
+
+impl LimitGuardParams {
+    /// The guard for `model` under `params`: a_i = ½ (τ_b,i − Ḡ_i) / M̄_ii from the
+    /// [`brake_torques`] (see the module doc), δ = 0.05 rad (or a fifth of the smallest q*), and
+    /// a band of five control periods.
+    pub fn for_model(model: &RobotModel, params: &ControllerParams) -> Self {
+        let deceleration = brake_torques(model)
+            .into_iter()
+            .zip(diagonal_inertia_bound(model))
+            .map(|(brake, (inertia, gravity))| {
+                let spare = if brake > gravity {
+                    0.5 * (brake - gravity)
+                } else {
+                    0.05 * brake
+                };
+                spare / inertia
+            })
+            .collect();
+        let smallest_range = params
+            .joint_limit
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        Self {
+            enabled: true,
+            deceleration,
+            margin: 0.05_f64.min(0.2 * smallest_range),
+            band: 5.0 * params.period,
+        }
+    }
+
+    /// Checks sizes and ranges for an n-joint robot with the efforts of `model`.
+    pub fn validate(&self, model: &RobotModel, params: &ControllerParams) -> Result<(), String> {
+        let n = model.dof();
+        if self.deceleration.len() != n {
+            return Err(format!(
+                "deceleration has {} entries, the robot needs {n}",
+                self.deceleration.len()
+            ));
+        }
+        for (i, &a) in self.deceleration.iter().enumerate() {
+            if !(a.is_finite() && a > 0.0) {
+                return Err(format!("deceleration[{i}] = {a}: expected a finite a > 0"));
+            }
+        }
+        let within = params.joint_limit.iter().all(|&l| self.margin < l);
+        if !(self.margin.is_finite() && self.margin >= 0.0 && within) {
+            return Err(format!(
+                "margin = {}: expected 0 ≤ δ < every q* {:?}",
+                self.margin, params.joint_limit
+            ));
+        }
+        if !(self.band.is_finite() && self.band > 0.0) {
+            return Err(format!("band = {} s: expected a finite T_w > 0", self.band));
+        }
+        Ok(())
+    }
+}
+
+/// Time constant, in blending bands T_w, of the velocity decay that replaces the scaled-back
+/// part of the command: joints the guard slows down come to rest instead of coasting, so that
+/// their velocity terms do not load the braking joint.
+pub const SETTLE_BANDS: f64 = 10.0;
+
+/// A map from the bisected variable to λ or κ.
+type Share = fn(f64) -> f64;
+
+/// Bisection steps on λ (the scale of the command beside the brake): λ to within 2⁻¹⁶.
+const SCALE_BISECTIONS: usize = 16;
+
+/// What the guard did in one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GuardAction {
+    /// Joints with σ > 0.
+    pub braking: usize,
+    /// λ, the share of the command kept beside the brake (1 where the guard is silent).
+    pub command_scale: f64,
+    /// Whether the brake did not fit the effort limits even at λ = 0 (outside the domain).
+    pub saturated: bool,
+}
+
+/// The guard with its preallocated workspace.
+#[derive(Debug, Clone)]
+pub struct LimitGuard {
+    pub params: LimitGuardParams,
+    data: RobotData<f64>,
+    sigma: Vec<f64>,
+    brake: Vec<f64>,
+    command: DVector<f64>,
+    accel: DVector<f64>,
+    trial: DVector<f64>,
+}
+
+impl LimitGuard {
+    pub fn new(model: &RobotModel, params: LimitGuardParams) -> Self {
+        let n = model.dof();
+        Self {
+            params,
+            data: RobotData::new(model),
+            sigma: vec![0.0; n],
+            brake: vec![0.0; n],
+            command: DVector::zeros(n),
+            accel: DVector::zeros(n),
+            trial: DVector::zeros(n),
+        }
+    }
+
+    /// Applies the guard to the commanded torque `tau` (n, within the effort limits) at the
+    /// measured (q, q̇), in place (see the module doc).
+    pub fn apply(
+        &mut self,
+        model: &RobotModel,
+        params: &ControllerParams,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> Result<GuardAction, ModelError> {
+        let mut action = GuardAction {
+            command_scale: 1.0,
+            ..GuardAction::default()
+        };
+        if !self.params.enabled {
+            return Ok(action);
+        }
+        let g = &self.params;
+        for i in 0..tau.len() {
+            let x = q[i] - params.joint_center[i];
+            let reach = params.joint_limit[i] - g.margin;
+            let a = g.deceleration[i];
+            let width = a * g.band;
+            let upper = brake_fraction(reach - x, v[i], a, width);
+            let lower = brake_fraction(reach + x, -v[i], a, width);
+            // Signed: the braking acceleration is −σ b towards the upper line, +σ b the lower.
+            (self.sigma[i], self.brake[i]) = if upper >= lower {
+                (-upper, braking_deceleration(reach - x, v[i], a))
+            } else {
+                (lower, braking_deceleration(reach + x, -v[i], a))
+            };
+            action.braking += (self.sigma[i] != 0.0) as usize;
+        }
+        if action.braking == 0 {
+            return Ok(action);
+        }
+        forward_dynamics(model, &mut self.data, q, v, tau)?;
+        self.command.copy_from(&self.data.qdd);
+        // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
+        let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
+            for i in 0..guard.sigma.len() {
+                let s = guard.sigma[i];
+                let settle = -v[i] / (SETTLE_BANDS * guard.params.band);
+                guard.accel[i] = (1.0 - s.abs())
+                    * (scale * guard.command[i] + (1.0 - scale) * decay * settle)
+                    + s * guard.brake[i];
+            }
+            guard.trial.copy_from(&guard.data.tau);
+            guard
+                .trial
+                .gemv(1.0, &guard.data.mass_matrix, &guard.accel, 1.0);
+            guard
+                .trial
+                .iter()
+                .zip(&model.joints)
+                .all(|(t, j)| t.abs() <= j.limits.effort)
+        };
+        if !fits(self, 1.0, 1.0) {
+            // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
+            let (scale_of, decay_of): (Share, Share) = if fits(self, 0.0, 1.0) {
+                (|x| x, |_| 1.0)
+            } else {
+                (|_| 0.0, |x| x)
+            };
+            if fits(self, scale_of(0.0), decay_of(0.0)) {
+                let (mut low, mut high) = (0.0, 1.0);
+                for _ in 0..SCALE_BISECTIONS {
+                    let mid = 0.5 * (low + high);
+                    if fits(self, scale_of(mid), decay_of(mid)) {
+                        low = mid;
+                    } else {
+                        high = mid;
+                    }
+                }
+                fits(self, scale_of(low), decay_of(low));
+                action.command_scale = scale_of(low);
+            } else {
+                // Outside the domain: the brake with the full decay, cut to the effort limits.
+                fits(self, 0.0, 1.0);
+                action.command_scale = 0.0;
+                action.saturated = true;
+            }
+        }
+        for (i, joint) in model.joints.iter().enumerate() {
+            let effort = joint.limits.effort;
+            tau[i] = self.trial[i].clamp(-effort, effort);
+        }
+        Ok(action)
+    }
+}
+
+/// Most the guard asks of a joint's brake, in multiples of its a_i: twice what the default a_i
+/// keeps in reserve.
+pub const MAX_BRAKE_FACTOR: f64 = 2.0;
+
+/// The deceleration b the brake asks for at a distance `d` from the inner line and a speed `u`
+/// towards it: a on or below the parabola, u² / (2d) above it (what stops the joint in d), at
+/// most [`MAX_BRAKE_FACTOR`] a; continuous in (d, u).
+fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
+    if u <= 0.0 {
+        a
+    } else if d <= 0.0 {
+        MAX_BRAKE_FACTOR * a
+    } else {
+        (u * u / (2.0 * d)).clamp(a, MAX_BRAKE_FACTOR * a)
+    }
+}
+
+/// σ of the module doc for a distance `d` to the inner line and a speed `u` towards it.
+fn brake_fraction(d: f64, u: f64, a: f64, width: f64) -> f64 {
+    let allowed = (2.0 * a * d.max(0.0)).sqrt();
+    let sigma = 1.0 + (u - allowed) / width;
+    // NaN (from inputs the step has already refused) would pass `clamp`: treat it as braking.
+    if sigma.is_nan() {
+        1.0
+    } else {
+        sigma.clamp(0.0, 1.0)
+    }
+}
+
+/// Bounds (M̄_ii, Ḡ_i) of each joint's diagonal inertia and gravity torque over every pose.
+///
+/// For a revolute joint i, body k ≥ i has its centre of mass within
+/// r_ik = Σ_{l=i+1..k} |p_l| + |c_k| of joint i's origin (p_l the joint origins' translations,
+/// c_k the body's centre of mass in its frame; a prismatic joint l between them adds its largest
+/// |limit|), hence within r_ik of joint i's axis, and
+///
+///   M_ii = armature_i + Σ_k (a_iᵀ I_k a_i + m_k ρ_ik²) ≤ armature_i + Σ_k (tr I_k + m_k r_ik²),
+///   |G_i| = |Σ_k m_k (a_i × ρ_ik) · g| ≤ |g| Σ_k m_k r_ik,
+///
+/// (tr I_k ≥ the largest eigenvalue of a positive semi-definite inertia). For a prismatic joint
+/// M_ii = armature_i + Σ_k m_k and |G_i| ≤ |g| Σ_k m_k.
+pub fn diagonal_inertia_bound(model: &RobotModel) -> Vec<(f64, f64)> {
+    let n = model.dof();
+    let g = model.gravity.norm();
+    (0..n)
+        .map(|i| {
+            let joint = &model.joints[i];
+            let mut inertia = joint.armature;
+            let mut gravity = 0.0;
+            let mut path = 0.0;
+            for k in i..n {
+                let body = &model.joints[k];
+                if k > i {
+                    path += body.origin.translation.vector.norm();
+                    if matches!(body.kind, JointKind::Prismatic) {
+                        path += body.limits.lower.abs().max(body.limits.upper.abs());
+                    }
+                }
+                let m = body.body.mass;
+                match joint.kind {
+                    JointKind::Prismatic => {
+                        inertia += m;
+                        gravity += g * m;
+                    }
+                    JointKind::Revolute { .. } => {
+                        let r = path + body.body.com.norm();
+                        inertia += body.body.inertia.trace() + m * r * r;
+                        gravity += g * m * r;
+                    }
+                }
+            }
+            (inertia.max(f64::MIN_POSITIVE), gravity)
+        })
+        .collect()
+}
