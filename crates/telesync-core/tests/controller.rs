@@ -129,10 +129,32 @@ fn sensitivity_check(scheme: SensitivityScheme) {
             let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
             for _ in 0..steps {
                 if let Some(s) = s.as_deref_mut() {
-                    let lin = closed_loop
-                        .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
-                        .unwrap();
-                    s.step_trapezoid(lin, dt).unwrap();
+                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
+                    match scheme {
+                        SensitivityScheme::ImplicitTrapezoid => {
+                            let lin = closed_loop
+                                .linearize(&target, &target_velocity, q, v, q_i, p)
+                                .unwrap();
+                            s.step_trapezoid(lin, dt).unwrap();
+                        }
+                        SensitivityScheme::ImplicitExplicit => {
+                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
+                            let rates = closed_loop
+                                .sensitivity_rates_at_torque(
+                                    &target,
+                                    &target_velocity,
+                                    q,
+                                    v,
+                                    q_i,
+                                    p,
+                                    &s.s,
+                                    &[],
+                                )
+                                .unwrap();
+                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
+                                .unwrap();
+                        }
+                    }
                 }
                 closed_loop
                     .rate(&target, &target_velocity, &xi, p, &mut k[0])

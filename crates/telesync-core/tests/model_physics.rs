@@ -233,8 +233,48 @@ fn the_planar_slave_gravity_torque_matches_the_hand_derivation() {
             );
         }
         // And G is the gradient of the potential energy.
-        forward_kinematics(&slave, &mut data, &q);
-        assert!(potential_energy_at_kinematics(&slave, &data).is_finite());
+        let error = gravity_vs_potential_gradient(&slave, &q);
+        assert!(error < 1e-7, "G against ∂V/∂q: {error}");
+    }
+}
+
+/// Largest |G_i(q) − ∂V/∂q_i| over the joints, ∂V/∂q_i by central differences of the potential
+/// energy V(q) = −Σ m_k gᵀ p_k (N·m).
+fn gravity_vs_potential_gradient(model: &RobotModel, q: &[f64]) -> f64 {
+    let mut data = RobotData::<f64>::new(model);
+    let mut potential = |q: &[f64]| {
+        forward_kinematics(model, &mut data, q);
+        potential_energy_at_kinematics(model, &data)
+    };
+    let h = 1e-6;
+    let gradient: Vec<f64> = (0..q.len())
+        .map(|i| {
+            let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+            qp[i] += h;
+            qm[i] -= h;
+            (potential(&qp) - potential(&qm)) / (2.0 * h)
+        })
+        .collect();
+    forward_kinematics_and_gravity(model, &mut data, q);
+    (0..q.len())
+        .map(|i| (data.tau[i] - gradient[i]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_gravity_torque_is_the_gradient_of_the_potential_energy() {
+    let mut rng = SplitMix64::new(12);
+    for model in models() {
+        let scale = model.total_mass() * model.gravity.norm();
+        for _ in 0..10 {
+            let q = rng.vector(model.dof(), -2.5, 2.5);
+            let error = gravity_vs_potential_gradient(&model, &q);
+            assert!(
+                error < 1e-7 * (1.0 + scale),
+                "{}: G against ∂V/∂q differs by {error} N·m at {q:?}",
+                model.name
+            );
+        }
     }
 }
 

@@ -36,7 +36,10 @@ fn first_30_s(period: f64, substeps: usize) -> Vec<[f64; 6]> {
 
 #[test]
 fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
-    let coarse = first_30_s(0.002, 4);
+    // The shipped discretization: 2 ms control period, two RK4 substeps (scenarios/paper.toml).
+    let shipped = Scenario::paper().build().unwrap();
+    assert_eq!((shipped.params.period, shipped.substeps), (0.002, 2));
+    let coarse = first_30_s(0.002, 2);
     let fine = first_30_s(0.0002, 1);
     assert_eq!(coarse.len(), fine.len());
     for column in 1..6 {
@@ -60,8 +63,9 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
             100.0 * settled / range
         );
         assert!(range > 0.0);
+        // The README's claim: within 0.3 % of each range.
         assert!(
-            settled < 0.02 * range,
+            settled < 0.003 * range,
             "column {column}: differs by {settled} of a range {range} (worst {worst})"
         );
     }
@@ -110,7 +114,7 @@ fn a_seven_joint_arm_tracks_a_3d_target_and_keeps_its_sensitivities_bounded() {
         last_error = report.error_norm;
         max_sensitivity = max_sensitivity.max(report.max_abs_sensitivity);
         let tau: Vec<f64> = report.tau.iter().copied().collect();
-        plant.advance(&tau, 0.002, 4).unwrap();
+        plant.advance(&tau, 0.002, 2).unwrap();
     }
     assert!(
         last_error < 2e-3,
