@@ -329,21 +329,29 @@ fn no_joint_of_arm7_ever_reaches_its_asymmetric_urdf_limits_from_random_starts()
 }
 
 #[test]
-fn the_papers_master_map_feeds_the_same_guarded_step() {
-    // The seam used by the experiment: a master target through the guarded controller.
+fn the_guard_is_silent_inside_its_envelope_and_brakes_on_it() {
+    // The seam the experiment uses: the master's target through the guarded controller.
     let setup = paper_from([2.5, 0.0, 0.0]);
     let mut master = MasterTarget::new(Box::new(setup.master), &setup.params);
-    let mut controller = Controller::new(setup.slave.clone(), setup.params.clone()).unwrap();
     let target = master.target(0.0, &setup.master_start()).unwrap();
-    let report = controller
-        .step(&ControlInput {
-            time: 0.0,
-            q: &setup.slave_q0,
-            v: &[0.0; 3],
-            target,
-            obstacles: &[],
-        })
-        .unwrap();
-    // 2.5 rad is inside the guard's inner line (2.568 rad) and at rest: the guard is silent.
-    assert_eq!(report.guarded_joints, 0, "{:?}", report.status);
+    let step = |v1: f64| {
+        let mut controller = Controller::new(setup.slave.clone(), setup.params.clone()).unwrap();
+        let report = controller
+            .step(&ControlInput {
+                time: 0.0,
+                q: &setup.slave_q0,
+                v: &[v1, 0.0, 0.0],
+                target,
+                obstacles: &[],
+            })
+            .unwrap();
+        (report.guarded_joints, report.tau[0], report.status)
+    };
+    // 2.5 rad at rest is 0.068 rad inside the inner line (2.568 rad): the joint can stop.
+    let (guarded, _, status) = step(0.0);
+    assert_eq!((guarded, status), (0, StepStatus::Normal));
+    // At 5 rad/s outwards it cannot stop in 0.068 rad at a ≈ 50 rad/s²: full brake, inwards.
+    let (guarded, tau, status) = step(5.0);
+    assert_eq!((guarded, status), (1, StepStatus::LimitGuardActive));
+    assert!(tau < -5.0, "τ₁ = {tau} N·m does not brake");
 }
