@@ -58,7 +58,14 @@ fn the_gradient_flow_is_projected_onto_the_box_of_tau_o() {
         ..ControllerParams::paper(3)
     };
     let bound = 1e-3;
-    let mut ctrl = controller_with(|s| s.tau_o_limit = vec![bound; 3], params);
+    // The monitor off: this is the box alone (held at its bound, the monitor would reset τ_O).
+    let mut ctrl = controller_with(
+        |s| {
+            s.tau_o_limit = vec![bound; 3];
+            s.monitor.enabled = false;
+        },
+        params,
+    );
     let (q, v, obstacles) = ([0.3, 0.6, 0.9], [0.0; 3], [obstacle()]);
     let mut pinned = 0;
     for k in 0..200 {
@@ -108,9 +115,27 @@ fn the_monitor_resets_an_optimal_term_whose_sensitivities_stay_clamped() {
     assert_eq!(k + 1, (clamped_time / 0.002).round() as usize);
     assert!(ctrl.state().tau_o.iter().all(|t| *t == 0.0));
     assert!(ctrl.sensitivities().iter().all(|s| *s == 0.0));
-    // The run goes on.
-    let report = ctrl.step(&input(0.2, &q, &v, &obstacles)).unwrap();
-    assert_eq!(report.status, StepStatus::Normal);
+    // The run goes on under the PID, the optimal term held off, then afresh.
+    let holdoff = ctrl.safety().monitor.holdoff;
+    let mut t = 0.002 * (k + 1) as f64;
+    while t < 0.002 * (k + 1) as f64 + holdoff - 1e-9 {
+        let report = ctrl.step(&input(t, &q, &v, &obstacles)).unwrap();
+        assert_eq!(report.status, StepStatus::Normal);
+        assert!(
+            ctrl.sensitivities().iter().all(|s| *s == 0.0),
+            "held off at {t} s"
+        );
+        t += 0.002;
+    }
+    // (The hold's last tick may fall one rounding either side of its end.)
+    for tick in 0..2 {
+        let report = ctrl.step(&input(t + 0.002 * tick as f64, &q, &v, &obstacles));
+        assert_eq!(report.unwrap().status, StepStatus::Normal);
+    }
+    assert!(
+        ctrl.sensitivities().iter().any(|s| *s != 0.0),
+        "not resumed after the hold"
+    );
 }
 
 #[test]

@@ -344,7 +344,7 @@ impl Controller {
     /// τ_O ← P(τ_O − h Γ ∇) over `h`, P the projection onto the box |τ_O,i| ≤ τ_O,max,i; then the
     /// divergence monitor. Returns I_a and what happened to the optimal term.
     fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, Optimized), StepError> {
-        if !self.closed_loop.params().optimal_term {
+        if !self.closed_loop.params().optimal_term || self.monitor.holding(h) {
             let params = self.closed_loop.params();
             let data = self.closed_loop.data();
             let terms = objective_terms(

@@ -13,7 +13,8 @@
 //!
 //! and, at once, a non-finite S or ∇I_a. On any of them the controller resets the optimal term
 //! (S = 0, τ_O = 0) and reports [`StepStatus::OptimalTermReset`]; the run goes on under the PID
-//! and the limit guard, and the optimal term starts afresh from S = 0.
+//! and the limit guard, and after [`MonitorParams::holdoff`] the optimal term starts afresh from
+//! S = 0.
 
 /// Why the monitor reset the optimal term.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,10 +54,13 @@ pub struct MonitorParams {
     pub rise_time: f64,
     /// Growth of I_a over a rise of `rise_time` that counts as divergence (> 1).
     pub rise_factor: f64,
+    /// Time the optimal term stays off after a reset (s), so that the PID settles first.
+    pub holdoff: f64,
 }
 
 impl Default for MonitorParams {
-    /// 50 ms of clamped S, 0.5 s at the bound, a rise of 1 s by a factor of 10.
+    /// 50 ms of clamped S, 0.5 s at the bound, a rise of 1 s by a factor of 10; 2 s off after
+    /// a reset.
     fn default() -> Self {
         Self {
             enabled: true,
@@ -64,6 +68,7 @@ impl Default for MonitorParams {
             pinned_time: 0.5,
             rise_time: 1.0,
             rise_factor: 10.0,
+            holdoff: 2.0,
         }
     }
 }
@@ -79,6 +84,12 @@ impl MonitorParams {
             if !(value.is_finite() && value > 0.0) {
                 return Err(format!("{name} = {value} s: expected a finite time > 0"));
             }
+        }
+        if !(self.holdoff.is_finite() && self.holdoff >= 0.0) {
+            return Err(format!(
+                "holdoff = {} s: expected a finite time ≥ 0",
+                self.holdoff
+            ));
         }
         if !(self.rise_factor.is_finite() && self.rise_factor > 1.0) {
             return Err(format!(
@@ -113,6 +124,7 @@ pub struct DivergenceMonitor {
     rising_for: f64,
     rise_start: f64,
     previous_objective: Option<f64>,
+    held_for: f64,
     /// Resets since the controller started.
     pub resets: u64,
 }
@@ -125,6 +137,7 @@ impl DivergenceMonitor {
             // Not a judgement call: a non-finite S or gradient is reset whatever the settings.
             self.resets += 1;
             self.restart();
+            self.held_for = params.holdoff;
             return Some(ResetReason::NonFinite);
         }
         if !params.enabled {
@@ -157,8 +170,16 @@ impl DivergenceMonitor {
         if reason.is_some() {
             self.resets += 1;
             self.restart();
+            self.held_for = params.holdoff;
         }
         reason
+    }
+
+    /// Whether the optimal term is held off after a reset; counts `interval` (s) off the hold.
+    pub fn holding(&mut self, interval: f64) -> bool {
+        let holding = self.held_for > 0.0;
+        self.held_for = (self.held_for - interval).max(0.0);
+        holding
     }
 
     /// Starts the running times afresh (the reset count stays).
