@@ -200,6 +200,51 @@ fn a_step_that_fails_after_tracking_leaves_the_whole_state_as_it_was() {
     assert_eq!(ctrl.sensitivities(), &s);
 }
 
+#[test]
+fn the_guards_inertia_and_gravity_bounds_hold_in_every_pose() {
+    use telesync_core::control::analysis::diagonal_inertia_bound;
+    use telesync_core::dynamics::{forward_kinematics_and_gravity, mass_matrix};
+    let mut random = Random(5);
+    for model in [paper_slave(), uniform_chain(7)] {
+        let bounds = diagonal_inertia_bound(&model);
+        let mut data = telesync_core::RobotData::<f64>::new(&model);
+        let mut tightest = 0.0_f64;
+        for _ in 0..2000 {
+            let q: Vec<f64> = (0..model.dof())
+                .map(|_| std::f64::consts::PI * (2.0 * random.uniform() - 1.0))
+                .collect();
+            mass_matrix(&model, &mut data, &q);
+            let diagonal: Vec<f64> = (0..model.dof()).map(|i| data.mass_matrix[(i, i)]).collect();
+            forward_kinematics_and_gravity(&model, &mut data, &q);
+            for (i, &(inertia, gravity)) in bounds.iter().enumerate() {
+                assert!(
+                    diagonal[i] <= inertia,
+                    "{}: M[{i},{i}] = {} > {inertia}",
+                    model.name,
+                    diagonal[i]
+                );
+                assert!(
+                    data.tau[i].abs() <= gravity + 1e-12,
+                    "{}: |G[{i}]| = {} > {gravity}",
+                    model.name,
+                    data.tau[i].abs()
+                );
+                tightest = tightest.max(diagonal[i] / inertia);
+            }
+        }
+        eprintln!(
+            "{}: M_ii reaches {:.3} of its bound at most",
+            model.name, tightest
+        );
+        // A bound is useful only if it is not far above what the arm reaches.
+        assert!(
+            tightest > 0.5,
+            "{}: the bound is loose ({tightest})",
+            model.name
+        );
+    }
+}
+
 /// A seeded generator (SplitMix64).
 struct Random(u64);
 
