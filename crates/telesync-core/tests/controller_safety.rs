@@ -120,7 +120,7 @@ fn the_monitor_resets_an_optimal_term_whose_sensitivities_stay_clamped() {
     let mut t = 0.002 * (k + 1) as f64;
     while t < 0.002 * (k + 1) as f64 + holdoff - 1e-9 {
         let report = ctrl.step(&input(t, &q, &v, &obstacles)).unwrap();
-        assert_eq!(report.status, StepStatus::Normal);
+        assert_eq!(report.status, StepStatus::OptimalTermHeld);
         assert!(
             ctrl.sensitivities().iter().all(|s| *s == 0.0),
             "held off at {t} s"
@@ -128,10 +128,14 @@ fn the_monitor_resets_an_optimal_term_whose_sensitivities_stay_clamped() {
         t += 0.002;
     }
     // (The hold's last tick may fall one rounding either side of its end.)
+    let mut last = StepStatus::OptimalTermHeld;
     for tick in 0..2 {
-        let report = ctrl.step(&input(t + 0.002 * tick as f64, &q, &v, &obstacles));
-        assert_eq!(report.unwrap().status, StepStatus::Normal);
+        last = ctrl
+            .step(&input(t + 0.002 * tick as f64, &q, &v, &obstacles))
+            .unwrap()
+            .status;
     }
+    assert_eq!(last, StepStatus::Normal);
     assert!(
         ctrl.sensitivities().iter().any(|s| *s != 0.0),
         "not resumed after the hold"

@@ -65,6 +65,8 @@ struct Optimized {
     at_bound: usize,
     /// Why the monitor reset the optimal term, if it did.
     reset: Option<ResetReason>,
+    /// Whether the optimal term was held off after an earlier reset.
+    held: bool,
 }
 
 /// Obstacles held per step; more are ignored beyond this many (preallocated).
@@ -344,7 +346,8 @@ impl Controller {
     /// τ_O ← P(τ_O − h Γ ∇) over `h`, P the projection onto the box |τ_O,i| ≤ τ_O,max,i; then the
     /// divergence monitor. Returns I_a and what happened to the optimal term.
     fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, Optimized), StepError> {
-        if !self.closed_loop.params().optimal_term || self.monitor.holding(h) {
+        let held = self.closed_loop.params().optimal_term && self.monitor.holding(h);
+        if !self.closed_loop.params().optimal_term || held {
             let params = self.closed_loop.params();
             let data = self.closed_loop.data();
             let terms = objective_terms(
@@ -354,7 +357,11 @@ impl Controller {
                 &input.target.position,
                 &self.obstacles,
             );
-            return Ok((terms.total(), Optimized::default()));
+            let optimized = Optimized {
+                held,
+                ..Optimized::default()
+            };
+            return Ok((terms.total(), optimized));
         }
         let objective = match self.closed_loop.params().sensitivity_scheme {
             SensitivityScheme::ImplicitTrapezoid => self.trapezoid_step(input, h)?,
@@ -394,6 +401,7 @@ impl Controller {
                 clamped,
                 at_bound,
                 reset,
+                held: false,
             },
         ))
     }
@@ -461,6 +469,7 @@ impl Controller {
         r.status = match optimized.reset {
             Some(reason) => StepStatus::OptimalTermReset(reason),
             None if guarded.braking > 0 => StepStatus::LimitGuardActive,
+            None if optimized.held => StepStatus::OptimalTermHeld,
             None => StepStatus::Normal,
         };
         r.obstacles_used = self.obstacles.len();

@@ -39,6 +39,8 @@ pub enum StepStatus {
     LimitGuardActive,
     /// The monitor reset the optimal term in this step (the guard may also be active).
     OptimalTermReset(ResetReason),
+    /// The optimal term is held off after a reset ([`MonitorParams::holdoff`]): τ_O = 0.
+    OptimalTermHeld,
 }
 
 /// Thresholds of the divergence monitor.
