@@ -129,10 +129,32 @@ fn sensitivity_check(scheme: SensitivityScheme) {
             let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
             for _ in 0..steps {
                 if let Some(s) = s.as_deref_mut() {
-                    let lin = closed_loop
-                        .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
-                        .unwrap();
-                    s.step(lin, dt).unwrap();
+                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
+                    match scheme {
+                        SensitivityScheme::ImplicitTrapezoid => {
+                            let lin = closed_loop
+                                .linearize(&target, &target_velocity, q, v, q_i, p)
+                                .unwrap();
+                            s.step_trapezoid(lin, dt).unwrap();
+                        }
+                        SensitivityScheme::ImplicitExplicit => {
+                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
+                            let rates = closed_loop
+                                .sensitivity_rates_at_torque(
+                                    &target,
+                                    &target_velocity,
+                                    q,
+                                    v,
+                                    q_i,
+                                    p,
+                                    &s.s,
+                                    &[],
+                                )
+                                .unwrap();
+                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
+                                .unwrap();
+                        }
+                    }
                 }
                 closed_loop
                     .rate(&target, &target_velocity, &xi, p, &mut k[0])
@@ -517,7 +539,7 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                     let lin = closed_loop
                         .linearize(&target, &[0.0; 3], &q, &v, &q_i, &tau_o)
                         .unwrap();
-                    s.step(lin, 0.002).unwrap();
+                    s.step_trapezoid(lin, 0.002).unwrap();
                 }
                 SensitivityScheme::ImplicitExplicit => {
                     closed_loop.evaluate_torque(&target, &[0.0; 3], &q, &v, &q_i, &tau_o);
@@ -533,7 +555,8 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                             &[],
                         )
                         .unwrap();
-                    s.step_imex(&rates.stiff, &rates.rate_v, 0.002).unwrap();
+                    s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, 0.002)
+                        .unwrap();
                 }
             }
             history.push(s.max_abs());

@@ -61,6 +61,12 @@ pub struct RunSummary {
     pub first_rejected_step_s: Option<f64>,
     /// Why the controller rejected its first rejected step.
     pub first_rejection_reason: Option<String>,
+    /// Ticks where the joint-limit guard braked some joint.
+    pub limit_guard_ticks: u64,
+    /// Ticks where τ_O was held at its bound on some joint.
+    pub tau_o_at_bound_ticks: u64,
+    /// Resets of the optimal term by the controller's divergence monitor.
+    pub optimal_term_resets: u64,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
 }
@@ -107,6 +113,9 @@ pub struct SummaryAccumulator {
     clamped: u64,
     rejected: u64,
     first_rejection: Option<(f64, String)>,
+    guarded: u64,
+    at_bound: u64,
+    resets: u64,
     step_ns: Vec<f64>,
     ticks: u64,
     ticks_planned: u64,
@@ -135,6 +144,9 @@ impl SummaryAccumulator {
             clamped: 0,
             rejected: 0,
             first_rejection: None,
+            guarded: 0,
+            at_bound: 0,
+            resets: 0,
             step_ns: Vec::with_capacity(ticks),
             ticks: 0,
             ticks_planned: ticks as u64,
@@ -187,6 +199,9 @@ impl SummaryAccumulator {
                 self.max_abs_sensitivity = self.max_abs_sensitivity.max(report.max_abs_sensitivity);
                 self.saturated += (report.saturated_joints > 0) as u64;
                 self.clamped += report.sensitivity_clamped as u64;
+                self.guarded += (report.guarded_joints > 0) as u64;
+                self.at_bound += (report.tau_o_at_bound > 0) as u64;
+                self.resets = self.resets.max(report.optimal_term_resets);
             }
             Err(e) => {
                 self.rejected += 1;
@@ -251,6 +266,9 @@ impl SummaryAccumulator {
             rejected_steps: self.rejected,
             first_rejected_step_s,
             first_rejection_reason,
+            limit_guard_ticks: self.guarded,
+            tau_o_at_bound_ticks: self.at_bound,
+            optimal_term_resets: self.resets,
             controller_step_ns: StepTimes { p50, p99, max },
             wall_s,
         }
