@@ -35,16 +35,14 @@ pub(crate) fn const_mat_vec<T: Real>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector
     )
 }
 
-/// `a · b` for 3 × 3 matrices of scalars `T`, written out (nalgebra's generic product goes
-/// through `Clone` and a zero-initialised accumulator, slower for dual numbers).
+/// `a · b` for 3 × 3 matrices of scalars `T`, `b` of `T` or constant (`f64`), written out
+/// (nalgebra's generic product goes through `Clone` and a zero-initialised accumulator, slower
+/// for dual numbers).
 #[inline(always)]
-pub(crate) fn mat_mul<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
-    Matrix3::from_fn(|r, c| a[(r, 0)] * b[(0, c)] + a[(r, 1)] * b[(1, c)] + a[(r, 2)] * b[(2, c)])
-}
-
-/// `a · b` for 3 × 3 matrices, `b` constant.
-#[inline(always)]
-pub(crate) fn mat_mul_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+pub(crate) fn mat_mul<T: Real + std::ops::Mul<U, Output = T>, U: Copy>(
+    a: &Matrix3<T>,
+    b: &Matrix3<U>,
+) -> Matrix3<T> {
     Matrix3::from_fn(|r, c| a[(r, 0)] * b[(0, c)] + a[(r, 1)] * b[(1, c)] + a[(r, 2)] * b[(2, c)])
 }
 
@@ -128,7 +126,7 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
     }
     let tool_rotation = model.tool_offset.rotation.to_rotation_matrix().into_inner();
     data.tool_position = p_parent + mat_const_vec(&r_parent, &model.tool_offset.translation.vector);
-    data.tool_rotation = mat_mul_const(&r_parent, &tool_rotation);
+    data.tool_rotation = mat_mul(&r_parent, &tool_rotation);
     let n = model.dof();
     for i in 0..n - 1 {
         data.link_end[i] = data.link_start[i + 1];
@@ -200,23 +198,23 @@ pub enum Lift {
 ///
 /// `parts` says how much is lifted: the link points and tool position (what the objective
 /// needs), also the joint axes (the Jacobian), or everything. The joints' sines and cosines are
-/// always lifted, for [`crate::dynamics::rnea_from_kinematics`].
+/// always lifted: [`crate::dynamics::rnea_from_kinematics`] reads q through them.
 pub fn lift_kinematics<const N: usize>(
     model: &RobotModel,
     data: &RobotData<f64>,
     direction: impl Fn(usize, usize) -> f64,
     parts: Lift,
-    out: &mut RobotData<crate::scalar::Jet<N>>,
+    out: &mut RobotData<crate::scalar::Dual<N>>,
 ) {
     let points_only = parts == Lift::Points;
     let full = parts == Lift::Full;
-    use crate::scalar::Jet;
+    use crate::scalar::Dual;
     let n = model.dof();
     let jet3 = |p: &Vector3<f64>| {
         Vector3::new(
-            Jet::<N>::constant(p.x),
-            Jet::constant(p.y),
-            Jet::constant(p.z),
+            Dual::<N>::constant(p.x),
+            Dual::constant(p.y),
+            Dual::constant(p.z),
         )
     };
     for i in 0..n {
@@ -227,12 +225,12 @@ pub fn lift_kinematics<const N: usize>(
         }
         if full {
             out.com[i] = jet3(&data.com[i]);
-            out.rotation[i] = data.rotation[i].map(Jet::constant);
+            out.rotation[i] = data.rotation[i].map(Dual::constant);
         }
     }
     for (i, joint) in model.joints.iter().enumerate() {
         let (sn, cs) = data.sin_cos[i];
-        let (mut s_jet, mut c_jet) = (Jet::<N>::constant(sn), Jet::<N>::constant(cs));
+        let (mut s_jet, mut c_jet) = (Dual::<N>::constant(sn), Dual::<N>::constant(cs));
         if joint.is_revolute() {
             for k in 0..N {
                 let dq = direction(k, i);
@@ -244,7 +242,7 @@ pub fn lift_kinematics<const N: usize>(
     }
     out.tool_position = jet3(&data.tool_position);
     if full {
-        out.tool_rotation = data.tool_rotation.map(Jet::constant);
+        out.tool_rotation = data.tool_rotation.map(Dual::constant);
     }
     for k in 0..N {
         let mut omega = Vector3::zeros();
@@ -259,7 +257,7 @@ pub fn lift_kinematics<const N: usize>(
                 JointKind::Revolute { .. } => omega += data.axis[i] * dq,
                 JointKind::Prismatic => velocity += data.axis[i] * dq,
             }
-            let set = |v: &mut Vector3<Jet<N>>, d: Vector3<f64>| {
+            let set = |v: &mut Vector3<Dual<N>>, d: Vector3<f64>| {
                 v.x.eps[k] = d.x;
                 v.y.eps[k] = d.y;
                 v.z.eps[k] = d.z;

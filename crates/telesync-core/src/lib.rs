@@ -2,7 +2,7 @@
 //!
 //! Robot models ([`RobotModel`]) are immutable descriptions of serial chains; every algorithm
 //! writes into a preallocated [`RobotData<T>`] and is generic over the scalar `T` ([`Real`]),
-//! so that `f64` and forward-mode dual numbers (num-dual's `DualSVec64<N>`) run the same code.
+//! so that `f64` and forward-mode dual numbers ([`scalar::Dual<N>`]) run the same code.
 //! The [`control`] module holds the paper's synchronization controller: the Cartesian PID mapped
 //! through Jᵀ plus the on-line gradient-flow optimal term with its sensitivities.
 //!
@@ -55,6 +55,7 @@ pub mod cholesky;
 pub mod control;
 pub mod dynamics;
 pub mod error;
+pub mod integrate;
 pub mod kinematics;
 pub mod master;
 pub mod model;

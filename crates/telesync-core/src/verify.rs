@@ -1,18 +1,22 @@
 //! Physical-consistency checks of a model: what any rigid-body model must obey.
 //!
-//! Each check returns the measured residual so that tests (and `telesync model --check`) can
-//! compare it with a tolerance. Random configurations come from a seeded SplitMix64 generator,
+//! Each check returns the measured residual so that tests can compare it with a tolerance.
+//! [`rnea_at_kinematics`], a Newton–Euler recursion in the world frame written apart from the
+//! body-frame one the dynamics use, is the oracle the two are compared with. Random configurations come from a seeded SplitMix64 generator,
 //! written here so that the numerical core needs no random-number crate.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::dynamics::{
     bias_at_kinematics, forward_dynamics, gravity_at_kinematics, kinetic_energy_from_mass_matrix,
-    mass_matrix, mass_matrix_at_kinematics, potential_energy_at_kinematics, rnea_at_kinematics,
+    mass_matrix, mass_matrix_at_kinematics, potential_energy_at_kinematics,
 };
-use crate::kinematics::{forward_kinematics, tool_jacobian};
+use crate::integrate::{rk4_step, Rk4Stages};
+use crate::kinematics::{
+    const_mat_vec, cross, dot, forward_kinematics, lift_vec, mat_tr_vec, mat_vec, tool_jacobian,
+};
 use crate::scalar::{derivative, seeded, Dual};
-use crate::{RobotData, RobotModel};
+use crate::{JointKind, Real, RobotData, RobotModel};
 
 /// A small seeded generator (SplitMix64) of uniform numbers.
 #[derive(Debug, Clone)]
@@ -108,29 +112,17 @@ pub fn free_motion_energy(
         kinetic_energy_from_mass_matrix(data, v) + potential_energy_at_kinematics(model, data)
     };
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
+    let mut stages = Rk4Stages::new(n);
     let e0 = energy(&mut data, &q, &v);
     let mut rise: f64 = 0.0;
     let steps = (duration / dt).round() as usize;
-    let accel = |data: &mut RobotData<f64>, q: &[f64], v: &[f64]| -> Vec<f64> {
-        forward_dynamics(model, data, q, v, &tau).expect("mass matrix stays positive definite");
-        data.qdd.as_slice().to_vec()
-    };
     for _ in 0..steps {
-        let k1v = accel(&mut data, &q, &v);
-        let k1q = v.clone();
-        let q2: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * dt * k1q[i]).collect();
-        let v2: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * dt * k1v[i]).collect();
-        let k2v = accel(&mut data, &q2, &v2);
-        let q3: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * dt * v2[i]).collect();
-        let v3: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * dt * k2v[i]).collect();
-        let k3v = accel(&mut data, &q3, &v3);
-        let q4: Vec<f64> = (0..n).map(|i| q[i] + dt * v3[i]).collect();
-        let v4: Vec<f64> = (0..n).map(|i| v[i] + dt * k3v[i]).collect();
-        let k4v = accel(&mut data, &q4, &v4);
-        for i in 0..n {
-            q[i] += dt / 6.0 * (k1q[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-            v[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
-        }
+        rk4_step(&mut q, &mut v, &mut stages, dt, |q, v, qdd| {
+            forward_dynamics(model, &mut data, q, v, &tau)?;
+            qdd.copy_from_slice(data.qdd.as_slice());
+            Ok::<(), crate::ModelError>(())
+        })
+        .expect("mass matrix stays positive definite");
         let e = energy(&mut data, &q, &v);
         rise = rise.max(e - e0);
     }
@@ -205,4 +197,80 @@ pub fn forward_dynamics_derivatives_vs_finite_differences(
         }
     }
     worst
+}
+
+/// The test oracle of the body-frame recursion: Newton–Euler inverse dynamics in the world frame
+/// W at the configuration of the last [`forward_kinematics`] call,
+/// `data.tau = M(q) a + C(q, v) v + B v + G(q)`, the gravity term only if `with_gravity`.
+///
+/// Written independently of [`crate::dynamics::rnea_from_kinematics`]: every quantity in W, from
+/// the world-frame rotations, axes and centres of mass of the kinematics.
+pub fn rnea_at_kinematics<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    v: &[T],
+    a: &[T],
+    with_gravity: bool,
+) {
+    let n = model.dof();
+    debug_assert!(v.len() == n && a.len() == n);
+    let zero = Vector3::from_element(T::zero());
+    let (mut w_p, mut wd_p, mut p_p) = (zero, zero, zero);
+    // The base accelerates upward at −g: gravity enters every body as an inertial force.
+    let mut a_p: Vector3<T> = if with_gravity {
+        -lift_vec::<T>(&model.gravity)
+    } else {
+        zero
+    };
+    for (i, joint) in model.joints.iter().enumerate() {
+        let r = data.position[i] - p_p;
+        let z = data.axis[i];
+        let mut acc = a_p + cross(&wd_p, &r) + cross(&w_p, &cross(&w_p, &r));
+        let (w, wd) = match joint.kind {
+            JointKind::Revolute { .. } => {
+                let zv = z * v[i];
+                (w_p + zv, wd_p + z * a[i] + cross(&w_p, &zv))
+            }
+            JointKind::Prismatic => {
+                acc += z * a[i] + cross(&w_p, &(z * v[i])).map(|x| x * 2.0);
+                (w_p, wd_p)
+            }
+        };
+        let c = data.com[i] - data.position[i];
+        let acc_com = acc + cross(&wd, &c) + cross(&w, &cross(&w, &c));
+        let m = joint.body.mass;
+        data.force[i] = acc_com.map(|x| x * m);
+        // Euler's equation in the body frame: I ω̇ + ω × I ω, rotated back to W.
+        let rot = &data.rotation[i];
+        let w_b = mat_tr_vec(rot, &w);
+        let wd_b = mat_tr_vec(rot, &wd);
+        let inertia = &joint.body.inertia;
+        let iw = const_mat_vec(inertia, &w_b);
+        let iwd = const_mat_vec(inertia, &wd_b);
+        let moment_com = mat_vec(rot, &(iwd + cross(&w_b, &iw)));
+        data.moment[i] = moment_com + cross(&c, &data.force[i]);
+        data.omega[i] = w;
+        data.omega_dot[i] = wd;
+        data.accel[i] = acc;
+        w_p = w;
+        wd_p = wd;
+        a_p = acc;
+        p_p = data.position[i];
+    }
+    // Backward pass: f_i and n_i (about p_WBi) accumulate the bodies outboard of joint i.
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            let f_next = data.force[i + 1];
+            let arm = data.position[i + 1] - data.position[i];
+            let n_next = data.moment[i + 1] + cross(&arm, &f_next);
+            data.force[i] += f_next;
+            data.moment[i] += n_next;
+        }
+        let joint = &model.joints[i];
+        let generalized = match joint.kind {
+            JointKind::Revolute { .. } => dot(&data.axis[i], &data.moment[i]),
+            JointKind::Prismatic => dot(&data.axis[i], &data.force[i]),
+        };
+        data.tau[i] = generalized + v[i] * joint.damping + a[i] * joint.armature;
+    }
 }

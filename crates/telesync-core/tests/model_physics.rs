@@ -263,13 +263,13 @@ fn the_planar_slave_carries_the_motors_rotor_inertia_on_the_diagonal() {
 #[test]
 fn lifted_kinematics_equal_dual_number_forward_kinematics() {
     use telesync_core::kinematics::lift_kinematics;
-    use telesync_core::scalar::{seeded, Jet};
+    use telesync_core::scalar::{seeded, Dual};
     for model in models() {
         let n = model.dof();
         let mut rng = SplitMix64::new(8);
         let q = rng.vector(n, -2.0, 2.0);
         let directions: Vec<Vec<f64>> = (0..4).map(|_| rng.vector(n, -1.0, 1.0)).collect();
-        let qd: Vec<Jet<4>> = (0..n)
+        let qd: Vec<Dual<4>> = (0..n)
             .map(|i| {
                 seeded(
                     q[i],
@@ -282,11 +282,11 @@ fn lifted_kinematics_equal_dual_number_forward_kinematics() {
                 )
             })
             .collect();
-        let mut by_dual = RobotData::<Jet<4>>::new(&model);
+        let mut by_dual = RobotData::<Dual<4>>::new(&model);
         forward_kinematics(&model, &mut by_dual, &qd);
         let mut data = RobotData::<f64>::new(&model);
         forward_kinematics(&model, &mut data, &q);
-        let mut lifted = RobotData::<Jet<4>>::new(&model);
+        let mut lifted = RobotData::<Dual<4>>::new(&model);
         lift_kinematics(
             &model,
             &data,
@@ -294,7 +294,7 @@ fn lifted_kinematics_equal_dual_number_forward_kinematics() {
             telesync_core::kinematics::Lift::Full,
             &mut lifted,
         );
-        let close = |a: &Jet<4>, b: &Jet<4>| {
+        let close = |a: &Dual<4>, b: &Dual<4>| {
             (a.re - b.re).abs() < 1e-12
                 && a.eps.iter().zip(&b.eps).all(|(x, y)| (x - y).abs() < 1e-12)
         };
@@ -336,52 +336,6 @@ fn lifted_kinematics_equal_dual_number_forward_kinematics() {
         }
         for e in 0..9 {
             assert!(close(&lifted.tool_rotation[e], &by_dual.tool_rotation[e]));
-        }
-    }
-}
-
-#[test]
-fn num_dual_and_telesyncs_jet_give_the_same_derivatives() {
-    use telesync_core::dynamics::forward_dynamics;
-    use telesync_core::scalar::{seeded, Jet};
-    let model = spatial_chain();
-    let n = model.dof();
-    let mut rng = SplitMix64::new(9);
-    let (q, v, tau) = (
-        rng.vector(n, -1.0, 1.0),
-        rng.vector(n, -1.0, 1.0),
-        rng.vector(n, -1.0, 1.0),
-    );
-    let seeds: Vec<[f64; 2]> = (0..n)
-        .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
-        .collect();
-    let jets: Vec<Jet<2>> = (0..n).map(|i| seeded(q[i], seeds[i])).collect();
-    let duals: Vec<num_dual::DualSVec64<2>> = (0..n)
-        .map(|i| {
-            num_dual::DualSVec64::<2>::new(
-                q[i],
-                num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::from(seeds[i])),
-            )
-        })
-        .collect();
-    let lift_j = |x: &[f64]| x.iter().map(|&x| Jet::<2>::constant(x)).collect::<Vec<_>>();
-    let lift_d = |x: &[f64]| {
-        x.iter()
-            .map(|&x| num_dual::DualSVec64::<2>::from(x))
-            .collect::<Vec<_>>()
-    };
-    let mut a = RobotData::<Jet<2>>::new(&model);
-    let mut b = RobotData::<num_dual::DualSVec64<2>>::new(&model);
-    forward_dynamics(&model, &mut a, &jets, &lift_j(&v), &lift_j(&tau)).unwrap();
-    forward_dynamics(&model, &mut b, &duals, &lift_d(&v), &lift_d(&tau)).unwrap();
-    for i in 0..n {
-        let eps = b.qdd[i].eps.0.unwrap();
-        assert!((a.qdd[i].re - b.qdd[i].re).abs() < 1e-12);
-        for k in 0..2 {
-            assert!(
-                (a.qdd[i].eps[k] - eps[k]).abs() < 1e-10,
-                "q̈{i} direction {k}"
-            );
         }
     }
 }

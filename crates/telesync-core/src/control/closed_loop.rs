@@ -10,16 +10,16 @@
 //! so by the implicit-function theorem ∂q̈/∂x = −M⁻¹ ∂r/∂x at fixed q̈. One forward-mode pass of
 //! the kinematics, τ_c and ID with dual numbers seeded along q and q̇ (2n directions, in chunks of
 //! [`DERIVATIVE_CHUNK`]) gives ∂r/∂(q, q̇) exactly; the rest is analytic:
-//! ∂q̈/∂q_I = M⁻¹ Jᵀ K_I, ∂q̈/∂τ_O = M⁻¹, ∂q̇_I/∂q = −J.
+//! ∂q̈/∂q_I = M⁻¹ Jᵀ K_I, ∂q̈/∂τ_O = M⁻¹, ∂q̇_I/∂q = −J. The passes themselves are in
+//! [`super::derivative_passes`].
 
 use nalgebra::{DMatrix, DVector};
 
+use super::derivative_passes::{AlongS, ResidualPass, SPass};
 use super::ControllerParams;
 use crate::cholesky;
-use crate::dynamics::{
-    forward_dynamics_at_kinematics, gravity_at_kinematics, rnea_from_kinematics,
-};
-use crate::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian, Lift};
+use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics};
+use crate::kinematics::{forward_kinematics, tool_jacobian};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{ModelError, Real, RobotData, RobotModel};
 
@@ -48,7 +48,7 @@ pub struct Linearization {
 }
 
 impl Linearization {
-    fn new(n: usize, m: usize) -> Self {
+    pub(super) fn new(n: usize, m: usize) -> Self {
         Self {
             dqdd_dq: DMatrix::zeros(n, n),
             dqdd_dv: DMatrix::zeros(n, n),
@@ -107,161 +107,6 @@ pub struct ClosedLoop {
     unit_pass: ResidualPass<DERIVATIVE_CHUNK>,
     s_pass: SPass,
     rates: SensitivityRates,
-}
-
-/// Dual-number inputs and buffers of one pass of the inverse-dynamics residual
-/// r = ID(q, q̇, q̈) − τ_c(q, q̇, q_I, τ_O), with K directions.
-#[derive(Debug, Clone)]
-struct ResidualPass<const K: usize> {
-    data: RobotData<Dual<K>>,
-    /// Seeded inputs: q, q̇, q̈ and τ_O (n each), q_I (m).
-    q: Vec<Dual<K>>,
-    v: Vec<Dual<K>>,
-    qdd: Vec<Dual<K>>,
-    q_i: Vec<Dual<K>>,
-    tau_o: Vec<Dual<K>>,
-    /// τ_c, then r.
-    residual: Vec<Dual<K>>,
-}
-
-impl<const K: usize> ResidualPass<K> {
-    fn new(model: &RobotModel, m: usize) -> Self {
-        let n = model.dof();
-        let zeros = |len| vec![Dual::<K>::constant(0.0); len];
-        Self {
-            data: RobotData::new(model),
-            q: zeros(n),
-            v: zeros(n),
-            qdd: zeros(n),
-            q_i: zeros(m),
-            tau_o: zeros(n),
-            residual: zeros(n),
-        }
-    }
-
-    /// r into `self.residual`, from the seeded inputs and the f64 kinematics `kinematics` at
-    /// q lifted along `q_direction(k, i)` (which must be the q seeds' derivative parts).
-    fn evaluate(
-        &mut self,
-        model: &RobotModel,
-        params: &ControllerParams,
-        kinematics: &RobotData<f64>,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q_direction: impl Fn(usize, usize) -> f64,
-    ) {
-        lift_kinematics(
-            model,
-            kinematics,
-            q_direction,
-            Lift::Jacobian,
-            &mut self.data,
-        );
-        tool_jacobian(model, &mut self.data);
-        control_torque(
-            params,
-            &self.data,
-            target,
-            target_velocity,
-            &self.v,
-            &self.q_i,
-            &self.tau_o,
-            &mut self.residual,
-        );
-        // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
-        let gravity = !params.gravity_compensation;
-        rnea_from_kinematics(model, &mut self.data, &self.q, &self.v, &self.qdd, gravity);
-        for (r, id) in self.residual.iter_mut().zip(self.data.tau.iter()) {
-            *r = *id - *r;
-        }
-    }
-}
-
-/// The arguments of one pass along S.
-struct AlongS<'a> {
-    model: &'a RobotModel,
-    params: &'a ControllerParams,
-    data: &'a RobotData<f64>,
-    s: &'a DMatrix<f64>,
-    q: &'a [f64],
-    v: &'a [f64],
-    q_i: &'a [f64],
-    tau_o: &'a [f64],
-    target: &'a [f64; 3],
-    target_velocity: &'a [f64; 3],
-    obstacles: &'a [super::ObstacleObservation],
-}
-
-impl AlongS<'_> {
-    /// Fills `rates.rate_v` (before the M⁻¹ solve), `rates.gradient` and `rates.objective`.
-    fn run<const K: usize>(&self, pass: &mut ResidualPass<K>, rates: &mut SensitivityRates) {
-        let n = self.model.dof();
-        let m = self.params.task_dim();
-        for j in 0..n {
-            pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
-        }
-        for start in (0..n).step_by(K) {
-            let width = K.min(n - start);
-            let column = |row: usize| -> [f64; K] {
-                let mut eps = [0.0; K];
-                for d in 0..width {
-                    eps[d] = self.s[(row, start + d)];
-                }
-                eps
-            };
-            for j in 0..n {
-                pass.q[j] = seeded(self.q[j], column(j));
-                pass.v[j] = seeded(self.v[j], column(n + j));
-                let mut e = [0.0; K];
-                if (start..start + width).contains(&j) {
-                    e[j - start] = 1.0;
-                }
-                pass.tau_o[j] = seeded(self.tau_o[j], e);
-            }
-            for k in 0..m {
-                pass.q_i[k] = seeded(self.q_i[k], column(2 * n + k));
-            }
-            let q_direction = |d: usize, i: usize| {
-                if d < width {
-                    self.s[(i, start + d)]
-                } else {
-                    0.0
-                }
-            };
-            pass.evaluate(
-                self.model,
-                self.params,
-                self.data,
-                self.target,
-                self.target_velocity,
-                q_direction,
-            );
-            for i in 0..n {
-                for d in 0..width {
-                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
-                }
-            }
-            let value = super::objective::objective_terms(
-                self.params,
-                &pass.data,
-                &pass.q,
-                self.target,
-                self.obstacles,
-            )
-            .total();
-            rates.objective = value.re;
-            for d in 0..width {
-                rates.gradient[start + d] = derivative(&value, d);
-            }
-        }
-    }
-}
-
-/// The buffers of the pass along S, four or eight columns of S at a time.
-#[derive(Debug, Clone)]
-enum SPass {
-    Narrow(Box<ResidualPass<SENSITIVITY_CHUNK>>),
-    Wide(Box<ResidualPass<DERIVATIVE_CHUNK>>),
 }
 
 /// Rows of the tool Jacobian on the task axes (m × n).

@@ -15,7 +15,7 @@ use super::{
     DERIVATIVE_CHUNK,
 };
 use crate::kinematics::{lift_kinematics, Lift};
-use crate::scalar::{derivative, seeded, Dual};
+use crate::scalar::{column_seed, derivative, seeded, Dual};
 use crate::{RobotData, RobotModel};
 
 /// The controller's internal state apart from S: the PID integral and the optimal term.
@@ -97,10 +97,7 @@ impl Controller {
         for start in (0..n).step_by(DERIVATIVE_CHUNK) {
             let width = DERIVATIVE_CHUNK.min(n - start);
             for i in 0..n {
-                let mut eps = [0.0; DERIVATIVE_CHUNK];
-                for d in 0..width {
-                    eps[d] = self.sensitivity.s[(i, start + d)];
-                }
+                let eps = column_seed(&self.sensitivity.s, i, start, width);
                 self.dual_q[i] = seeded(input.q[i], eps);
             }
             let s = &self.sensitivity.s;

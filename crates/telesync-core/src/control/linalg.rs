@@ -53,22 +53,23 @@ pub(crate) fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Resu
 }
 
 /// C ← C + α A B for small dense matrices, without the packing buffers nalgebra's `gemm` (via
-/// matrixmultiply) allocates above a size threshold.
+/// matrixmultiply) allocates above a size threshold. Column by column through the views'
+/// iterators (no per-entry index checks).
 pub(crate) fn gemm_acc(
     mut c: nalgebra::DMatrixViewMut<f64>,
     alpha: f64,
     a: nalgebra::DMatrixView<f64>,
     b: nalgebra::DMatrixView<f64>,
 ) {
-    debug_assert!(a.ncols() == b.nrows() && c.nrows() == a.nrows() && c.ncols() == b.ncols());
-    for j in 0..b.ncols() {
-        for k in 0..a.ncols() {
-            let bkj = alpha * b[(k, j)];
+    assert!(a.ncols() == b.nrows() && c.nrows() == a.nrows() && c.ncols() == b.ncols());
+    for (mut c_col, b_col) in c.column_iter_mut().zip(b.column_iter()) {
+        for (a_col, &bkj) in a.column_iter().zip(b_col.iter()) {
+            let bkj = alpha * bkj;
             if bkj == 0.0 {
                 continue;
             }
-            for i in 0..a.nrows() {
-                c[(i, j)] += a[(i, k)] * bkj;
+            for (ci, ai) in c_col.iter_mut().zip(a_col.iter()) {
+                *ci += ai * bkj;
             }
         }
     }

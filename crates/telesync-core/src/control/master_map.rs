@@ -48,8 +48,9 @@ impl MasterMap {
 
 /// Velocity of the target from successive positions: the backward difference
 /// (x_k − x_{k−1}) / (t_k − t_{k−1}) through a first-order low-pass filter of time constant
-/// `filter` (discretized exactly for a held input: gain dt / (filter + dt)). Zero until two
-/// readings have arrived.
+/// `filter`, discretized by backward Euler: gain dt / (filter + dt) (the exact discretization for
+/// a held input would be 1 − e^(−dt/filter); the two agree to first order in dt/filter). Zero
+/// until two readings have arrived.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VelocityEstimator {
     pub filter: f64,

@@ -21,6 +21,7 @@
 
 mod closed_loop;
 mod controller;
+mod derivative_passes;
 mod linalg;
 mod master_map;
 pub mod objective;

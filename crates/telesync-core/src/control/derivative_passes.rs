@@ -1,0 +1,170 @@
+//! The dual-number passes of the closed loop's derivatives.
+//!
+//! Both differentiate the inverse-dynamics residual r = ID(q, q̇, q̈) − τ_c(q, q̇, q_I, τ_O) at the
+//! closed loop's q̈ (see [`super::closed_loop`]): the kinematics at q are lifted into dual numbers
+//! along the seeded directions (their exact tangents, [`lift_kinematics`]), then τ_c and the
+//! body-frame Newton–Euler recursion run on them. [`ResidualPass`] holds one pass's seeded inputs
+//! and buffers; [`AlongS`] seeds ξ along the columns of S and τ_O along the unit directions, so
+//! that one pass gives the velocity rows of Ṡ = A S + B and, through the objective, ∇_τO I_a.
+
+use nalgebra::DMatrix;
+
+use super::closed_loop::{control_torque, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK};
+use super::ControllerParams;
+use crate::dynamics::rnea_from_kinematics;
+use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
+use crate::scalar::{column_seed, derivative, seeded, Dual};
+use crate::{RobotData, RobotModel};
+
+/// Dual-number inputs and buffers of one pass of the inverse-dynamics residual
+/// r = ID(q, q̇, q̈) − τ_c(q, q̇, q_I, τ_O), with K directions.
+#[derive(Debug, Clone)]
+pub(super) struct ResidualPass<const K: usize> {
+    pub(super) data: RobotData<Dual<K>>,
+    /// Seeded inputs: q, q̇, q̈ and τ_O (n each), q_I (m).
+    pub(super) q: Vec<Dual<K>>,
+    pub(super) v: Vec<Dual<K>>,
+    pub(super) qdd: Vec<Dual<K>>,
+    pub(super) q_i: Vec<Dual<K>>,
+    pub(super) tau_o: Vec<Dual<K>>,
+    /// τ_c, then r.
+    pub(super) residual: Vec<Dual<K>>,
+}
+
+impl<const K: usize> ResidualPass<K> {
+    pub(super) fn new(model: &RobotModel, m: usize) -> Self {
+        let n = model.dof();
+        let zeros = |len| vec![Dual::<K>::constant(0.0); len];
+        Self {
+            data: RobotData::new(model),
+            q: zeros(n),
+            v: zeros(n),
+            qdd: zeros(n),
+            q_i: zeros(m),
+            tau_o: zeros(n),
+            residual: zeros(n),
+        }
+    }
+
+    /// r into `self.residual`, from the seeded inputs and the f64 kinematics `kinematics` at
+    /// q lifted along `q_direction(k, i)` (which must be the q seeds' derivative parts).
+    pub(super) fn evaluate(
+        &mut self,
+        model: &RobotModel,
+        params: &ControllerParams,
+        kinematics: &RobotData<f64>,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q_direction: impl Fn(usize, usize) -> f64,
+    ) {
+        lift_kinematics(
+            model,
+            kinematics,
+            q_direction,
+            Lift::Jacobian,
+            &mut self.data,
+        );
+        tool_jacobian(model, &mut self.data);
+        control_torque(
+            params,
+            &self.data,
+            target,
+            target_velocity,
+            &self.v,
+            &self.q_i,
+            &self.tau_o,
+            &mut self.residual,
+        );
+        // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
+        let gravity = !params.gravity_compensation;
+        rnea_from_kinematics(model, &mut self.data, &self.q, &self.v, &self.qdd, gravity);
+        for (r, id) in self.residual.iter_mut().zip(self.data.tau.iter()) {
+            *r = *id - *r;
+        }
+    }
+}
+
+/// The arguments of one pass along S.
+pub(super) struct AlongS<'a> {
+    pub(super) model: &'a RobotModel,
+    pub(super) params: &'a ControllerParams,
+    pub(super) data: &'a RobotData<f64>,
+    pub(super) s: &'a DMatrix<f64>,
+    pub(super) q: &'a [f64],
+    pub(super) v: &'a [f64],
+    pub(super) q_i: &'a [f64],
+    pub(super) tau_o: &'a [f64],
+    pub(super) target: &'a [f64; 3],
+    pub(super) target_velocity: &'a [f64; 3],
+    pub(super) obstacles: &'a [super::ObstacleObservation],
+}
+
+impl AlongS<'_> {
+    /// Fills `rates.rate_v` (before the M⁻¹ solve), `rates.gradient` and `rates.objective`.
+    pub(super) fn run<const K: usize>(
+        &self,
+        pass: &mut ResidualPass<K>,
+        rates: &mut SensitivityRates,
+    ) {
+        let n = self.model.dof();
+        let m = self.params.task_dim();
+        for j in 0..n {
+            pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
+        }
+        for start in (0..n).step_by(K) {
+            let width = K.min(n - start);
+            let column = |row: usize| column_seed::<K>(self.s, row, start, width);
+            for j in 0..n {
+                pass.q[j] = seeded(self.q[j], column(j));
+                pass.v[j] = seeded(self.v[j], column(n + j));
+                let mut e = [0.0; K];
+                if (start..start + width).contains(&j) {
+                    e[j - start] = 1.0;
+                }
+                pass.tau_o[j] = seeded(self.tau_o[j], e);
+            }
+            for k in 0..m {
+                pass.q_i[k] = seeded(self.q_i[k], column(2 * n + k));
+            }
+            let q_direction = |d: usize, i: usize| {
+                if d < width {
+                    self.s[(i, start + d)]
+                } else {
+                    0.0
+                }
+            };
+            pass.evaluate(
+                self.model,
+                self.params,
+                self.data,
+                self.target,
+                self.target_velocity,
+                q_direction,
+            );
+            for i in 0..n {
+                for d in 0..width {
+                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
+                }
+            }
+            let value = super::objective::objective_terms(
+                self.params,
+                &pass.data,
+                &pass.q,
+                self.target,
+                self.obstacles,
+            )
+            .total();
+            rates.objective = value.re;
+            for d in 0..width {
+                rates.gradient[start + d] = derivative(&value, d);
+            }
+        }
+    }
+}
+
+/// The buffers of the pass along S, four or eight columns of S at a time.
+#[derive(Debug, Clone)]
+pub(super) enum SPass {
+    Narrow(Box<ResidualPass<SENSITIVITY_CHUNK>>),
+    Wide(Box<ResidualPass<DERIVATIVE_CHUNK>>),
+}

@@ -1,0 +1,27 @@
+//! Rigid-body dynamics of a serial chain: M(q) q̈ + C(q, q̇) q̇ + B q̇ + G(q) = τ (eq 3).
+//!
+//! - [`newton_euler`]: inverse dynamics by the recursive Newton–Euler algorithm in body frames,
+//!   and the bias and gravity torques it gives at zero acceleration.
+//! - [`mass_matrix`]: M(q) by the composite-rigid-body algorithm, in the world frame W.
+//! - [`forward`]: q̈ = M⁻¹ (τ − C q̇ − B q̇ − G) through the Cholesky factor of M.
+//! - [`energy`]: kinetic and potential energy.
+//!
+//! The rotor inertia (armature) of each joint adds to the diagonal of M; viscous friction B q̇ is
+//! part of the bias. A second Newton–Euler recursion, in the world frame, checks the first one
+//! from [`crate::verify`].
+
+pub mod energy;
+pub mod forward;
+pub mod mass_matrix;
+pub mod newton_euler;
+
+pub use energy::{kinetic_energy_from_mass_matrix, potential_energy_at_kinematics};
+pub use forward::{forward_dynamics, forward_dynamics_at_kinematics};
+pub use mass_matrix::{mass_matrix, mass_matrix_at_kinematics};
+pub use newton_euler::{
+    bias_at_kinematics, forward_kinematics_and_gravity, gravity_at_kinematics, inverse_dynamics,
+    rnea, rnea_from_kinematics,
+};
+
+/// The world-frame recursion, kept with the checks in [`crate::verify`].
+pub use crate::verify::rnea_at_kinematics;
