@@ -53,23 +53,28 @@ pub(crate) fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Resu
 }
 
 /// C ← C + α A B for small dense matrices, without the packing buffers nalgebra's `gemm` (via
-/// matrixmultiply) allocates above a size threshold. Column by column through the views'
-/// iterators (no per-entry index checks).
+/// matrixmultiply) allocates above a size threshold. The shapes are checked once; the entries are
+/// then read without per-entry index checks, which at n = 3 cost as much as the products.
 pub(crate) fn gemm_acc(
     mut c: nalgebra::DMatrixViewMut<f64>,
     alpha: f64,
     a: nalgebra::DMatrixView<f64>,
     b: nalgebra::DMatrixView<f64>,
 ) {
-    assert!(a.ncols() == b.nrows() && c.nrows() == a.nrows() && c.ncols() == b.ncols());
-    for (mut c_col, b_col) in c.column_iter_mut().zip(b.column_iter()) {
-        for (a_col, &bkj) in a.column_iter().zip(b_col.iter()) {
-            let bkj = alpha * bkj;
+    let (rows, inner, cols) = (a.nrows(), a.ncols(), b.ncols());
+    assert!(b.nrows() == inner && c.nrows() == rows && c.ncols() == cols);
+    for j in 0..cols {
+        for k in 0..inner {
+            // SAFETY: k < inner = b.nrows(), j < cols = b.ncols() (asserted above).
+            let bkj = alpha * unsafe { *b.get_unchecked((k, j)) };
             if bkj == 0.0 {
                 continue;
             }
-            for (ci, ai) in c_col.iter_mut().zip(a_col.iter()) {
-                *ci += ai * bkj;
+            for i in 0..rows {
+                // SAFETY: i < rows = a.nrows() = c.nrows(), k < a.ncols(), j < c.ncols().
+                unsafe {
+                    *c.get_unchecked_mut((i, j)) += *a.get_unchecked((i, k)) * bkj;
+                }
             }
         }
     }

@@ -111,52 +111,68 @@ pub fn rnea<T: Real>(
     rnea_from_kinematics(model, data, q, v, a, with_gravity);
 }
 
+/// The rotation R(a, q) of a joint: none for a prismatic joint, about ±x, ±y or ±z (the sign
+/// folded into sin q), or about a general unit axis.
+#[derive(Clone, Copy)]
+enum Turn {
+    Slide,
+    X(f64),
+    Y(f64),
+    Z(f64),
+    General,
+}
+
 /// How a joint turns its child frame B relative to the parent frame P:
 /// R_PB(q) = R_origin R(a, q).
 #[derive(Clone, Copy)]
 struct JointFrame<'a> {
     joint: &'a Joint,
     axis: Vector3<f64>,
-    /// The axis as (index, sign) when it is ±x, ±y or ±z.
-    coordinate_axis: Option<(usize, f64)>,
+    turn: Turn,
     origin_is_identity: bool,
-    revolute: bool,
 }
 
 impl<'a> JointFrame<'a> {
+    #[inline(always)]
     fn of(joint: &'a Joint) -> Self {
-        let axis = joint.axis.into_inner();
-        let coordinate_axis = (0..3).find_map(|k| {
-            let others_zero = (0..3).all(|j| j == k || axis[j] == 0.0);
-            (others_zero && axis[k].abs() == 1.0).then_some((k, axis[k]))
-        });
+        let a = joint.axis.into_inner();
+        // The axis is a unit vector: two zero components make the third ±1.
+        let turn = match joint.kind {
+            JointKind::Prismatic => Turn::Slide,
+            JointKind::Revolute { .. } if a.y == 0.0 && a.z == 0.0 => Turn::X(a.x),
+            JointKind::Revolute { .. } if a.x == 0.0 && a.z == 0.0 => Turn::Y(a.y),
+            JointKind::Revolute { .. } if a.x == 0.0 && a.y == 0.0 => Turn::Z(a.z),
+            JointKind::Revolute { .. } => Turn::General,
+        };
         Self {
             joint,
-            axis,
-            coordinate_axis,
+            axis: a,
+            turn,
             origin_is_identity: joint.origin_rotation == Matrix3::identity(),
-            revolute: joint.is_revolute(),
         }
     }
 
     /// R(a, q) u = u cos q + (a × u) sin q + a (a·u)(1 − cos q), for (s, c) = (sin q, cos q).
     #[inline(always)]
     fn turn<T: Real>(&self, u: &Vector3<T>, s: T, c: T) -> Vector3<T> {
-        if !self.revolute {
-            return *u;
-        }
-        let a = &self.axis;
-        match self.coordinate_axis {
-            Some((k, sign)) => {
-                // About ±e_k: the two other components turn in their plane.
-                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
-                let s = if sign < 0.0 { -s } else { s };
-                let mut out = *u;
-                out[i] = u[i] * c - u[j] * s;
-                out[j] = u[j] * c + u[i] * s;
-                out
+        let signed = |sign: f64| if sign < 0.0 { -s } else { s };
+        match self.turn {
+            Turn::Slide => *u,
+            // About ±e_k the two other components turn in their plane.
+            Turn::X(sign) => {
+                let s = signed(sign);
+                Vector3::new(u.x, u.y * c - u.z * s, u.z * c + u.y * s)
             }
-            None => {
+            Turn::Y(sign) => {
+                let s = signed(sign);
+                Vector3::new(u.x * c + u.z * s, u.y, u.z * c - u.x * s)
+            }
+            Turn::Z(sign) => {
+                let s = signed(sign);
+                Vector3::new(u.x * c - u.y * s, u.y * c + u.x * s, u.z)
+            }
+            Turn::General => {
+                let a = &self.axis;
                 let a_cross_u = Vector3::new(
                     u.z * a.y - u.y * a.z,
                     u.x * a.z - u.z * a.x,
