@@ -59,6 +59,27 @@ fn planar3_forward_dynamics_dual3(bencher: divan::Bencher) {
     bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
 }
 
+/// All 3n = 9 directions (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ), what Pinocchio's `computeABADerivatives`
+/// returns (see `pinocchio_compare.py`).
+#[divan::bench]
+fn planar3_forward_dynamics_dual9(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<Dual<9>>::new(&model);
+    let (q, v, tau) = state(3);
+    let seed = |x: &[f64], offset: usize| -> Vec<Dual<9>> {
+        x.iter()
+            .enumerate()
+            .map(|(i, &xi)| {
+                let mut e = [0.0; 9];
+                e[offset + i] = 1.0;
+                seeded(xi, e)
+            })
+            .collect()
+    };
+    let (q, v, tau) = (seed(&q, 0), seed(&v, 3), seed(&tau, 6));
+    bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+}
+
 #[divan::bench]
 fn planar3_kinematics_dual8(bencher: divan::Bencher) {
     let model = paper_slave();

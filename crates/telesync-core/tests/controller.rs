@@ -11,6 +11,7 @@ use telesync_core::control::{
     ObstacleObservation, SensitivityScheme, StepError, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
+use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{derivative, seeded, Dual};
@@ -42,30 +43,17 @@ impl Plant {
         }
     }
 
-    fn accel(&mut self, q: &[f64], v: &[f64], tau: &[f64]) -> Vec<f64> {
-        forward_dynamics(&self.model, &mut self.data, q, v, tau).unwrap();
-        self.data.qdd.as_slice().to_vec()
-    }
-
     fn advance(&mut self, tau: &[f64], period: f64, substeps: usize) {
-        let n = self.q.len();
         let h = period / substeps as f64;
+        let mut stages = Rk4Stages::new(self.q.len());
+        let (model, data) = (&self.model, &mut self.data);
         for _ in 0..substeps {
-            let (q, v) = (self.q.clone(), self.v.clone());
-            let k1 = self.accel(&q, &v, tau);
-            let q2: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * h * v[i]).collect();
-            let v2: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * h * k1[i]).collect();
-            let k2 = self.accel(&q2, &v2, tau);
-            let q3: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * h * v2[i]).collect();
-            let v3: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * h * k2[i]).collect();
-            let k3 = self.accel(&q3, &v3, tau);
-            let q4: Vec<f64> = (0..n).map(|i| q[i] + h * v3[i]).collect();
-            let v4: Vec<f64> = (0..n).map(|i| v[i] + h * k3[i]).collect();
-            let k4 = self.accel(&q4, &v4, tau);
-            for i in 0..n {
-                self.q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                self.v[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            rk4_step(&mut self.q, &mut self.v, &mut stages, h, |q, v, qdd| {
+                forward_dynamics(model, data, q, v, tau)?;
+                qdd.copy_from_slice(data.qdd.as_slice());
+                Ok::<(), telesync_core::ModelError>(())
+            })
+            .unwrap();
         }
     }
 }
