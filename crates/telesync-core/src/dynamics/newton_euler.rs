@@ -24,7 +24,7 @@ use crate::kinematics::{const_mat_vec, cross, forward_kinematics, lift_vec};
 use crate::{Joint, JointKind, Real, RobotData, RobotModel};
 
 /// Longest chain the zero-acceleration buffers on the stack hold.
-pub(crate) const MAX_STACK_DOF: usize = 64;
+pub(crate) const MAX_STACK_DOF: usize = RobotModel::MAX_DOF;
 
 /// Inverse dynamics τ = M(q) a + C(q, v) v + B v + G(q) into `data.tau`.
 pub fn inverse_dynamics<T: Real>(
