@@ -320,7 +320,7 @@ mod tests {
         let body = |m: f64, c: [f64; 3]| Inertial {
             mass: m,
             com: Vector3::from(c),
-            inertia: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.01),
+            inertia: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.025, 0.002, 0.0, 0.002, 0.015),
         };
         let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
             Isometry3::from_parts(
