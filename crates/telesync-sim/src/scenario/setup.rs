@@ -1,0 +1,60 @@
+//! Everything a run needs, built from a checked scenario.
+
+use telesync_core::control::ControllerParams;
+use telesync_core::{PantographMaster, RobotModel};
+
+use telesync_vision::{CameraConfig, ConfigError};
+
+use super::schema::{CameraSection, EncoderSection, Method};
+use crate::obstacle_path::ScriptedObstacle;
+use crate::operator::Operator;
+use crate::sensors::ObstacleCamera;
+
+/// Everything a run needs, built from a scenario by [`super::Scenario::build`].
+#[derive(Debug, Clone)]
+pub struct ExperimentSetup {
+    pub name: String,
+    /// The slave controller (only [`Method::Paper`] builds today).
+    pub method: Method,
+    /// Length of the run (s).
+    pub duration: f64,
+    /// Errors before this time are left out of the error statistics (s).
+    pub transient: f64,
+    pub compare_pid_only: bool,
+    pub slave: RobotModel,
+    /// Slave joint positions at t = 0 (n, rad), strictly inside the joint limits.
+    pub slave_q0: Vec<f64>,
+    pub master: PantographMaster,
+    pub operator: Operator,
+    pub params: ControllerParams,
+    pub obstacles: Vec<ScriptedObstacle>,
+    /// Plant integration steps per control period.
+    pub substeps: usize,
+    pub encoders: EncoderSection,
+    pub camera: CameraSection,
+}
+
+impl ExperimentSetup {
+    /// Control ticks in the run: duration / period, rounded (at least 1 for a built scenario).
+    pub fn ticks(&self) -> usize {
+        super::bounds::ticks(self.duration, self.params.period) as usize
+    }
+
+    /// The master's joints at t = 0.
+    pub fn master_start(&self) -> [f64; 3] {
+        self.operator
+            .joints(0.0)
+            .unwrap_or([0.0, std::f64::consts::FRAC_PI_2, 0.0])
+    }
+
+    /// The obstacle camera the scenario asks for (its `mode`: the vision pipeline or the true
+    /// centres), its settings checked (a built scenario's always pass).
+    pub fn obstacle_camera(&self) -> Result<Box<dyn ObstacleCamera>, ConfigError> {
+        Ok(self.camera.config().build()?)
+    }
+
+    /// The camera's settings as the vision crate types them.
+    pub fn camera_config(&self) -> CameraConfig {
+        self.camera.config()
+    }
+}
