@@ -24,6 +24,7 @@
 
 mod closed_loop;
 mod controller;
+mod derivative_passes;
 mod guard;
 mod linalg;
 mod master_map;
