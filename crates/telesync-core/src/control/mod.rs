@@ -26,7 +26,10 @@ mod master_map;
 pub mod objective;
 mod obstacle;
 mod params;
+mod pid_only;
+mod potential_field;
 mod sensitivity;
+mod task_pid;
 
 mod step;
 mod target;
@@ -46,6 +49,11 @@ pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIOD
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use obstacle::{segment_distance, ObstacleObservation};
 pub use params::{ControllerParams, ObstacleDistance, ParamError, SensitivityScheme};
+pub use pid_only::PidOnly;
+pub use potential_field::{
+    add_point_force, closest_point_on_segment, PotentialField, PotentialFieldParams,
+};
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
 pub use target::MasterTarget;
+pub use task_pid::{TaskPid, Tracking};

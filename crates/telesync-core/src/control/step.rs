@@ -129,6 +129,9 @@ pub struct StepReport {
     pub clearance: DVector<f64>,
     /// Joints whose torque was cut to the effort limit in this step.
     pub saturated_joints: usize,
+    /// Whether the method had to relax its safety constraints in this step (the CBF filter's
+    /// slack was needed, or its QP failed); always false for methods without constraints.
+    pub constraints_relaxed: bool,
     /// Whether some |q_i − center_i| ≥ q*_i (the barrier is then on its quadratic continuation).
     pub limit_violation: bool,
     /// Largest |S| entry after the step.
@@ -161,6 +164,7 @@ impl StepReport {
             gradient: DVector::zeros(n),
             clearance: DVector::from_element(n, f64::INFINITY),
             saturated_joints: 0,
+            constraints_relaxed: false,
             limit_violation: false,
             max_abs_sensitivity: 0.0,
             sensitivity_clamped: false,

@@ -1,0 +1,458 @@
+//! A control-barrier-function safety filter on the shared Cartesian PID (Ames et al., "Control
+//! barrier functions: theory and applications", 2019; the operational-space form of Morton and
+//! Pavone, arXiv 2503.06736, 2025).
+//!
+//! Safe set: h_ik(q) = |p_ik − o_k| − r_k − w − buffer ≥ 0 for link i and obstacle k (p_ik the
+//! closest point of link i to the centre o_k, w the link half-width), and h = (c_i + q*_i −
+//! margin) − q_i ≥ 0, h = q_i − (c_i − q*_i + margin) ≥ 0 for each joint (the controller's
+//! limits centre ± q*). Torque enters h through q̈ (relative degree 2), so each h gets the
+//! exponential barrier condition (Nguyen and Sreenath 2016)
+//!
+//!   ḧ + k₁ ḣ + k₀ h ≥ 0,  k₁ = 2λ, k₀ = λ² (both roots of s² + k₁ s + k₀ at −λ),
+//!
+//! with ḣ = ∇h q̇ = u·v_p, ḧ = u·(J_p q̈ + J̇_p q̇) + (|v_p|² − (u·v_p)²)/|p − o| for a link
+//! (u the unit vector from o to p, v_p = J_p q̇, the point held on the link), less
+//! (∂²f/∂t∂q q̇)²/∂²f/∂t² while the closest point slides inside the link (h is the minimum over
+//! the link's points of f(q, t) = |p(q, t) − o|, which curves less than f at a fixed point: left
+//! out, the filter overestimates its braking and lets a swinging link through), and
+//! q̈ = M⁻¹(τ − b) from the controller's model. Each condition is affine in τ:
+//!
+//!   (∇h M⁻¹) τ ≥ ∇h M⁻¹ b − (J̇ terms) − k₁ ḣ − k₀ h.
+//!
+//! Each tick the filter solves the QP
+//!
+//!   min ½ |τ − τ_task|² + ½ w_δ δ² + c_δ δ  s.t. every condition + δ ≥ its bound, δ ≥ 0,
+//!   −τ_max ≤ τ ≤ τ_max
+//!
+//! with Clarabel (an interior-point conic solver; a well-kept crate, so no QP is written by
+//! hand). The one slack δ keeps the QP feasible when the effort limits cannot meet every
+//! condition (a fast obstacle, or a target behind an obstacle that the integral keeps pulling
+//! at): the filter then applies the torque of least violation and reports the tick as relaxed
+//! ([`StepReport::tau_o`] holds τ − τ_task). If the solver itself fails, the PID's torque cut to
+//! the effort limits is sent and the tick is also counted as relaxed.
+//!
+//! The obstacles' velocities are not estimated: a moving obstacle enters h only through its
+//! measured (10 Hz, delayed) position, and `buffer` stands for the distance it covers between
+//! frames.
+//!
+//! The QP allocates (Clarabel builds its solver each tick): unlike the paper's controller, this
+//! step is not allocation-free.
+
+mod point_motion;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::{DMatrix, DVector};
+use telesync_core::control::{
+    add_point_force, ControlInput, ControllerParams, ParamError, SlaveController, StepError,
+    StepReport, TaskPid, Tracking,
+};
+use telesync_core::dynamics::forward_dynamics_at_kinematics;
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::{cholesky, RobotData, RobotModel};
+
+pub use point_motion::point_motion;
+
+/// Gains and margins of the filter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CbfParams {
+    /// λ (1/s): k₁ = 2λ, k₀ = λ².
+    pub lambda: f64,
+    /// Extra clearance kept from every obstacle (m).
+    pub buffer: f64,
+    /// Distance kept inside each joint's limit q* (rad).
+    pub joint_margin: f64,
+    /// Quadratic weight w_δ of the slack.
+    pub slack_weight: f64,
+    /// Linear weight c_δ of the slack.
+    pub slack_linear: f64,
+    /// A slack above this counts the tick as relaxed.
+    pub slack_tolerance: f64,
+}
+
+impl Default for CbfParams {
+    /// λ = 15 /s, a 5 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³.
+    fn default() -> Self {
+        Self {
+            lambda: 15.0,
+            buffer: 0.005,
+            joint_margin: 0.05,
+            slack_weight: 1e4,
+            slack_linear: 1e3,
+            slack_tolerance: 1e-4,
+        }
+    }
+}
+
+impl CbfParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        let positive: [(&'static str, f64); 4] = [
+            ("lambda", self.lambda),
+            ("slack_weight", self.slack_weight),
+            ("slack_linear", self.slack_linear),
+            ("slack_tolerance", self.slack_tolerance),
+        ];
+        let non_negative: [(&'static str, f64); 2] =
+            [("buffer", self.buffer), ("joint_margin", self.joint_margin)];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError {
+                    name,
+                    message: format!("{value}: must be a positive number"),
+                });
+            }
+        }
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ParamError {
+                    name,
+                    message: format!("{value}: must be ≥ 0"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// h, ḣ and the drift of ḧ of one link–obstacle distance barrier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BarrierRates {
+    /// h = |p − o| − margin (m).
+    pub h: f64,
+    /// ḣ = u·v_p (m/s), the obstacle held still.
+    pub h_dot: f64,
+    /// ḧ − ∇h q̈ (m/s²): u·J̇_p q̇ + (|v_p|² − ḣ²)/|p − o|, less the sliding term while the
+    /// closest point is inside the link (see [`distance_barrier`]).
+    pub drift: f64,
+}
+
+/// The barrier of link `link` and an obstacle centred at `centre` kept `margin` (m) away, at the
+/// kinematics in `data` and joint velocities `v`: its rates, and ∇h = J_pᵀ u into `gradient`
+/// (n). None when the centre lies on the link's axis (u undefined).
+pub fn distance_barrier(
+    model: &RobotModel,
+    data: &RobotData<f64>,
+    link: usize,
+    centre: &nalgebra::Vector3<f64>,
+    margin: f64,
+    v: &[f64],
+    gradient: &mut [f64],
+) -> Option<BarrierRates> {
+    let (a, b) = (data.link_start[link], data.link_end[link]);
+    let e = b - a;
+    let length2 = e.norm_squared();
+    let t = if length2 > 0.0 {
+        ((centre - a).dot(&e) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let p = a + e * t;
+    let offset = p - centre;
+    let distance = offset.norm();
+    if distance == 0.0 {
+        return None;
+    }
+    let u = offset / distance;
+    let (velocity, bias) = point_motion(model, data, link, &p, v);
+    let h_dot = u.dot(&velocity);
+    gradient.fill(0.0);
+    add_point_force(model, data, link, &p, &u, gradient);
+    let mut drift = u.dot(&bias) + (velocity.norm_squared() - h_dot * h_dot) / distance;
+    if t > 0.0 && t < 1.0 {
+        // The closest point slides along the link: h = min_t f(q, t) curves less than f at
+        // fixed t by (∂²f/∂t∂q q̇)² / ∂²f/∂t², with ∂f/∂t = u·e = 0 at the interior minimum,
+        // ∂²f/∂t² = |e|²/|p − o| and ∂²f/∂t∂q q̇ = v_p·e/|p − o| + u·(v_b − v_a).
+        let (va, _) = point_motion(model, data, link, &a, v);
+        let (vb, _) = point_motion(model, data, link, &b, v);
+        let mixed = velocity.dot(&e) / distance + u.dot(&(vb - va));
+        drift -= mixed * mixed * distance / length2;
+    }
+    Some(BarrierRates {
+        h: distance - margin,
+        h_dot,
+        drift,
+    })
+}
+
+/// One barrier condition a τ ≥ bound (n entries of a).
+#[derive(Debug, Clone)]
+struct Condition {
+    a: Vec<f64>,
+    bound: f64,
+}
+
+/// The conditions of one tick, their storage kept from tick to tick.
+#[derive(Debug, Clone, Default)]
+struct Conditions {
+    rows: Vec<Condition>,
+    used: usize,
+}
+
+impl Conditions {
+    fn clear(&mut self) {
+        self.used = 0;
+    }
+
+    /// A new condition with bound `bound`; returns its a (n entries, zeroed) to fill.
+    fn push(&mut self, n: usize, bound: f64) -> &mut [f64] {
+        if self.used == self.rows.len() {
+            self.rows.push(Condition {
+                a: vec![0.0; n],
+                bound: 0.0,
+            });
+        }
+        let c = &mut self.rows[self.used];
+        self.used += 1;
+        c.bound = bound;
+        c.a.fill(0.0);
+        &mut c.a
+    }
+
+    fn active(&self) -> &[Condition] {
+        &self.rows[..self.used]
+    }
+}
+
+/// The CBF safety filter on the shared PID.
+pub struct CbfFilter {
+    pid: TaskPid,
+    cbf: CbfParams,
+    data: RobotData<f64>,
+    minv: DMatrix<f64>,
+    minv_b: DVector<f64>,
+    gradient: DVector<f64>,
+    conditions: Conditions,
+    filtered: DVector<f64>,
+    report: StepReport,
+    relaxed_ticks: u64,
+    last_relaxed: bool,
+    last_slack: f64,
+}
+
+impl CbfFilter {
+    /// The filter `cbf` on the PID of `params` for `slave`.
+    pub fn new(
+        slave: RobotModel,
+        params: ControllerParams,
+        cbf: CbfParams,
+    ) -> Result<Self, ParamError> {
+        cbf.validate()?;
+        let n = slave.dof();
+        Ok(Self {
+            data: RobotData::new(&slave),
+            pid: TaskPid::new(slave, params)?,
+            cbf,
+            minv: DMatrix::zeros(n, n),
+            minv_b: DVector::zeros(n),
+            gradient: DVector::zeros(n),
+            conditions: Conditions::default(),
+            filtered: DVector::zeros(n),
+            report: StepReport::new(n),
+            relaxed_ticks: 0,
+            last_relaxed: false,
+            last_slack: 0.0,
+        })
+    }
+
+    pub fn cbf(&self) -> &CbfParams {
+        &self.cbf
+    }
+
+    /// Ticks whose constraints had to be relaxed (or whose QP failed) since the last reset.
+    pub fn relaxed_ticks(&self) -> u64 {
+        self.relaxed_ticks
+    }
+
+    /// Whether the last step was relaxed, and its slack δ.
+    pub fn last_relaxation(&self) -> (bool, f64) {
+        (self.last_relaxed, self.last_slack)
+    }
+
+    /// M, M⁻¹ and M⁻¹ b at the measured state, then every barrier condition.
+    fn build_conditions(&mut self, input: &ControlInput) -> Result<(), StepError> {
+        let model = self.pid.model();
+        let params = self.pid.params();
+        let n = model.dof();
+        let (k1, k0) = (2.0 * self.cbf.lambda, self.cbf.lambda * self.cbf.lambda);
+        forward_kinematics(model, &mut self.data, input.q);
+        self.filtered.fill(0.0);
+        forward_dynamics_at_kinematics(
+            model,
+            &mut self.data,
+            input.q,
+            input.v,
+            self.filtered.as_slice(),
+        )?;
+        // data.qdd = −M⁻¹ b, data.tau = b.
+        self.minv_b.copy_from(&self.data.qdd);
+        self.minv_b.neg_mut();
+        self.minv.fill_with_identity();
+        cholesky::solve_columns_in_place(&self.data.mass_cholesky, &mut self.minv);
+        self.conditions.clear();
+        for i in 0..n {
+            for o in self.pid.obstacles() {
+                let margin = o.radius + params.link_radius + self.cbf.buffer;
+                let Some(rates) = distance_barrier(
+                    model,
+                    &self.data,
+                    i,
+                    &o.position,
+                    margin,
+                    input.v,
+                    self.gradient.as_mut_slice(),
+                ) else {
+                    continue;
+                };
+                let (h, h_dot) = (rates.h, rates.h_dot);
+                let g_minv_b = self.gradient.dot(&self.minv_b);
+                let bound = g_minv_b - rates.drift - k1 * h_dot - k0 * h;
+                let row = self.conditions.push(n, bound);
+                for (c, slot) in row.iter_mut().enumerate() {
+                    *slot = (0..n).map(|j| self.gradient[j] * self.minv[(j, c)]).sum();
+                }
+            }
+        }
+        for i in 0..n {
+            let centre = params.joint_center[i];
+            let half = params.joint_limit[i] - self.cbf.joint_margin;
+            let h_upper = centre + half - input.q[i];
+            let h_lower = input.q[i] - (centre - half);
+            let minv_b_i = self.minv_b[i];
+            let v = input.v[i];
+            // Upper: −(M⁻¹τ)_i ≥ −(M⁻¹b)_i + k₁ q̇_i − k₀ h.
+            let row = self.conditions.push(n, -minv_b_i + k1 * v - k0 * h_upper);
+            for c in 0..n {
+                row[c] = -self.minv[(i, c)];
+            }
+            // Lower: (M⁻¹τ)_i ≥ (M⁻¹b)_i − k₁ q̇_i − k₀ h.
+            let row = self.conditions.push(n, minv_b_i - k1 * v - k0 * h_lower);
+            for c in 0..n {
+                row[c] = self.minv[(i, c)];
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves the QP around τ_task (in the PID's torque); returns the slack δ, or None if the
+    /// solver did not converge.
+    fn solve(&mut self) -> Option<f64> {
+        let n = self.minv_b.len();
+        let nominal = &self.pid.torque;
+        let efforts: Vec<f64> = self.pid.model().effort_limits().collect();
+        // Rows: the conditions (−a τ − δ ≤ −bound), δ ≥ 0, then the finite effort limits.
+        let mut dense: Vec<Vec<f64>> = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
+        let mut rhs = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
+        for c in self.conditions.active() {
+            let mut row: Vec<f64> = c.a.iter().map(|x| -x).collect();
+            row.push(-1.0);
+            dense.push(row);
+            rhs.push(-c.bound);
+        }
+        let mut slack_row = vec![0.0; n + 1];
+        slack_row[n] = -1.0;
+        dense.push(slack_row);
+        rhs.push(0.0);
+        for (j, &effort) in efforts.iter().enumerate() {
+            if effort.is_finite() {
+                for sign in [1.0, -1.0] {
+                    let mut row = vec![0.0; n + 1];
+                    row[j] = sign;
+                    dense.push(row);
+                    rhs.push(effort);
+                }
+            }
+        }
+        let mut p_diag = vec![1.0; n + 1];
+        p_diag[n] = self.cbf.slack_weight;
+        let p = CscMatrix::new(
+            n + 1,
+            n + 1,
+            (0..=n + 1).collect(),
+            (0..=n).collect(),
+            p_diag,
+        );
+        let mut q: Vec<f64> = nominal.iter().map(|t| -t).collect();
+        q.push(self.cbf.slack_linear);
+        let a = CscMatrix::from(&dense);
+        let cones = [NonnegativeConeT(rhs.len())];
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: 50,
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &rhs, &cones, settings).ok()?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let x = &solver.solution.x;
+                if x.iter().any(|v| !v.is_finite()) {
+                    return None;
+                }
+                for j in 0..n {
+                    self.filtered[j] = x[j];
+                }
+                Some(x[n].max(0.0))
+            }
+            _ => None,
+        }
+    }
+
+    fn try_step(&mut self, input: &ControlInput) -> Result<(Tracking, usize), StepError> {
+        let tracking = self.pid.track(input)?;
+        self.build_conditions(input)?;
+        let solved = self.solve();
+        let (relaxed, slack) = match solved {
+            Some(slack) => (slack > self.cbf.slack_tolerance, slack),
+            None => {
+                self.filtered.copy_from(&self.pid.torque);
+                (true, f64::NAN)
+            }
+        };
+        let saturated = self.pid.cut_to_effort(&self.filtered, &mut self.report)?;
+        self.last_relaxed = relaxed;
+        self.last_slack = slack;
+        Ok((tracking, saturated))
+    }
+}
+
+impl SlaveController for CbfFilter {
+    fn name(&self) -> &'static str {
+        "cbf"
+    }
+
+    fn model(&self) -> &RobotModel {
+        self.pid.model()
+    }
+
+    fn params(&self) -> &ControllerParams {
+        self.pid.params()
+    }
+
+    /// The QP's torque, cut to the effort limits. On error the PID's integral is restored and
+    /// no torque is returned.
+    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
+        match self.try_step(input) {
+            Ok((tracking, saturated)) => {
+                self.pid.commit(&tracking, input.time);
+                self.pid.fill_report(input, &tracking, &mut self.report);
+                for j in 0..self.report.tau.len() {
+                    self.report.tau_o[j] = self.report.tau[j] - self.pid.torque[j];
+                }
+                self.report.saturated_joints = saturated;
+                self.report.constraints_relaxed = self.last_relaxed;
+                self.relaxed_ticks += self.last_relaxed as u64;
+                Ok(&self.report)
+            }
+            Err(e) => {
+                self.pid.rollback();
+                Err(e)
+            }
+        }
+    }
+
+    fn reset(&mut self) {
+        self.pid.reset();
+        self.relaxed_ticks = 0;
+    }
+}
