@@ -6,6 +6,7 @@ mod detect;
 mod log;
 mod model;
 mod run;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -71,6 +72,8 @@ enum Command {
     Detect(detect::DetectArgs),
     /// Write a camera calibration (pixel → workspace homography) as TOML.
     Calibrate(calibrate::CalibrateArgs),
+    /// Run every method on many drawn scenarios (or merge shards): sweep.json, scenarios.csv, figures.
+    Sweep(sweep::SweepArgs),
     /// Measure the speed of the controller, the dynamics, the vision and the whole experiment.
     Bench(bench::BenchArgs),
 }
@@ -92,6 +95,7 @@ fn main() -> ExitCode {
         Command::Detect(args) => detect::detect(&args),
         Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Bench(args) => bench::bench(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

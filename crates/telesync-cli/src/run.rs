@@ -8,6 +8,7 @@ use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
+use telesync_sim::methods::Method;
 use telesync_sim::sensors::{ObstacleCamera, TruePositionCamera};
 use telesync_sim::{Experiment, RunSummary, Scenario};
 use telesync_vision::VisionCamera;
@@ -63,8 +64,12 @@ fn run_once(
     bar.set_prefix(format!("{} ({label})", setup.name));
     let mut camera = camera_for(experiment);
     let summary = experiment
-        .run(
-            optimal,
+        .run_method(
+            if optimal {
+                setup.method
+            } else {
+                Method::PidOnly
+            },
             camera.as_mut(),
             &mut |r| {
                 log.row(r).map_err(|e| format!("{e:#}"))?;
@@ -165,9 +170,13 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
     let mut written: Vec<PathBuf> = Vec::new();
 
     let log = out.join("log.csv");
-    let (optimal, optimal_series) = run_once(&experiment, true, &log, "optimal term on", quiet)?;
+    let main_label = match experiment.setup.method {
+        Method::Paper | Method::ClosestPoint => "optimal term on".to_string(),
+        other => other.to_string(),
+    };
+    let (optimal, optimal_series) = run_once(&experiment, true, &log, &main_label, quiet)?;
     written.push(log);
-    print_summary(&name, "optimal term on", &optimal);
+    print_summary(&name, &main_label, &optimal);
     let mut runs = serde_json::Map::new();
     runs.insert("optimal".into(), serde_json::to_value(&optimal)?);
     let mut pid = None;

@@ -49,6 +49,8 @@ pub struct Configuration {
     pub link: usize,
 }
 
+pub mod sweep_figures;
+
 type Result<T> = std::result::Result<T, Box<dyn Error>>;
 
 const FONT: &str = "sans-serif";

@@ -8,6 +8,7 @@ use telesync_core::control::{
 };
 use thiserror::Error;
 
+use crate::methods::{self, Method};
 use crate::plant::Plant;
 use crate::scenario::ExperimentSetup;
 use crate::sensors::{Encoders, FrameSchedule, ObstacleCamera, SceneView};
@@ -42,6 +43,8 @@ pub struct TickRecord<'a> {
 pub enum RunError {
     #[error("the controller could not be built: {0}")]
     Controller(#[from] telesync_core::control::ParamError),
+    #[error("{0}")]
+    Method(#[from] crate::methods::MethodError),
     #[error("the plant failed at t = {t:.3} s: {source}")]
     Plant {
         t: f64,
@@ -64,11 +67,38 @@ impl Experiment {
         Self { setup }
     }
 
-    /// Runs the scenario once, with the optimal term on or off, seeing obstacles through
-    /// `camera`. `on_tick` receives every tick's record; `progress` the fraction done (every 1 %).
+    /// Runs the scenario once with the paper's controller, the optimal term on or off, seeing
+    /// obstacles through `camera`. `on_tick` receives every tick's record; `progress` the
+    /// fraction done (every 1 %).
     pub fn run(
         &self,
         optimal: bool,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut dyn FnMut(&TickRecord) -> Result<(), String>,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RunSummary, RunError> {
+        let mut params = self.setup.params.clone();
+        params.optimal_term = optimal;
+        let controller = Box::new(Controller::new(self.setup.slave.clone(), params)?);
+        self.run_with(controller, camera, on_tick, progress)
+    }
+
+    /// Runs the scenario once with the controller of `method` (see [`crate::methods`]).
+    pub fn run_method(
+        &self,
+        method: Method,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut dyn FnMut(&TickRecord) -> Result<(), String>,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RunSummary, RunError> {
+        let controller = methods::build(method, self.setup.slave.clone(), &self.setup.params)?;
+        self.run_with(controller, camera, on_tick, progress)
+    }
+
+    /// Runs the scenario once with `controller` in the loop.
+    pub fn run_with(
+        &self,
+        mut controller: Box<dyn SlaveController>,
         camera: &mut dyn ObstacleCamera,
         on_tick: &mut dyn FnMut(&TickRecord) -> Result<(), String>,
         progress: &mut dyn FnMut(f64),
@@ -77,14 +107,12 @@ impl Experiment {
         let s = &self.setup;
         let n = s.slave.dof();
         let m = s.params.task_dim();
-        let mut params = s.params.clone();
-        params.optimal_term = optimal;
+        let optimal = matches!(controller.name(), "paper" | "closest_point");
+        let params = controller.params().clone();
         let h = params.period;
         let ticks = (s.duration / h).round() as usize;
         let mut master = MasterTarget::new(Box::new(s.master), &params);
-        let mut controller: Box<dyn SlaveController> =
-            Box::new(Controller::new(s.slave.clone(), params)?);
-        let mut plant = Plant::new(s.slave.clone(), &s.slave_q0);
+        let mut plant = Plant::new(s.plant_model.clone(), &s.slave_q0);
         let mut encoders = Encoders::new(
             n,
             s.encoders.counts_per_rev,
@@ -152,7 +180,7 @@ impl Experiment {
                 })
             });
             let step_ns = started.elapsed().as_nanos() as f64;
-            let (rejected, saturated, clamped, sensitivity) = match result {
+            let (rejected, saturated, clamped, sensitivity, relaxed) = match result {
                 Ok(report) => {
                     tau.copy_from_slice(report.tau.as_slice());
                     tau_o.copy_from_slice(report.tau_o.as_slice());
@@ -165,9 +193,10 @@ impl Experiment {
                         report.saturated_joints > 0,
                         report.sensitivity_clamped,
                         report.max_abs_sensitivity,
+                        report.constraints_relaxed,
                     )
                 }
-                Err(_) => (true, false, false, 0.0),
+                Err(_) => (true, false, false, 0.0, false),
             };
             let error_norm = error[..m].iter().map(|e| e * e).sum::<f64>().sqrt();
             summary.tick(
@@ -181,6 +210,7 @@ impl Experiment {
                 saturated,
                 clamped,
                 rejected,
+                relaxed,
                 step_ns,
             );
             let record = TickRecord {

@@ -9,6 +9,7 @@
 
 pub mod experiment;
 pub mod font;
+pub mod methods;
 pub mod obstacle_path;
 pub mod operator;
 pub mod plant;
@@ -17,6 +18,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod stats;
 pub mod summary;
+pub mod sweep;
 
 pub use experiment::{Experiment, TickRecord};
 pub use plant::Plant;

@@ -13,6 +13,7 @@ use telesync_urdf::LoadOptions;
 use thiserror::Error;
 
 use crate::font::HersheyFont;
+use crate::methods::Method;
 use crate::obstacle_path::ScriptedObstacle;
 use crate::operator::{layout, Operator};
 
@@ -128,6 +129,16 @@ pub struct ObstacleSection {
 #[serde(deny_unknown_fields)]
 pub struct PlantSection {
     pub substeps: usize,
+    /// The plant's model against the controller's: factors on each body's mass (and inertia),
+    /// its centre-of-mass offset, the joints' viscous friction and rotor inertia. 1 if absent.
+    #[serde(default)]
+    pub mass_scale: Option<PerJoint>,
+    #[serde(default)]
+    pub com_scale: Option<PerJoint>,
+    #[serde(default)]
+    pub friction_scale: Option<PerJoint>,
+    #[serde(default)]
+    pub rotor_inertia_scale: Option<PerJoint>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -162,6 +173,10 @@ pub struct CameraSection {
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub name: String,
+    /// The avoidance method: "paper" (default with `obstacle_distance = "link_end"`),
+    /// "closest_point", "pid_only", "potential_field" or "cbf" (see [`crate::methods`]).
+    #[serde(default)]
+    pub method: Option<Method>,
     pub duration_s: f64,
     pub compare_pid_only: bool,
     pub transient_s: f64,
@@ -189,6 +204,10 @@ pub struct ExperimentSetup {
     pub transient: f64,
     pub compare_pid_only: bool,
     pub slave: RobotModel,
+    /// The simulated slave: the controller's model with the scenario's model errors.
+    pub plant_model: RobotModel,
+    /// The avoidance method of the main run.
+    pub method: Method,
     pub slave_q0: Vec<f64>,
     pub master: PantographMaster,
     pub operator: Operator,
@@ -306,6 +325,43 @@ impl Scenario {
             }
         };
         result.map_err(|e| self.error("slave", 0, "urdf", e.to_string()))
+    }
+
+    /// The controller's model `slave` with the `[plant]` section's model errors.
+    fn plant_model(&self, slave: &RobotModel) -> Result<RobotModel, ScenarioError> {
+        let n = slave.dof();
+        let p = &self.plant;
+        let factors = |key: &str, v: &Option<PerJoint>| -> Result<Vec<f64>, ScenarioError> {
+            let values = match v {
+                Some(v) => v.expand(n).map_err(|m| self.error("plant", 0, key, m))?,
+                None => vec![1.0; n],
+            };
+            if values
+                .iter()
+                .any(|x| !(x.is_finite() && *x > 0.0 && *x <= 10.0))
+            {
+                return Err(self.error(
+                    "plant",
+                    0,
+                    key,
+                    format!("{values:?}: factors must be in (0, 10]"),
+                ));
+            }
+            Ok(values)
+        };
+        let mass = factors("mass_scale", &p.mass_scale)?;
+        let com = factors("com_scale", &p.com_scale)?;
+        let friction = factors("friction_scale", &p.friction_scale)?;
+        let rotor = factors("rotor_inertia_scale", &p.rotor_inertia_scale)?;
+        let mut model = slave.clone();
+        for (i, joint) in model.joints.iter_mut().enumerate() {
+            joint.body.mass *= mass[i];
+            joint.body.inertia *= mass[i];
+            joint.body.com *= com[i];
+            joint.damping *= friction[i];
+            joint.armature *= rotor[i];
+        }
+        Ok(model)
     }
 
     /// Checks every value and builds the models, the operator, the obstacles and the controller
@@ -508,6 +564,22 @@ impl Scenario {
             obstacles.push(scripted);
         }
         positive("plant", "substeps", self.plant.substeps as f64)?;
+        let plant_model = self.plant_model(&slave)?;
+        let method = match self.method {
+            Some(m) if !m.available() => {
+                return Err(self.error(
+                    "",
+                    0,
+                    "method",
+                    format!("{m} is not in this build: rebuild telesync with `--features cbf`"),
+                ))
+            }
+            Some(m) => m,
+            None => match params.obstacle_distance {
+                ObstacleDistance::LinkEnd => Method::Paper,
+                ObstacleDistance::ClosestPoint => Method::ClosestPoint,
+            },
+        };
         let cam = &self.camera;
         if cam.mode != "vision" && cam.mode != "true_position" {
             return Err(self.error(
@@ -538,6 +610,8 @@ impl Scenario {
             transient: self.transient_s,
             compare_pid_only: self.compare_pid_only,
             slave,
+            plant_model,
+            method,
             slave_q0: self.slave.initial_q.clone(),
             master,
             operator,

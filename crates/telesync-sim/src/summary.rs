@@ -43,6 +43,8 @@ pub struct RunSummary {
     pub sensitivity_clamped_ticks: u64,
     /// Ticks where the controller rejected its input (the previous torque was held).
     pub rejected_steps: u64,
+    /// Ticks where the method relaxed its safety constraints (the CBF filter's slack).
+    pub constraints_relaxed_ticks: u64,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
 }
@@ -67,6 +69,7 @@ pub struct SummaryAccumulator {
     saturated: u64,
     clamped: u64,
     rejected: u64,
+    relaxed: u64,
     step_ns: Vec<f64>,
     ticks: u64,
 }
@@ -92,6 +95,7 @@ impl SummaryAccumulator {
             saturated: 0,
             clamped: 0,
             rejected: 0,
+            relaxed: 0,
             step_ns: Vec::with_capacity(ticks),
             ticks: 0,
         }
@@ -110,6 +114,7 @@ impl SummaryAccumulator {
         saturated: bool,
         clamped: bool,
         rejected: bool,
+        relaxed: bool,
         step_ns: f64,
     ) {
         self.ticks += 1;
@@ -139,6 +144,7 @@ impl SummaryAccumulator {
         self.saturated += saturated as u64;
         self.clamped += clamped as u64;
         self.rejected += rejected as u64;
+        self.relaxed += relaxed as u64;
         if self.step_ns.len() < self.step_ns.capacity() {
             self.step_ns.push(step_ns);
         }
@@ -189,6 +195,7 @@ impl SummaryAccumulator {
             saturated_ticks: self.saturated,
             sensitivity_clamped_ticks: self.clamped,
             rejected_steps: self.rejected,
+            constraints_relaxed_ticks: self.relaxed,
             controller_step_ns: StepTimes { p50, p99, max },
             wall_s,
         }

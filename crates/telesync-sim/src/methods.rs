@@ -1,0 +1,142 @@
+//! The avoidance methods telesync compares, and the factory that builds each one's controller.
+//!
+//! - `paper`: the paper's controller, τ = Jᵀ F_PID + τ_O by the gradient flow, its eq (19)
+//!   link-end distance (Portillo-Vélez et al.);
+//! - `closest_point`: the same, with the closest point of each link;
+//! - `pid_only`: τ_O ≡ 0, the Cartesian PID alone (the paper's comparison);
+//! - `potential_field`: Khatib's FIRAS potential field (1986) at each link's closest point and
+//!   on the joint limits, added to the same PID, not projected (the null-space variant exists as
+//!   [`PotentialFieldParams::null_space`]; unprojected, it can also move the tool link);
+//! - `cbf`: the exponential control-barrier-function QP filter around the same PID (Ames et al.
+//!   2019; Nguyen and Sreenath 2016), in `telesync-cbf`, built with the `cbf` feature.
+//!
+//! Every method gets the scenario's gains, task, period and gravity compensation, and runs
+//! through the one [`SlaveController`] step.
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+use telesync_core::control::{
+    Controller, ControllerParams, ObstacleDistance, ParamError, PidOnly, PotentialField,
+    PotentialFieldParams, SlaveController,
+};
+use telesync_core::RobotModel;
+
+/// One avoidance method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Paper,
+    ClosestPoint,
+    PidOnly,
+    PotentialField,
+    Cbf,
+}
+
+impl Method {
+    /// Every method, in the order of the tables.
+    pub const ALL: [Method; 5] = [
+        Method::Paper,
+        Method::ClosestPoint,
+        Method::PidOnly,
+        Method::PotentialField,
+        Method::Cbf,
+    ];
+
+    /// The key of the method in scenarios, on the command line and in results.
+    pub fn key(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::ClosestPoint => "closest_point",
+            Method::PidOnly => "pid_only",
+            Method::PotentialField => "potential_field",
+            Method::Cbf => "cbf",
+        }
+    }
+
+    /// The method of a key.
+    pub fn from_key(key: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.key() == key)
+            .ok_or_else(|| {
+                format!(
+                    "unknown method {key:?}: expected one of {}",
+                    Self::ALL.map(|m| m.key()).join(", ")
+                )
+            })
+    }
+
+    /// Whether this build can run the method (`cbf` needs the `cbf` feature).
+    pub fn available(self) -> bool {
+        self != Method::Cbf || cfg!(feature = "cbf")
+    }
+
+    /// The methods this build can run.
+    pub fn available_all() -> Vec<Method> {
+        Self::ALL.into_iter().filter(|m| m.available()).collect()
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+/// A method that could not be built.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum MethodError {
+    #[error("the method's parameters do not fit the robot: {0}")]
+    Params(#[from] ParamError),
+    #[error("method {0} is not in this build: rebuild with `--features cbf`")]
+    NotBuilt(Method),
+}
+
+/// The controller of `method` for `slave` with the scenario's `params` (its gains, task and
+/// limits; `optimal_term` and `obstacle_distance` are set by the method).
+pub fn build(
+    method: Method,
+    slave: RobotModel,
+    params: &ControllerParams,
+) -> Result<Box<dyn SlaveController>, MethodError> {
+    let mut params = params.clone();
+    params.optimal_term = true;
+    Ok(match method {
+        Method::Paper => {
+            params.obstacle_distance = ObstacleDistance::LinkEnd;
+            Box::new(Controller::new(slave, params)?)
+        }
+        Method::ClosestPoint => {
+            params.obstacle_distance = ObstacleDistance::ClosestPoint;
+            Box::new(Controller::new(slave, params)?)
+        }
+        Method::PidOnly => Box::new(PidOnly::new(slave, params)?),
+        Method::PotentialField => Box::new(PotentialField::new(
+            slave,
+            params,
+            PotentialFieldParams::default(),
+        )?),
+        Method::Cbf => build_cbf(slave, params)?,
+    })
+}
+
+#[cfg(feature = "cbf")]
+fn build_cbf(
+    slave: RobotModel,
+    params: ControllerParams,
+) -> Result<Box<dyn SlaveController>, MethodError> {
+    Ok(Box::new(telesync_cbf::CbfFilter::new(
+        slave,
+        params,
+        telesync_cbf::CbfParams::default(),
+    )?))
+}
+
+#[cfg(not(feature = "cbf"))]
+fn build_cbf(
+    _slave: RobotModel,
+    _params: ControllerParams,
+) -> Result<Box<dyn SlaveController>, MethodError> {
+    Err(MethodError::NotBuilt(Method::Cbf))
+}
