@@ -31,9 +31,10 @@
 //! ([`StepReport::tau_o`] holds τ − τ_task). If the solver itself fails, the PID's torque cut to
 //! the effort limits is sent and the tick is also counted as relaxed.
 //!
-//! The obstacles' velocities are not estimated: a moving obstacle enters h only through its
-//! measured (10 Hz, delayed) position, and `buffer` stands for the distance it covers between
-//! frames.
+//! The obstacles' velocities are estimated from their successive frames (matched by order, capped
+//! at `max_obstacle_speed`): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
+//! ȯ), and the obstacle is taken to move at constant velocity over the tick. `buffer` stands
+//! for what the prediction misses.
 //!
 //! The QP allocates (Clarabel builds its solver each tick): unlike the paper's controller, this
 //! step is not allocation-free.
@@ -42,7 +43,7 @@ mod point_motion;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use telesync_core::control::{
     add_point_force, ControlInput, ControllerParams, ParamError, SlaveController, StepError,
     StepReport, TaskPid, Tracking,
@@ -68,10 +69,16 @@ pub struct CbfParams {
     pub slack_linear: f64,
     /// A slack above this counts the tick as relaxed.
     pub slack_tolerance: f64,
+    /// Estimate each obstacle's velocity from its successive frames (matched by their order),
+    /// and predict its centre over the frame's age; otherwise obstacles are held still.
+    pub estimate_velocity: bool,
+    /// Estimated speeds are capped at this (m/s), against a mismatched pair of frames.
+    pub max_obstacle_speed: f64,
 }
 
 impl Default for CbfParams {
-    /// λ = 15 /s, a 5 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³.
+    /// λ = 15 /s, a 5 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³, obstacle
+    /// velocities estimated (at most 1 m/s).
     fn default() -> Self {
         Self {
             lambda: 15.0,
@@ -80,13 +87,16 @@ impl Default for CbfParams {
             slack_weight: 1e4,
             slack_linear: 1e3,
             slack_tolerance: 1e-4,
+            estimate_velocity: true,
+            max_obstacle_speed: 1.0,
         }
     }
 }
 
 impl CbfParams {
     fn validate(&self) -> Result<(), ParamError> {
-        let positive: [(&'static str, f64); 4] = [
+        let positive: [(&'static str, f64); 5] = [
+            ("max_obstacle_speed", self.max_obstacle_speed),
             ("lambda", self.lambda),
             ("slack_weight", self.slack_weight),
             ("slack_linear", self.slack_linear),
@@ -126,14 +136,16 @@ pub struct BarrierRates {
     pub drift: f64,
 }
 
-/// The barrier of link `link` and an obstacle centred at `centre` kept `margin` (m) away, at the
-/// kinematics in `data` and joint velocities `v`: its rates, and ∇h = J_pᵀ u into `gradient`
-/// (n). None when the centre lies on the link's axis (u undefined).
+/// The barrier of link `link` and an obstacle centred at `centre` moving at `centre_velocity`
+/// (m/s, constant) kept `margin` (m) away, at the kinematics in `data` and joint velocities
+/// `v`: its rates, and ∇h = J_pᵀ u into `gradient` (n). None when the centre lies on the link's
+/// axis (u undefined).
 pub fn distance_barrier(
     model: &RobotModel,
     data: &RobotData<f64>,
     link: usize,
     centre: &nalgebra::Vector3<f64>,
+    centre_velocity: &nalgebra::Vector3<f64>,
     margin: f64,
     v: &[f64],
     gradient: &mut [f64],
@@ -153,7 +165,9 @@ pub fn distance_barrier(
         return None;
     }
     let u = offset / distance;
-    let (velocity, bias) = point_motion(model, data, link, &p, v);
+    let (point_velocity, bias) = point_motion(model, data, link, &p, v);
+    // Relative to the obstacle, which moves at constant velocity.
+    let velocity = point_velocity - centre_velocity;
     let h_dot = u.dot(&velocity);
     gradient.fill(0.0);
     add_point_force(model, data, link, &p, &u, gradient);
@@ -213,8 +227,17 @@ impl Conditions {
     }
 }
 
+/// The last frame of one obstacle and its estimated velocity.
+#[derive(Debug, Clone, Copy)]
+struct ObstacleTrack {
+    position: Vector3<f64>,
+    stamp: f64,
+    velocity: Vector3<f64>,
+}
+
 /// The CBF safety filter on the shared PID.
 pub struct CbfFilter {
+    tracks: Vec<Option<ObstacleTrack>>,
     pid: TaskPid,
     cbf: CbfParams,
     data: RobotData<f64>,
@@ -239,6 +262,7 @@ impl CbfFilter {
         cbf.validate()?;
         let n = slave.dof();
         Ok(Self {
+            tracks: vec![None; telesync_core::control::MAX_OBSTACLES],
             data: RobotData::new(&slave),
             pid: TaskPid::new(slave, params)?,
             cbf,
@@ -289,14 +313,40 @@ impl CbfFilter {
         self.minv.fill_with_identity();
         cholesky::solve_columns_in_place(&self.data.mass_cholesky, &mut self.minv);
         self.conditions.clear();
+        for (k, o) in self.pid.obstacles().iter().enumerate() {
+            let track = match self.tracks[k] {
+                Some(t) if o.stamp > t.stamp && self.cbf.estimate_velocity => {
+                    let mut velocity = (o.position - t.position) / (o.stamp - t.stamp);
+                    let speed = velocity.norm();
+                    if speed > self.cbf.max_obstacle_speed {
+                        velocity *= self.cbf.max_obstacle_speed / speed;
+                    }
+                    ObstacleTrack {
+                        position: o.position,
+                        stamp: o.stamp,
+                        velocity,
+                    }
+                }
+                Some(t) if o.stamp == t.stamp => t,
+                _ => ObstacleTrack {
+                    position: o.position,
+                    stamp: o.stamp,
+                    velocity: Vector3::zeros(),
+                },
+            };
+            self.tracks[k] = Some(track);
+        }
         for i in 0..n {
-            for o in self.pid.obstacles() {
+            for (k, o) in self.pid.obstacles().iter().enumerate() {
+                let track = self.tracks[k].expect("tracked above");
+                let centre = o.position + track.velocity * (input.time - o.stamp).max(0.0);
                 let margin = o.radius + params.link_radius + self.cbf.buffer;
                 let Some(rates) = distance_barrier(
                     model,
                     &self.data,
                     i,
-                    &o.position,
+                    &centre,
+                    &track.velocity,
                     margin,
                     input.v,
                     self.gradient.as_mut_slice(),
@@ -331,6 +381,27 @@ impl CbfFilter {
             }
         }
         Ok(())
+    }
+
+    /// Whether τ_task cut to the effort limits meets every condition: it is then the QP's
+    /// solution (the closest torque of the box, inside the other constraints too), and is taken
+    /// into `filtered` without calling the solver.
+    fn nominal_is_safe(&mut self) -> bool {
+        for (j, effort) in self.pid.model().effort_limits().enumerate() {
+            let t = self.pid.torque[j];
+            self.filtered[j] = if t.abs() > effort {
+                t.signum() * effort
+            } else {
+                t
+            };
+        }
+        self.conditions.active().iter().all(|c| {
+            c.a.iter()
+                .zip(self.filtered.iter())
+                .map(|(a, t)| a * t)
+                .sum::<f64>()
+                >= c.bound
+        })
     }
 
     /// Solves the QP around τ_task (in the PID's torque); returns the slack δ, or None if the
@@ -401,7 +472,11 @@ impl CbfFilter {
     fn try_step(&mut self, input: &ControlInput) -> Result<(Tracking, usize), StepError> {
         let tracking = self.pid.track(input)?;
         self.build_conditions(input)?;
-        let solved = self.solve();
+        let solved = if self.nominal_is_safe() {
+            Some(0.0)
+        } else {
+            self.solve()
+        };
         let (relaxed, slack) = match solved {
             Some(slack) => (slack > self.cbf.slack_tolerance, slack),
             None => {
@@ -453,6 +528,7 @@ impl SlaveController for CbfFilter {
 
     fn reset(&mut self) {
         self.pid.reset();
+        self.tracks.fill(None);
         self.relaxed_ticks = 0;
     }
 }

@@ -49,21 +49,34 @@ fn point_velocity_and_acceleration_match_finite_differences() {
 
 #[test]
 fn the_barrier_second_derivative_matches_the_motion() {
-    // h(t) along q(t) = q + t v + ½ t² a, for an obstacle near the middle of link 2.
+    // h(t) along q(t) = q + t v + ½ t² a, for a moving obstacle near the middle of link 2.
     let model = paper_slave();
     let mut data = RobotData::new(&model);
     let (q, v, a) = ([0.3, -0.7, 1.1], [1.5, -0.8, 2.0], [3.0, -5.0, 4.0]);
     let centre = Vector3::new(0.12, -0.25, 0.0);
+    // The obstacle moves at constant velocity.
+    let centre_velocity = Vector3::new(-0.2, 0.1, 0.0);
     let margin = 0.03;
     forward_kinematics(&model, &mut data, &q);
     let mut gradient = vec![0.0; 3];
-    let rates = distance_barrier(&model, &data, 1, &centre, margin, &v, &mut gradient).unwrap();
+    let rates = distance_barrier(
+        &model,
+        &data,
+        1,
+        &centre,
+        &centre_velocity,
+        margin,
+        &v,
+        &mut gradient,
+    )
+    .unwrap();
     let predicted = gradient.iter().zip(&a).map(|(g, a)| g * a).sum::<f64>() + rates.drift;
     let mut h_at = |t: f64| {
         let qt: Vec<f64> = (0..3)
             .map(|i| q[i] + t * v[i] + 0.5 * t * t * a[i])
             .collect();
         forward_kinematics(&model, &mut data, &qt);
+        let centre = centre + centre_velocity * t;
         segment_distance(&centre, &data.link_start[1], &data.link_end[1]) - margin
     };
     let step = 1e-4;
