@@ -17,6 +17,7 @@
 //! - encoders: ideal, or 2^12, 2^14 or 2^16 counts per revolution (each ¼);
 //! - the true-position camera at 10 Hz (no rendering: the sweep measures the methods, not the
 //!   vision), latency U(0, 100) ms, Gaussian noise U(0, 1) px at 640 px/m.
+//!
 //! Not drawn (the loop does not model them yet): dropped frames and control-period jitter.
 
 use std::path::Path;
