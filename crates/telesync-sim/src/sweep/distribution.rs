@@ -200,7 +200,7 @@ fn draw_once(
     camera.insert("seed".into(), Value::Integer((rng.next_u64() >> 1) as i64));
 
     let text = format!(
-        "# Scenario {index} of the sweep with seed {seed}: `telesync run` reruns it.\n{}",
+        "# Scenario {index} of the sweep with seed {seed}: `telesync run` reruns it; add a top-level\n# method = \"paper\" | \"closest_point\" | \"pid_only\" | \"potential_field\" | \"cbf\" to pick the method.\n{}",
         toml::to_string(&t).expect("a TOML table serializes")
     );
     let scenario = Scenario::parse(&text, Path::new(&format!("{name}.toml")))?;
