@@ -1,13 +1,10 @@
 //! A sweep's figures: per method, the cumulative distribution over the scenarios of the run's
 //! minimum clearance, and of its maximum tracking error.
 
-use std::error::Error;
-use std::path::{Path, PathBuf};
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-type Result<T> = std::result::Result<T, Box<dyn Error>>;
+use crate::style::{Result, FONT};
 
 /// One method's values over the scenarios (m).
 #[derive(Debug, Clone)]
@@ -48,7 +45,7 @@ where
     let hi = finite().fold(f64::NEG_INFINITY, f64::max).max(lo + 1e-3);
     let pad = 0.05 * (hi - lo);
     let mut chart = ChartBuilder::on(root)
-        .caption(title, (super::FONT, 26))
+        .caption(title, (FONT, 26))
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(60)
@@ -57,7 +54,7 @@ where
         .configure_mesh()
         .x_desc(x_label)
         .y_desc("fraction of scenarios ≤ x")
-        .label_style((super::FONT, 16))
+        .label_style((FONT, 16))
         .draw()?;
     if zero_line {
         chart.draw_series(LineSeries::new(
@@ -83,7 +80,7 @@ where
     }
     chart
         .configure_series_labels()
-        .label_font((super::FONT, 16))
+        .label_font((FONT, 16))
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .position(SeriesLabelPosition::LowerRight)
@@ -91,51 +88,32 @@ where
     Ok(())
 }
 
-fn both_formats(
-    stem: &Path,
-    draw: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
-    draw_svg: impl Fn(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
-) -> Result<Vec<PathBuf>> {
-    super::register_font();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    {
-        let root = BitMapBackend::new(&png, super::SIZE).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw(&root)?;
-        root.present()?;
+figure!(
+    clearance_cdf,
+    "The CDF of each run's minimum clearance (values in m, drawn in mm); left of 0 is collision.",
+    |root, samples: &[MethodSample]| {
+        draw_cdf(
+            root,
+            "Minimum clearance over the sweep, per method",
+            "minimum clearance of the run (mm; < 0: collision)",
+            samples,
+            1e3,
+            true,
+        )
     }
-    {
-        let root = SVGBackend::new(&svg, super::SIZE).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw_svg(&root)?;
-        root.present()?;
+);
+
+figure!(
+    tracking_error_cdf,
+    "The CDF of each run's maximum tracking error after the transient (m, drawn in mm).",
+    |root, samples: &[MethodSample]| {
+        draw_cdf(
+            root,
+            "Maximum tracking error over the sweep, per method",
+            "maximum tracking error after the transient (mm)",
+            samples,
+            1e3,
+            false,
+        )
     }
-    Ok(vec![png, svg])
-}
-
-/// The CDF of each run's minimum clearance (values in m, drawn in mm); left of 0 is collision.
-pub fn clearance_cdf(stem: &Path, samples: &[MethodSample]) -> Result<Vec<PathBuf>> {
-    let (title, label) = (
-        "Minimum clearance over the sweep, per method",
-        "minimum clearance of the run (mm; < 0: collision)",
-    );
-    both_formats(
-        stem,
-        |r| draw_cdf(r, title, label, samples, 1e3, true),
-        |r| draw_cdf(r, title, label, samples, 1e3, true),
-    )
-}
-
-/// The CDF of each run's maximum tracking error after the transient (m, drawn in mm).
-pub fn tracking_error_cdf(stem: &Path, samples: &[MethodSample]) -> Result<Vec<PathBuf>> {
-    let (title, label) = (
-        "Maximum tracking error over the sweep, per method",
-        "maximum tracking error after the transient (mm)",
-    );
-    both_formats(
-        stem,
-        |r| draw_cdf(r, title, label, samples, 1e3, false),
-        |r| draw_cdf(r, title, label, samples, 1e3, false),
-    )
-}
+);
