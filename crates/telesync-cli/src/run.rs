@@ -16,6 +16,7 @@ use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
+use telesync_sim::methods::Method;
 use telesync_sim::{Experiment, RunSummary, Scenario};
 
 use crate::log::CsvLog;
@@ -115,8 +116,12 @@ fn run_once(
         .obstacle_camera()
         .context("the scenario's [camera] section")?;
     let summary = experiment
-        .run_until(
-            optimal,
+        .run_method_until(
+            if optimal {
+                setup.method
+            } else {
+                Method::PidOnly
+            },
             camera.as_mut(),
             &mut |r| {
                 log.row(r).map_err(|e| format!("{e:#}"))?;
@@ -323,11 +328,15 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
     let mut problems = Vec::new();
 
     let log = out.join("log.csv");
-    let (optimal, optimal_series) = run_once(&experiment, true, &log, "optimal term on", quiet)?;
+    let main_label = match experiment.setup.method {
+        Method::Paper | Method::ClosestPoint => "optimal term on".to_string(),
+        other => other.to_string(),
+    };
+    let (optimal, optimal_series) = run_once(&experiment, true, &log, &main_label, quiet)?;
     written.push(log);
-    print_summary(&name, "optimal term on", &optimal);
+    print_summary(&name, &main_label, &optimal);
     runs.insert("optimal".into(), serde_json::to_value(&optimal)?);
-    problems.extend(incomplete("optimal term on", &optimal));
+    problems.extend(incomplete(&main_label, &optimal));
     let mut pid = None;
     if experiment.setup.compare_pid_only && !optimal.interrupted {
         let log = out.join("log_pid_only.csv");

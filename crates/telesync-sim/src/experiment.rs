@@ -15,6 +15,7 @@ use telesync_core::control::{
 };
 use thiserror::Error;
 
+use crate::methods::{self, Method};
 use crate::plant::Plant;
 use crate::scenario::ExperimentSetup;
 use crate::sensors::{Encoders, FrameSchedule, ObstacleCamera, SceneView};
@@ -49,6 +50,8 @@ pub struct TickRecord<'a> {
 pub enum RunError {
     #[error("the controller could not be built: {0}")]
     Controller(#[from] telesync_core::control::ParamError),
+    #[error("{0}")]
+    Method(#[from] crate::methods::MethodError),
     #[error("the plant failed at t = {t:.3} s: {source}")]
     Plant {
         t: f64,
@@ -96,10 +99,52 @@ impl Experiment {
         progress: &mut dyn FnMut(f64),
         stop: &AtomicBool,
     ) -> Result<RunSummary, RunError> {
+        let mut params = self.setup.params.clone();
+        params.optimal_term = optimal;
+        let controller = Box::new(Controller::new(self.setup.slave.clone(), params)?);
+        self.run_with(controller, camera, on_tick, progress, stop)
+    }
+
+    /// Runs the scenario once with the controller of `method` (see [`crate::methods`]).
+    pub fn run_method(
+        &self,
+        method: Method,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut TickSink,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RunSummary, RunError> {
+        self.run_method_until(method, camera, on_tick, progress, &AtomicBool::new(false))
+    }
+
+    /// [`Experiment::run_method`], stopping before the next tick once `stop` is set.
+    pub fn run_method_until(
+        &self,
+        method: Method,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut TickSink,
+        progress: &mut dyn FnMut(f64),
+        stop: &AtomicBool,
+    ) -> Result<RunSummary, RunError> {
+        let controller = methods::build(method, self.setup.slave.clone(), &self.setup.params)?;
+        self.run_with(controller, camera, on_tick, progress, stop)
+    }
+
+    /// Runs the scenario once with `controller` in the loop, stopping before the next tick once
+    /// `stop` is set.
+    pub fn run_with(
+        &self,
+        controller: Box<dyn SlaveController>,
+        camera: &mut dyn ObstacleCamera,
+        on_tick: &mut TickSink,
+        progress: &mut dyn FnMut(f64),
+        stop: &AtomicBool,
+    ) -> Result<RunSummary, RunError> {
         let wall = Instant::now();
         let s = &self.setup;
         let ticks = s.ticks();
-        let mut loop_ = Loop::new(s, optimal)?;
+        let optimal = controller.params().optimal_term
+            && matches!(controller.name(), "paper" | "closest_point");
+        let mut loop_ = Loop::new(s, controller);
         let mut next_progress = 0;
         for k in 0..ticks {
             if stop.load(Ordering::Relaxed) {
@@ -147,17 +192,16 @@ struct Loop<'s> {
 }
 
 impl<'s> Loop<'s> {
-    fn new(s: &'s ExperimentSetup, optimal: bool) -> Result<Self, RunError> {
+    fn new(s: &'s ExperimentSetup, controller: Box<dyn SlaveController>) -> Self {
         let n = s.slave.dof();
-        let mut params = s.params.clone();
-        params.optimal_term = optimal;
+        let params = controller.params();
         let e = &s.encoders;
-        Ok(Self {
+        Self {
             setup: s,
             period: params.period,
-            master: MasterTarget::new(Box::new(s.master), &params),
-            controller: Box::new(Controller::new(s.slave.clone(), params)?),
-            plant: Plant::new(s.slave.clone(), &s.slave_q0),
+            master: MasterTarget::new(Box::new(s.master), params),
+            controller,
+            plant: Plant::new(s.plant_model.clone(), &s.slave_q0),
             encoders: Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed),
             schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s),
             summary: SummaryAccumulator::new(n, s.ticks(), s.transient, &s.params.joint_center),
@@ -175,7 +219,7 @@ impl<'s> Loop<'s> {
             error: [0.0; 3],
             objective: 0.0,
             master_q: s.master_start(),
-        })
+        }
     }
 
     /// One control tick at time t.

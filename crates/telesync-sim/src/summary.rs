@@ -67,6 +67,8 @@ pub struct RunSummary {
     pub tau_o_at_bound_ticks: u64,
     /// Resets of the optimal term by the controller's divergence monitor.
     pub optimal_term_resets: u64,
+    /// Ticks where the method relaxed its safety constraints (the CBF filter's slack).
+    pub constraints_relaxed_ticks: u64,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
 }
@@ -116,6 +118,7 @@ pub struct SummaryAccumulator {
     guarded: u64,
     at_bound: u64,
     resets: u64,
+    relaxed: u64,
     step_ns: Vec<f64>,
     ticks: u64,
     ticks_planned: u64,
@@ -147,6 +150,7 @@ impl SummaryAccumulator {
             guarded: 0,
             at_bound: 0,
             resets: 0,
+            relaxed: 0,
             step_ns: Vec::with_capacity(ticks),
             ticks: 0,
             ticks_planned: ticks as u64,
@@ -202,6 +206,7 @@ impl SummaryAccumulator {
                 self.guarded += (report.guarded_joints > 0) as u64;
                 self.at_bound += (report.tau_o_at_bound > 0) as u64;
                 self.resets = self.resets.max(report.optimal_term_resets);
+                self.relaxed += report.constraints_relaxed as u64;
             }
             Err(e) => {
                 self.rejected += 1;
@@ -269,6 +274,7 @@ impl SummaryAccumulator {
             limit_guard_ticks: self.guarded,
             tau_o_at_bound_ticks: self.at_bound,
             optimal_term_resets: self.resets,
+            constraints_relaxed_ticks: self.relaxed,
             controller_step_ns: StepTimes { p50, p99, max },
             wall_s,
         }

@@ -374,23 +374,29 @@ fn methods_are_parsed_and_those_not_built_are_refused() {
         Scenario::parse(&text, Path::new("a.toml")).unwrap().method,
         Method::Paper
     );
-    for (name, method) in [
-        ("cbf", Method::Cbf),
-        ("potential_field", Method::PotentialField),
-    ] {
+    for method in Method::ALL {
+        let name = method.key();
         let text = paper_with("method = \"paper\"", &format!("method = \"{name}\""));
         assert_eq!(
             Scenario::parse(&text, Path::new("a.toml")).unwrap().method,
             method
         );
-        let e = assert_refused_at(
-            &text,
-            line_of("method ="),
-            "method",
-            &[&format!("method `{name}` is not available in this build")],
-        );
-        assert_eq!(e.problem, Problem::Unavailable(method.name()));
-        assert!(!e.to_string().contains("method: method"), "{e}");
+        if method.available() {
+            let setup = Scenario::parse(&text, Path::new("a.toml"))
+                .unwrap()
+                .build()
+                .unwrap();
+            assert_eq!(setup.method, method, "the setup keeps the method");
+        } else {
+            let e = assert_refused_at(
+                &text,
+                line_of("method ="),
+                "method",
+                &[&format!("method `{name}` is not available in this build")],
+            );
+            assert_eq!(e.problem, Problem::Unavailable(method.key()));
+            assert!(!e.to_string().contains("method: method"), "{e}");
+        }
     }
     let text = paper_with("method = \"paper\"", "method = \"mpc\"");
     assert_refused_at(

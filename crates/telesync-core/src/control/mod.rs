@@ -32,7 +32,10 @@ mod monitor;
 pub mod objective;
 mod obstacle;
 mod params;
+mod pid_only;
+mod potential_field;
 mod sensitivity;
+mod task_pid;
 
 mod step;
 mod target;
@@ -58,6 +61,11 @@ pub use params::{
     ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
     TAU_O_SHARE_OF_EFFORT,
 };
+pub use pid_only::PidOnly;
+pub use potential_field::{
+    add_point_force, closest_point_on_segment, PotentialField, PotentialFieldParams,
+};
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
 pub use target::MasterTarget;
+pub use task_pid::{TaskPid, Tracking};

@@ -38,6 +38,7 @@ impl Scenario {
         let ticks = check.timing()?;
         check.plant(ticks)?;
         let slave = check.slave()?;
+        let plant_model = check.plant_model(&slave)?;
         let params = check.controller(&slave)?;
         check.initial_q(&params)?;
         let operator = check.operator()?;
@@ -52,6 +53,7 @@ impl Scenario {
             transient: self.transient_s,
             compare_pid_only: self.compare_pid_only,
             slave,
+            plant_model,
             slave_q0: self.slave.initial_q.clone(),
             master: operator.master,
             operator,
@@ -111,9 +113,41 @@ impl Check<'_> {
 
     fn method(&self) -> Checked<Method> {
         match self.scenario.method {
-            Method::Paper => Ok(Method::Paper),
-            other => Err(self.error("method", Problem::Unavailable(other.name()))),
+            m if m.available() => Ok(m),
+            other => Err(self.error("method", Problem::Unavailable(other.key()))),
         }
+    }
+
+    /// The controller's model `slave` with the `[plant]` section's model errors: factors in
+    /// (0, 10] on each body's mass (and inertia), centre-of-mass offset, joint friction and rotor
+    /// inertia.
+    fn plant_model(&self, slave: &RobotModel) -> Checked<RobotModel> {
+        let n = slave.dof();
+        let p = &self.scenario.plant;
+        let factors = |key: &str, value: &Option<PerJoint>| -> Checked<Vec<f64>> {
+            let key = format!("plant.{key}");
+            let values = match value {
+                Some(v) => self.per_joint(&key, v, n)?,
+                None => return Ok(vec![1.0; n]),
+            };
+            for &x in &values {
+                self.range(&key, x, x > 0.0 && x <= 10.0, "a factor in (0, 10]")?;
+            }
+            Ok(values)
+        };
+        let mass = factors("mass_scale", &p.mass_scale)?;
+        let com = factors("com_scale", &p.com_scale)?;
+        let friction = factors("friction_scale", &p.friction_scale)?;
+        let rotor = factors("rotor_inertia_scale", &p.rotor_inertia_scale)?;
+        let mut model = slave.clone();
+        for (i, joint) in model.joints.iter_mut().enumerate() {
+            joint.body.mass *= mass[i];
+            joint.body.inertia *= mass[i];
+            joint.body.com *= com[i];
+            joint.damping *= friction[i];
+            joint.armature *= rotor[i];
+        }
+        Ok(model)
     }
 
     /// Duration, transient and period; the number of ticks.

@@ -14,35 +14,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use telesync_core::control;
 use telesync_vision::{CameraConfig, CameraMode, Threshold};
 
-/// The slave controller a scenario runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// The paper's controller: PID in task space and the on-line optimal term τ_O.
-    #[default]
-    Paper,
-    /// The optimal term measured from each link's closest point instead of its far end.
-    ClosestPoint,
-    /// The PID alone (τ_O ≡ 0).
-    PidOnly,
-    /// An artificial potential field on the links instead of the optimal term.
-    PotentialField,
-    /// A control-barrier-function filter on the PID's torque.
-    Cbf,
-}
-
-impl Method {
-    /// The name as written in a scenario.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Paper => "paper",
-            Method::ClosestPoint => "closest_point",
-            Method::PidOnly => "pid_only",
-            Method::PotentialField => "potential_field",
-            Method::Cbf => "cbf",
-        }
-    }
-}
+pub use crate::methods::Method;
 
 /// Which point of each link the obstacle term measures from (see
 /// [`control::ObstacleDistance`]).
@@ -208,6 +180,16 @@ pub struct ObstacleSection {
 #[serde(deny_unknown_fields)]
 pub struct PlantSection {
     pub substeps: usize,
+    /// The plant's model against the controller's: factors on each body's mass (and inertia),
+    /// its centre-of-mass offset, the joints' viscous friction and rotor inertia; 1 if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_scale: Option<PerJoint>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub com_scale: Option<PerJoint>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_scale: Option<PerJoint>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotor_inertia_scale: Option<PerJoint>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

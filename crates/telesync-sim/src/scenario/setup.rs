@@ -14,7 +14,7 @@ use crate::sensors::ObstacleCamera;
 #[derive(Debug, Clone)]
 pub struct ExperimentSetup {
     pub name: String,
-    /// The slave controller (only [`Method::Paper`] builds today).
+    /// The slave controller of the main run (see [`crate::methods`]).
     pub method: Method,
     /// Length of the run (s).
     pub duration: f64,
@@ -22,6 +22,9 @@ pub struct ExperimentSetup {
     pub transient: f64,
     pub compare_pid_only: bool,
     pub slave: RobotModel,
+    /// The simulated slave: the controller's model with the scenario's model errors
+    /// (`[plant]` `mass_scale`, `com_scale`, `friction_scale`, `rotor_inertia_scale`).
+    pub plant_model: RobotModel,
     /// Slave joint positions at t = 0 (n, rad), strictly inside the joint limits.
     pub slave_q0: Vec<f64>,
     pub master: PantographMaster,
