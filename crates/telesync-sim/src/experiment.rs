@@ -201,7 +201,7 @@ impl<'s> Loop<'s> {
             period: params.period,
             master: MasterTarget::new(Box::new(s.master), params),
             controller,
-            plant: Plant::new(s.plant_model.clone(), &s.slave_q0),
+            plant: Plant::new(s.simulated_slave().clone(), &s.slave_q0),
             encoders: Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed),
             schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s),
             summary: SummaryAccumulator::new(n, s.ticks(), s.transient, &s.params.joint_center),

@@ -120,10 +120,19 @@ impl Check<'_> {
 
     /// The controller's model `slave` with the `[plant]` section's model errors: factors in
     /// (0, 10] on each body's mass (and inertia), centre-of-mass offset, joint friction and rotor
-    /// inertia.
-    fn plant_model(&self, slave: &RobotModel) -> Checked<RobotModel> {
+    /// inertia; `None` where the section gives none.
+    fn plant_model(&self, slave: &RobotModel) -> Checked<Option<RobotModel>> {
         let n = slave.dof();
         let p = &self.scenario.plant;
+        let scaled = [
+            &p.mass_scale,
+            &p.com_scale,
+            &p.friction_scale,
+            &p.rotor_inertia_scale,
+        ];
+        if scaled.iter().all(|s| s.is_none()) {
+            return Ok(None);
+        }
         let factors = |key: &str, value: &Option<PerJoint>| -> Checked<Vec<f64>> {
             let key = format!("plant.{key}");
             let values = match value {
@@ -147,7 +156,7 @@ impl Check<'_> {
             joint.damping *= friction[i];
             joint.armature *= rotor[i];
         }
-        Ok(model)
+        Ok(Some(model))
     }
 
     /// Duration, transient and period; the number of ticks.

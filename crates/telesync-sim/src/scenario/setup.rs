@@ -22,9 +22,10 @@ pub struct ExperimentSetup {
     pub transient: f64,
     pub compare_pid_only: bool,
     pub slave: RobotModel,
-    /// The simulated slave: the controller's model with the scenario's model errors
-    /// (`[plant]` `mass_scale`, `com_scale`, `friction_scale`, `rotor_inertia_scale`).
-    pub plant_model: RobotModel,
+    /// The simulated slave where it differs from the controller's model `slave`: the scenario's
+    /// model errors (`[plant]` `mass_scale`, `com_scale`, `friction_scale`,
+    /// `rotor_inertia_scale`); `None` simulates `slave` itself.
+    pub plant_model: Option<RobotModel>,
     /// Slave joint positions at t = 0 (n, rad), strictly inside the joint limits.
     pub slave_q0: Vec<f64>,
     pub master: PantographMaster,
@@ -41,6 +42,11 @@ impl ExperimentSetup {
     /// Control ticks in the run: duration / period, rounded (at least 1 for a built scenario).
     pub fn ticks(&self) -> usize {
         super::bounds::ticks(self.duration, self.params.period) as usize
+    }
+
+    /// The model the plant simulates: [`Self::plant_model`], or the controller's.
+    pub fn simulated_slave(&self) -> &RobotModel {
+        self.plant_model.as_ref().unwrap_or(&self.slave)
     }
 
     /// The master's joints at t = 0.
