@@ -619,3 +619,31 @@ fn every_integrator_advances_over_the_measured_interval() {
     let cap = telesync_core::control::MAX_STEP_PERIODS * 0.002;
     assert!((stalled.step_interval - cap).abs() < 1e-15);
 }
+
+#[test]
+fn switching_the_optimal_term_off_zeroes_the_reported_gradient() {
+    let mut ctrl = controller(true);
+    let (q, v) = ([0.3, 0.4, 0.5], [0.0; 3]);
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(0.05, -0.2, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
+    let at = |time| ControlInput {
+        time,
+        q: &q,
+        v: &v,
+        target: STILL_TARGET,
+        obstacles: &obstacles,
+    };
+    ctrl.step(&at(0.0)).unwrap();
+    let on = ctrl.step(&at(0.002)).unwrap();
+    assert!(
+        on.gradient.iter().any(|g| *g != 0.0),
+        "near an obstacle the gradient is not zero"
+    );
+    ctrl.set_optimal_term(false);
+    let off = ctrl.step(&at(0.004)).unwrap();
+    assert!(off.gradient.iter().all(|g| *g == 0.0), "{:?}", off.gradient);
+    assert!(off.tau_o.iter().all(|t| *t == 0.0));
+}

@@ -345,6 +345,8 @@ impl Controller {
     fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, Optimized), StepError> {
         let held = self.closed_loop.params().optimal_term && self.monitor.holding(h);
         if !self.closed_loop.params().optimal_term || held {
+            // No flow this tick: the report's gradient says so rather than repeating the last.
+            self.report.gradient.fill(0.0);
             let params = self.closed_loop.params();
             let data = self.closed_loop.data();
             let terms = objective_terms(
