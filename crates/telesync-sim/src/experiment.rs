@@ -101,7 +101,11 @@ impl Experiment {
     ) -> Result<RunSummary, RunError> {
         let mut params = self.setup.params.clone();
         params.optimal_term = optimal;
-        let controller = Box::new(Controller::new(self.setup.slave.clone(), params)?);
+        let controller = Box::new(Controller::with_safety(
+            self.setup.slave.clone(),
+            params,
+            self.setup.safety.clone(),
+        )?);
         self.run_with(controller, camera, on_tick, progress, stop)
     }
 
@@ -125,7 +129,8 @@ impl Experiment {
         progress: &mut dyn FnMut(f64),
         stop: &AtomicBool,
     ) -> Result<RunSummary, RunError> {
-        let controller = methods::build(method, self.setup.slave.clone(), &self.setup.params)?;
+        let s = &self.setup;
+        let controller = methods::build(method, s.slave.clone(), &s.params, &s.safety)?;
         self.run_with(controller, camera, on_tick, progress, stop)
     }
 

@@ -18,7 +18,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 use telesync_core::control::{
     Controller, ControllerParams, ObstacleDistance, ParamError, PidOnly, PotentialField,
-    PotentialFieldParams, SlaveController,
+    PotentialFieldParams, SafetyParams, SlaveController,
 };
 use telesync_core::RobotModel;
 
@@ -102,19 +102,20 @@ pub fn build(
     method: Method,
     slave: RobotModel,
     params: &ControllerParams,
+    safety: &SafetyParams,
 ) -> Result<Box<dyn SlaveController>, MethodError> {
     let mut params = params.clone();
     params.optimal_term = true;
     Ok(match method {
         Method::Paper => {
             params.obstacle_distance = ObstacleDistance::LinkEnd;
-            Box::new(Controller::new(slave, params)?)
+            Box::new(Controller::with_safety(slave, params, safety.clone())?)
         }
         Method::ClosestPoint => {
             params.obstacle_distance = ObstacleDistance::ClosestPoint;
-            Box::new(Controller::new(slave, params)?)
+            Box::new(Controller::with_safety(slave, params, safety.clone())?)
         }
-        Method::PidOnly => Box::new(PidOnly::new(slave, params)?),
+        Method::PidOnly => Box::new(PidOnly::with_safety(slave, params, safety.clone())?),
         Method::PotentialField => Box::new(PotentialField::new(
             slave,
             params,

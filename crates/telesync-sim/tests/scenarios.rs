@@ -489,3 +489,44 @@ fn urdf_arms_use_their_own_limits_unless_the_scenario_overrides_them() {
     assert_eq!(setup.params.joint_limit, vec![2.8; 7]);
     assert_eq!(setup.params.joint_center, vec![0.0; 7]);
 }
+
+#[test]
+fn the_safety_section_bounds_the_optimal_term_and_names_its_keys() {
+    let defaults = Scenario::paper().build().unwrap().safety;
+    assert!(
+        defaults.tau_o_limit.iter().all(|&l| l == 2.5),
+        "a quarter of 10 N·m"
+    );
+    assert!(defaults.limit_guard.enabled && defaults.monitor.enabled);
+    let mut text = PAPER_SCENARIO.to_string();
+    text.push_str("\n[safety]\ntau_o_limit_nm = 0.05\nlimit_guard_margin_rad = 0.1\n");
+    let setup = Scenario::parse(&text, Path::new("s.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(setup.safety.tau_o_limit, vec![0.05; 3]);
+    assert_eq!(setup.safety.limit_guard.margin, 0.1);
+    // The box holds in a run: the paper's optimal term reaches 0.22 N·m near the obstacle.
+    let mut setup = setup;
+    setup.duration = 27.0;
+    setup.camera.mode = "true_position".into();
+    let experiment = telesync_sim::Experiment::new(setup);
+    let mut camera = experiment.setup.obstacle_camera().unwrap();
+    let summary = experiment
+        .run(true, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})
+        .unwrap();
+    assert!(
+        summary.max_abs_tau_o_nm <= 0.05 + 1e-12 && summary.max_abs_tau_o_nm > 0.04,
+        "max |τ_O| = {} N·m against a 0.05 N·m box",
+        summary.max_abs_tau_o_nm
+    );
+    let mut bad = PAPER_SCENARIO.to_string();
+    bad.push_str("\n[safety]\ntau_o_limit_nm = -1.0\n");
+    let e = Scenario::parse(&bad, Path::new("bad.toml"))
+        .unwrap()
+        .build()
+        .unwrap_err();
+    let line = bad.lines().count();
+    assert_eq!(e.line, Some(line), "{e}");
+    assert!(e.to_string().contains("safety.tau_o_limit_nm"), "{e}");
+}

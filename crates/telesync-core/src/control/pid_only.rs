@@ -6,7 +6,8 @@
 //! controller's checks, effort cut and report unchanged.
 
 use super::{
-    ControlInput, Controller, ControllerParams, ParamError, SlaveController, StepError, StepReport,
+    ControlInput, Controller, ControllerParams, ParamError, SafetyParams, SlaveController,
+    StepError, StepReport,
 };
 use crate::RobotModel;
 
@@ -21,6 +22,18 @@ impl PidOnly {
         params.optimal_term = false;
         Ok(Self {
             controller: Controller::new(slave, params)?,
+        })
+    }
+
+    /// [`PidOnly::new`] with the given safety layer (the joint-limit guard acts on the PID too).
+    pub fn with_safety(
+        slave: RobotModel,
+        mut params: ControllerParams,
+        safety: SafetyParams,
+    ) -> Result<Self, ParamError> {
+        params.optimal_term = false;
+        Ok(Self {
+            controller: Controller::with_safety(slave, params, safety)?,
         })
     }
 }

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
-use telesync_core::control::{segment_distance, ControllerParams, MasterMap};
+use telesync_core::control::{segment_distance, ControllerParams, MasterMap, SafetyParams};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::{Kinematics, PantographMaster, RobotData, RobotModel};
 use telesync_urdf::{LoadOptions, UrdfError};
@@ -40,6 +40,7 @@ impl Scenario {
         let slave = check.slave()?;
         let plant_model = check.plant_model(&slave)?;
         let params = check.controller(&slave)?;
+        let safety = check.safety(&slave, &params)?;
         check.initial_q(&params)?;
         let operator = check.operator()?;
         check.reach(&slave, &operator, &params)?;
@@ -58,6 +59,7 @@ impl Scenario {
             master: operator.master,
             operator,
             params,
+            safety,
             obstacles,
             substeps: self.plant.substeps,
             encoders: self.encoders.clone(),
@@ -116,6 +118,39 @@ impl Check<'_> {
             m if m.available() => Ok(m),
             other => Err(self.error("method", Problem::Unavailable(other.key()))),
         }
+    }
+
+    /// The `[safety]` section over the defaults for `slave`, validated.
+    fn safety(&self, slave: &RobotModel, params: &ControllerParams) -> Checked<SafetyParams> {
+        let mut safety = SafetyParams::for_model(slave, params);
+        let Some(section) = &self.scenario.safety else {
+            return Ok(safety);
+        };
+        if let Some(limit) = &section.tau_o_limit_nm {
+            let key = "safety.tau_o_limit_nm";
+            safety.tau_o_limit = self.per_joint(key, limit, slave.dof())?;
+            for &x in &safety.tau_o_limit {
+                self.positive(key, x)?;
+            }
+        }
+        if let Some(on) = section.limit_guard {
+            safety.limit_guard.enabled = on;
+        }
+        if let Some(margin) = section.limit_guard_margin_rad {
+            self.non_negative("safety.limit_guard_margin_rad", margin)?;
+            safety.limit_guard.margin = margin;
+        }
+        if let Some(on) = section.monitor {
+            safety.monitor.enabled = on;
+        }
+        if let Some(holdoff) = section.monitor_holdoff_s {
+            self.non_negative("safety.monitor_holdoff_s", holdoff)?;
+            safety.monitor.holdoff = holdoff;
+        }
+        safety
+            .validate(slave, params)
+            .map_err(|e| self.error(&format!("safety.{}", e.name), Problem::Invalid(e.message)))?;
+        Ok(safety)
     }
 
     /// The controller's model `slave` with the `[plant]` section's model errors: factors in

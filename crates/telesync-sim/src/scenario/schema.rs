@@ -176,6 +176,29 @@ pub struct ObstacleSection {
     pub path: Vec<[f64; 3]>,
 }
 
+/// The controller's safety layer (see `telesync_core::control::SafetyParams`); every key is
+/// optional, its default derived from the slave's model.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SafetySection {
+    /// Box |τ_O,i| ≤ τ_O,max,i on the optimal term (N·m; one value or one per joint); default a
+    /// quarter of each joint's effort limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_o_limit_nm: Option<PerJoint>,
+    /// Whether the joint-limit guard brakes joints near their limits (default true).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_guard: Option<bool>,
+    /// Where the guard brings a joint to rest, inside its limit (rad; default 0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_guard_margin_rad: Option<f64>,
+    /// Whether the divergence monitor may reset the optimal term (default true).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monitor: Option<bool>,
+    /// How long the optimal term stays off after a reset (s; default 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monitor_holdoff_s: Option<f64>,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSection {
@@ -266,6 +289,8 @@ pub struct Scenario {
     pub plant: PlantSection,
     pub encoders: EncoderSection,
     pub camera: CameraSection,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<SafetySection>,
     #[serde(default)]
     pub obstacles: Vec<ObstacleSection>,
     /// Where the scenario came from (for errors and relative URDF paths); not in the TOML.

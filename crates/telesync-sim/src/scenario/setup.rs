@@ -1,6 +1,6 @@
 //! Everything a run needs, built from a checked scenario.
 
-use telesync_core::control::ControllerParams;
+use telesync_core::control::{ControllerParams, SafetyParams};
 use telesync_core::{PantographMaster, RobotModel};
 
 use telesync_vision::{CameraConfig, ConfigError};
@@ -31,6 +31,8 @@ pub struct ExperimentSetup {
     pub master: PantographMaster,
     pub operator: Operator,
     pub params: ControllerParams,
+    /// The controller's safety layer: the τ_O box, the joint-limit guard, the monitor.
+    pub safety: SafetyParams,
     pub obstacles: Vec<ScriptedObstacle>,
     /// Plant integration steps per control period.
     pub substeps: usize,
