@@ -56,15 +56,13 @@ pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIOD
 pub use guard::{brake_torques, GuardAction, LimitGuard, LimitGuardParams};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use monitor::{DivergenceMonitor, MonitorParams, ResetReason, StepStatus};
-pub use obstacle::{segment_distance, ObstacleObservation};
+pub use obstacle::{closest_point_on_segment, segment_distance, ObstacleObservation};
 pub use params::{
     ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
     TAU_O_SHARE_OF_EFFORT,
 };
 pub use pid_only::PidOnly;
-pub use potential_field::{
-    add_point_force, closest_point_on_segment, PotentialField, PotentialFieldParams,
-};
+pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams};
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
 pub use target::MasterTarget;

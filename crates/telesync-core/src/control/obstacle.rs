@@ -13,8 +13,12 @@ pub struct ObstacleObservation {
     pub stamp: f64,
 }
 
-/// Distance (m) from point `p` to the segment from `a` to `b`.
-pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+/// The closest point to `p` of the segment from `a` to `b` (m); `a` for a point-like segment.
+pub fn closest_point_on_segment(
+    p: &Vector3<f64>,
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+) -> Vector3<f64> {
     let ab = b - a;
     let len2 = ab.norm_squared();
     let t = if len2 > 0.0 {
@@ -22,5 +26,10 @@ pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) ->
     } else {
         0.0
     };
-    (p - (a + ab * t)).norm()
+    a + ab * t
+}
+
+/// Distance (m) from point `p` to the segment from `a` to `b`.
+pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    (p - closest_point_on_segment(p, a, b)).norm()
 }

@@ -22,6 +22,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
+use super::closest_point_on_segment;
 use super::task_pid::{TaskPid, Tracking};
 use super::{
     ControlInput, ControllerParams, ObstacleObservation, ParamError, SlaveController, StepError,
@@ -110,22 +111,6 @@ fn firas_force(eta: f64, d: f64, d0: f64, floor: f64) -> f64 {
     }
     let d = d.max(floor);
     eta * (1.0 / d - 1.0 / d0) / (d * d)
-}
-
-/// The closest point of the segment a–b to `p`.
-pub fn closest_point_on_segment(
-    p: &Vector3<f64>,
-    a: &Vector3<f64>,
-    b: &Vector3<f64>,
-) -> Vector3<f64> {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    a + ab * t
 }
 
 /// Adds J_pᵀ f to `tau` (n): the joint torques of a force `f` (N) at the point `point` (m, world)
