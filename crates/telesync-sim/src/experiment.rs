@@ -104,7 +104,7 @@ impl Experiment {
         let controller = Box::new(Controller::with_safety(
             self.setup.slave.clone(),
             params,
-            self.setup.safety.clone(),
+            self.setup.safety_params(),
         )?);
         self.run_with(controller, camera, on_tick, progress, stop)
     }
@@ -130,7 +130,7 @@ impl Experiment {
         stop: &AtomicBool,
     ) -> Result<RunSummary, RunError> {
         let s = &self.setup;
-        let controller = methods::build(method, s.slave.clone(), &s.params, &s.safety)?;
+        let controller = methods::build(method, s.slave.clone(), &s.params, &s.safety_params())?;
         self.run_with(controller, camera, on_tick, progress, stop)
     }
 

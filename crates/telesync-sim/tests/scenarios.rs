@@ -492,7 +492,12 @@ fn urdf_arms_use_their_own_limits_unless_the_scenario_overrides_them() {
 
 #[test]
 fn the_safety_section_bounds_the_optimal_term_and_names_its_keys() {
-    let defaults = Scenario::paper().build().unwrap().safety;
+    let paper = Scenario::paper().build().unwrap();
+    assert!(
+        paper.safety.is_none(),
+        "no [safety] section: the model's defaults"
+    );
+    let defaults = paper.safety_params();
     assert!(
         defaults.tau_o_limit.iter().all(|&l| l == 2.5),
         "a quarter of 10 N·m"
@@ -504,8 +509,8 @@ fn the_safety_section_bounds_the_optimal_term_and_names_its_keys() {
         .unwrap()
         .build()
         .unwrap();
-    assert_eq!(setup.safety.tau_o_limit, vec![0.05; 3]);
-    assert_eq!(setup.safety.limit_guard.margin, 0.1);
+    assert_eq!(setup.safety_params().tau_o_limit, vec![0.05; 3]);
+    assert_eq!(setup.safety_params().limit_guard.margin, 0.1);
     // The box holds in a run: the paper's optimal term reaches 0.22 N·m near the obstacle.
     let mut setup = setup;
     setup.duration = 27.0;

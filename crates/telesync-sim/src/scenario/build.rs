@@ -120,12 +120,16 @@ impl Check<'_> {
         }
     }
 
-    /// The `[safety]` section over the defaults for `slave`, validated.
-    fn safety(&self, slave: &RobotModel, params: &ControllerParams) -> Checked<SafetyParams> {
-        let mut safety = SafetyParams::for_model(slave, params);
+    /// The `[safety]` section over the defaults for `slave`, validated; `None` without one.
+    fn safety(
+        &self,
+        slave: &RobotModel,
+        params: &ControllerParams,
+    ) -> Checked<Option<SafetyParams>> {
         let Some(section) = &self.scenario.safety else {
-            return Ok(safety);
+            return Ok(None);
         };
+        let mut safety = SafetyParams::for_model(slave, params);
         if let Some(limit) = &section.tau_o_limit_nm {
             let key = "safety.tau_o_limit_nm";
             safety.tau_o_limit = self.per_joint(key, limit, slave.dof())?;
@@ -150,7 +154,7 @@ impl Check<'_> {
         safety
             .validate(slave, params)
             .map_err(|e| self.error(&format!("safety.{}", e.name), Problem::Invalid(e.message)))?;
-        Ok(safety)
+        Ok(Some(safety))
     }
 
     /// The controller's model `slave` with the `[plant]` section's model errors: factors in

@@ -31,8 +31,9 @@ pub struct ExperimentSetup {
     pub master: PantographMaster,
     pub operator: Operator,
     pub params: ControllerParams,
-    /// The controller's safety layer: the τ_O box, the joint-limit guard, the monitor.
-    pub safety: SafetyParams,
+    /// The controller's safety layer (the τ_O box, the joint-limit guard, the monitor) where the
+    /// scenario sets it; `None` takes the defaults for `slave` ([`SafetyParams::for_model`]).
+    pub safety: Option<SafetyParams>,
     pub obstacles: Vec<ScriptedObstacle>,
     /// Plant integration steps per control period.
     pub substeps: usize,
@@ -44,6 +45,14 @@ impl ExperimentSetup {
     /// Control ticks in the run: duration / period, rounded (at least 1 for a built scenario).
     pub fn ticks(&self) -> usize {
         super::bounds::ticks(self.duration, self.params.period) as usize
+    }
+
+    /// The safety layer the controller runs with: [`Self::safety`], or the defaults for the
+    /// slave and the parameters.
+    pub fn safety_params(&self) -> SafetyParams {
+        self.safety
+            .clone()
+            .unwrap_or_else(|| SafetyParams::for_model(&self.slave, &self.params))
     }
 
     /// The model the plant simulates: [`Self::plant_model`], or the controller's.
