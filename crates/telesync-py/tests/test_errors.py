@@ -38,7 +38,7 @@ def test_scenario_error_names_the_file_and_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     line = next(i for i, l in enumerate(text.splitlines(), 1) if l.startswith("kp ="))
-    with pytest.raises(ValueError, match=rf"bad\.toml:{line}: \[controller\] kp"):
+    with pytest.raises(ValueError, match=rf"bad\.toml:{line}: controller\.kp: .*gains must be ≥ 0"):
         telesync.Scenario(path)
     with pytest.raises(ValueError, match=rf"bad\.toml:{line}"):
         telesync.ControllerParams.from_scenario(str(path))
