@@ -249,21 +249,7 @@ impl Controller {
         time: f64,
         observations: &[ObstacleObservation],
     ) -> (usize, f64) {
-        self.obstacles.clear();
-        let mut rejected = 0;
-        let mut oldest: f64 = 0.0;
-        for o in observations {
-            let finite = o.position.iter().all(|x| x.is_finite())
-                && o.radius.is_finite()
-                && o.stamp.is_finite();
-            if finite && self.obstacles.len() < MAX_OBSTACLES {
-                oldest = oldest.max(time - o.stamp);
-                self.obstacles.push(*o);
-            } else {
-                rejected += 1;
-            }
-        }
-        (rejected, oldest)
+        super::obstacle::select_usable(time, observations, &mut self.obstacles)
     }
 
     /// Checks the readings and the target; returns the step interval h (s).

@@ -33,3 +33,27 @@ pub fn closest_point_on_segment(
 pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     (p - closest_point_on_segment(p, a, b)).norm()
 }
+
+/// Copies into `usable` (cleared first) the observations with finite position, radius and
+/// stamp, at most [`super::MAX_OBSTACLES`] (the controllers preallocate
+/// `usable` for that many); returns how many were rejected and the age (s) at `time` of the oldest kept.
+pub(crate) fn select_usable(
+    time: f64,
+    observations: &[ObstacleObservation],
+    usable: &mut Vec<ObstacleObservation>,
+) -> (usize, f64) {
+    usable.clear();
+    let mut rejected = 0;
+    let mut oldest: f64 = 0.0;
+    for o in observations {
+        let finite =
+            o.position.iter().all(|x| x.is_finite()) && o.radius.is_finite() && o.stamp.is_finite();
+        if finite && usable.len() < super::MAX_OBSTACLES {
+            oldest = oldest.max(time - o.stamp);
+            usable.push(*o);
+        } else {
+            rejected += 1;
+        }
+    }
+    (rejected, oldest)
+}

@@ -178,26 +178,13 @@ impl TaskPid {
         }
     }
 
+    /// Keeps the finite observations, at most [`MAX_OBSTACLES`]; returns (rejected, oldest age).
     fn select_obstacles(
         &mut self,
         time: f64,
         observations: &[ObstacleObservation],
     ) -> (usize, f64) {
-        self.obstacles.clear();
-        let mut rejected = 0;
-        let mut oldest: f64 = 0.0;
-        for o in observations {
-            let finite = o.position.iter().all(|x| x.is_finite())
-                && o.radius.is_finite()
-                && o.stamp.is_finite();
-            if finite && self.obstacles.len() < MAX_OBSTACLES {
-                oldest = oldest.max(time - o.stamp);
-                self.obstacles.push(*o);
-            } else {
-                rejected += 1;
-            }
-        }
-        (rejected, oldest)
+        super::obstacle::select_usable(time, observations, &mut self.obstacles)
     }
 
     /// Cuts `raw` (n, N·m) to the effort limits into `report.tau`; returns the number of joints
