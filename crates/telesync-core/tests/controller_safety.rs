@@ -89,12 +89,14 @@ fn the_gradient_flow_is_projected_onto_the_box_of_tau_o() {
 
 #[test]
 fn the_monitor_resets_an_optimal_term_whose_sensitivities_stay_clamped() {
-    // A sensitivity limit so low that S is scaled back on every tick.
+    // A sensitivity limit so low that S is scaled back on every tick. The limit guard off: on
+    // this held state its look-ahead brakes the light distal joint (a full-effort torque would
+    // carry it past its speed limit within one period), and its status would hide the hold's.
     let params = ControllerParams {
         sensitivity_limit: 1e-9,
         ..ControllerParams::paper(3)
     };
-    let mut ctrl = controller_with(|_| {}, params);
+    let mut ctrl = controller_with(|s| s.limit_guard.enabled = false, params);
     let clamped_time = ctrl.safety().monitor.clamped_time;
     let (q, v, obstacles) = ([0.3, 0.6, 0.9], [0.0; 3], [obstacle()]);
     let mut first_reset = None;
@@ -171,7 +173,12 @@ fn a_non_finite_sensitivity_resets_the_optimal_term_instead_of_poisoning_it() {
 
 #[test]
 fn a_step_that_fails_after_tracking_leaves_the_whole_state_as_it_was() {
-    let mut ctrl = controller_with(|_| {}, ControllerParams::paper(3));
+    // The limit guard off: on this held state it would brake every tick and, as its
+    // anti-windup, keep q_I at zero, and the rollback of q_I would test nothing.
+    let mut ctrl = controller_with(
+        |s| s.limit_guard.enabled = false,
+        ControllerParams::paper(3),
+    );
     let (q, v, obstacles) = ([0.3, 0.6, 0.9], [0.1, -0.2, 0.05], [obstacle()]);
     for k in 0..50 {
         ctrl.step(&input(k as f64 * 0.002, &q, &v, &obstacles))

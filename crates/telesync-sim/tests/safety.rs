@@ -188,18 +188,20 @@ impl Uniform {
     }
 }
 
-/// Closed loop of `slave` under `params` from rest at `q0` towards a still `target` for
+/// Closed loop of `slave` under `params` from (`q0`, `v0`) towards a still `target` for
 /// `duration` s; returns (largest |q_i − c_i| / q*_i, largest |τ_i| / effort_i, ticks guarded,
 /// ticks where the guard's brake did not fit the effort limits).
 fn closed_loop(
     slave: &RobotModel,
     params: &ControllerParams,
     q0: &[f64],
+    v0: &[f64],
     target: [f64; 3],
     duration: f64,
 ) -> (f64, f64, usize, usize) {
     let mut controller = Controller::new(slave.clone(), params.clone()).unwrap();
     let mut plant = Plant::new(slave.clone(), q0);
+    plant.v.copy_from_slice(v0);
     let efforts: Vec<f64> = slave.effort_limits().collect();
     let ticks = (duration / params.period).round() as usize;
     let (mut limits, mut effort, mut guarded, mut saturated) = (0.0_f64, 0.0_f64, 0, 0);
@@ -233,11 +235,12 @@ fn closed_loop(
     (limits, effort, guarded, saturated)
 }
 
-/// From random starts at rest strictly inside the guard's inner lines (up to 98 % of
-/// q*_i − δ from each centre: the guard's domain), the PID and the optimal term pull the tool
-/// towards random targets, many beyond what the limits allow; no joint may ever reach its limit
-/// unless the guard said, in the step report, that its brake did not fit the effort limits
-/// (outside its domain), and with `always_inside` not even then.
+/// From random starts strictly inside the guard's envelope (positions up to 98 % of q*_i − δ
+/// from each centre, velocities up to 90 % of what the joint can still brake from there at
+/// a_i, and of its speed limit v̄_i: the guard's domain), the PID and the optimal term pull the
+/// tool towards random targets, many beyond what the limits allow; no joint may ever reach its
+/// limit, not even on ticks where the guard reports that its brake did not fit the effort
+/// limits at once (those are counted and printed).
 fn limits_hold_from_random_starts(
     name: &str,
     slave: &RobotModel,
@@ -245,16 +248,25 @@ fn limits_hold_from_random_starts(
     reach: f64,
     trials: usize,
     seed: u64,
-    always_inside: bool,
 ) {
     let mut random = Uniform(seed);
-    let margin = SafetyParams::for_model(slave, params).limit_guard.margin;
-    let (mut worst, mut guarded_runs, mut outside) = (0.0_f64, 0, 0);
+    let guard = SafetyParams::for_model(slave, params).limit_guard;
+    let margin = guard.margin;
+    let (mut worst, mut guarded_runs, mut saturated_runs) = (0.0_f64, 0, 0);
     for trial in 0..trials {
         let q0: Vec<f64> = (0..slave.dof())
             .map(|i| {
                 let inner = params.joint_limit[i] - margin;
                 params.joint_center[i] + inner * random.between(-0.98, 0.98)
+            })
+            .collect();
+        let v0: Vec<f64> = (0..slave.dof())
+            .map(|i| {
+                let towards = random.between(-1.0, 1.0);
+                let x = q0[i] - params.joint_center[i];
+                let left = params.joint_limit[i] - margin - x * towards.signum();
+                let brakeable = (2.0 * guard.deceleration[i] * left).sqrt();
+                0.9 * towards * brakeable.min(guard.speed_limit[i])
             })
             .collect();
         let target = [
@@ -264,21 +276,15 @@ fn limits_hold_from_random_starts(
         ];
         let mut params = params.clone();
         params.optimal_term = trial % 2 == 0;
-        let (limits, effort, guarded, saturated) = closed_loop(slave, &params, &q0, target, 1.5);
-        if saturated > 0 && !always_inside {
-            outside += 1;
-            eprintln!(
-                "{name}, trial {trial}: the brake did not fit on {saturated} ticks; the joints \
-                 reached {limits:.4} of their limits"
-            );
-        } else {
-            assert!(
-                limits < 1.0,
-                "{name}, trial {trial}: a joint reached {limits:.4} of its limit from {q0:?} \
-                 towards {target:?}, the guard inside its domain"
-            );
-            worst = worst.max(limits);
-        }
+        let (limits, effort, guarded, saturated) =
+            closed_loop(slave, &params, &q0, &v0, target, 1.5);
+        assert!(
+            limits < 1.0,
+            "{name}, trial {trial}: a joint reached {limits:.4} of its limit from {q0:?}, \
+             {v0:?} towards {target:?} (the brake did not fit on {saturated} ticks)"
+        );
+        worst = worst.max(limits);
+        saturated_runs += (saturated > 0) as usize;
         assert!(
             effort <= 1.0,
             "{name}, trial {trial}: torque beyond the effort"
@@ -286,8 +292,8 @@ fn limits_hold_from_random_starts(
         guarded_runs += (guarded > 0) as usize;
     }
     eprintln!(
-        "{name}: {trials} random starts, the guard acted in {guarded_runs}, left its domain in \
-         {outside}; inside it the joints came within {worst:.4} of their limits at worst"
+        "{name}: {trials} random starts, the guard acted in {guarded_runs}, its brake did not \
+         fit at once in {saturated_runs}; the joints came within {worst:.4} of their limits"
     );
     assert!(
         guarded_runs > 0,
@@ -303,9 +309,8 @@ fn no_joint_of_the_paper_slave_ever_reaches_its_limit_from_random_starts() {
         &slave,
         &ControllerParams::paper(3),
         0.6,
-        40,
+        60,
         7,
-        true,
     );
 }
 
@@ -322,10 +327,10 @@ fn no_joint_of_arm7_ever_reaches_its_asymmetric_urdf_limits_from_random_starts()
         params.joint_center.iter().any(|c| c.abs() > 0.1),
         "the limits are asymmetric"
     );
-    // A Panda whipped by a saturated Cartesian PID towards targets out of reach can load a
-    // braking joint beyond its effort through the velocity terms: the guard is then outside its
-    // domain, and such a trial must say so in its step reports.
-    limits_hold_from_random_starts("arm7", &setup.slave, &params, 1.2, 16, 11, false);
+    // A Panda whipped by a saturated Cartesian PID towards targets out of reach: 5 of these 16
+    // starts (from rest) carried a joint up to 1.36 q* when the guard ignored the speed limits
+    // and the acceleration the command gives within one period.
+    limits_hold_from_random_starts("arm7", &setup.slave, &params, 1.2, 32, 11);
 }
 
 #[test]

@@ -2,14 +2,18 @@
 //! infinities, huge, tiny, negative numbers or values of other types, extra array entries, lines
 //! deleted or repeated, the text cut short. Never a panic; every error names the file; every
 //! scenario that builds stays within the bounds of what a run may ask for (a mutated duration
-//! above the bound is refused, never run).
+//! above the bound is refused, never run), and runs: a few ticks of each, with the optimal term,
+//! never panic, never send a non-finite torque or one beyond the effort limits, and keep every
+//! joint inside its limits.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 use std::time::Instant;
 
 use telesync_sim::scenario::bounds::{MAX_DURATION_S, MAX_PLANT_STEPS, MAX_SUBSTEPS, MAX_TICKS};
-use telesync_sim::scenario::{Scenario, PAPER_SCENARIO};
+use telesync_sim::scenario::{ExperimentSetup, Scenario, PAPER_SCENARIO};
+use telesync_sim::sensors::TruePositionCamera;
+use telesync_sim::Experiment;
 
 /// SplitMix64: a seeded generator, so that every failure is reproducible from its case number.
 struct SplitMix(u64);
@@ -50,6 +54,50 @@ const VALUES: [&str; 20] = [
     "{ a = 1 }",
     "1979-05-27",
 ];
+
+/// Ticks each built scenario is run for.
+const RUN_TICKS: usize = 20;
+
+/// Runs `setup` for at most [`RUN_TICKS`] ticks with the optimal term; returns the first tick
+/// that sent a non-finite torque or one beyond the effort, or put a joint at or beyond its
+/// limit, as a message, or the run's own error (a run that says it could not go on is fine).
+fn run_briefly(setup: &ExperimentSetup) -> Result<Option<String>, String> {
+    let mut setup = setup.clone();
+    setup.duration = setup.duration.min(RUN_TICKS as f64 * setup.params.period);
+    let efforts: Vec<f64> = setup.slave.effort_limits().collect();
+    let (center, limit) = (
+        setup.params.joint_center.clone(),
+        setup.params.joint_limit.clone(),
+    );
+    let mut broken = None;
+    let run = Experiment::new(setup).run(
+        true,
+        &mut TruePositionCamera::new(0.0, 1),
+        &mut |r| {
+            for i in 0..r.tau.len() {
+                let bad = if !(r.tau[i].abs() <= efforts[i]) {
+                    Some(format!(
+                        "τ[{i}] = {} beyond the effort {}",
+                        r.tau[i], efforts[i]
+                    ))
+                } else if !((r.q[i] - center[i]).abs() < limit[i]) {
+                    Some(format!("q[{i}] = {} at or beyond its limit", r.q[i]))
+                } else {
+                    None
+                };
+                if let (Some(message), None) = (bad, &broken) {
+                    broken = Some(format!("t = {} s: {message}", r.t));
+                }
+            }
+            Ok(())
+        },
+        &mut |_| {},
+    );
+    match run {
+        Ok(_) => Ok(broken),
+        Err(e) => broken.map_or(Err(e.to_string()), |b| Ok(Some(b))),
+    }
+}
 
 /// One mutation of the paper's scenario.
 fn mutate(rng: &mut SplitMix) -> String {
@@ -108,6 +156,7 @@ fn mutated_scenarios_are_refused_with_the_file_named_or_build_within_bounds() {
     let mut rng = SplitMix(0x5EED);
     let cases = 3000;
     let (mut refused, mut built, mut panics) = (0, 0, Vec::new());
+    let (mut ran, mut stopped, mut unsafe_runs) = (0, 0, Vec::new());
     let mut slowest = 0.0f64;
     for case in 0..cases {
         let text = mutate(&mut rng);
@@ -140,13 +189,22 @@ fn mutated_scenarios_are_refused_with_the_file_named_or_build_within_bounds() {
                 );
                 assert!(setup.encoders.noise_rad.is_finite(), "case {case}");
                 assert!(setup.camera.noise_m.is_finite(), "case {case}");
+                match catch_unwind(AssertUnwindSafe(|| run_briefly(&setup))) {
+                    Err(_) => panics.push(case),
+                    Ok(Ok(None)) => ran += 1,
+                    Ok(Ok(Some(broken))) => unsafe_runs.push((case, broken)),
+                    Ok(Err(_)) => stopped += 1,
+                }
             }
         }
     }
     println!(
-        "{cases} mutated scenarios: {refused} refused, {built} built, {} panicked; slowest {slowest:.3} s",
+        "{cases} mutated scenarios: {refused} refused, {built} built ({ran} ran {RUN_TICKS} ticks \
+         safely, {stopped} stopped with an error), {} panicked; slowest {slowest:.3} s",
         panics.len()
     );
     assert!(panics.is_empty(), "cases that panicked: {panics:?}");
+    assert!(unsafe_runs.is_empty(), "unsafe runs: {unsafe_runs:?}");
+    assert!(ran > 0, "no mutated scenario ran");
     assert!(refused > cases / 2 && built > 0);
 }

@@ -431,6 +431,11 @@ impl Controller {
                 return Err(e);
             }
         };
+        if guarded.braking > 0 {
+            // Anti-windup: while the guard holds the arm back, the error it causes is not
+            // integrated (q_I keeps its value from before this tick).
+            self.state.error_integral.copy_from(&self.saved_integral);
+        }
         let limit_violation = self.clearances_and_limits(input.q);
         let m = self.closed_loop.params().task_dim();
         self.state.previous_error = Some((error, input.time));

@@ -18,16 +18,43 @@
 //! position-velocity plane). Each joint gets a braking share over a band of speed w = a_i T_w
 //! below the parabola (T_w = [`LimitGuardParams::band`]):
 //!
-//!   σ_i = clamp(1 + (u − ū(d)) / w, 0, 1),
+//!   σ_i = clamp(1 + (u⁺ − ū(d)) / w, 0, 1),   u⁺ = u + T max(±q̈_c,i, 0),
 //!
 //! zero wherever the joint can still stop with speed to spare, one on the parabola and beyond it
 //! (at rest on the inner line, d = 0, u = 0, too: the joint is pushed back inside).
 //!
+//! One period ahead. The torque is held for a control period T, so σ is taken at u⁺, the speed
+//! towards the line the commanded acceleration q̈_c (below) gives at the end of the period, not
+//! at u. On a light joint the command can add more than the band w in one period (a Panda
+//! wrist: |q̈_c| of thousands of rad/s², w = a T_w of a few tenths of a rad/s), and a joint
+//! carried from below the band to above the parabola in one tick cannot be brought back
+//! within d by b ≤ 2a (u > √2 ū(d)). With u⁺: if u⁺ ≥ ū the joint is braked at b ≥ a for the
+//! whole period, u decreases and stays on or below the parabola (up to O(T²), which δ covers);
+//! if u⁺ < ū − w, the command is kept and the next tick's u = u⁺ < ū(d) − w ≤ ū(d − uT) on the
+//! parabola's slope (dū/dd · uT = a T u/ū ≤ a T ≤ w), so it is still below the parabola; in
+//! between, the brake only lowers u⁺.
+//!
+//! Speed limits. The brake must fit the effort limits, and the velocity-product terms of
+//! N = C(q, q̇) q̇ + … grow as |q̇|²: a Panda driven by a saturated Cartesian PID towards targets
+//! beyond reach swings its forearm to 13 rad/s, where N on the shoulder alone is 117 N·m
+//! against an effort of 87 N·m, and no torque brakes it. The guard therefore also holds each
+//! joint's speed below v̄_i ([`LimitGuardParams::speed_limit`], the model's velocity limit; the
+//! Panda's 2.175 and 2.61 rad/s): a second share
+//!
+//!   σ_v,i = clamp(1 + (|q̇_i|⁺ − v̄_i) / min(w, v̄_i / 2), 0, 1)
+//!
+//! with the brake a_i against the velocity, the larger of σ_i and σ_v,i acting. Within the
+//! speed limits the velocity terms are a small part of the effort and the brake fits. (The
+//! alternative of giving the braking joints their accelerations with every other torque free,
+//! a least-change torque with the brakes as equality constraints, was tried and is worse: the
+//! free joints get accelerations of hundreds of rad/s² in one period and outrun their own
+//! bands; the failure is in the state the arm reaches, not in how one tick's torque is shared.)
+//!
 //! Acting on accelerations. Braking one joint by its own torque is not enough on a coupled arm:
 //! the other joints' torques reach it through M⁻¹ (a Panda's shoulder at full effort drives its
-//! wrist past any brake the wrist has). So the guard, when some σ_i > 0, works with the model:
-//! q̈_c = M⁻¹(τ_c − N) is the acceleration the commanded torque τ_c gives (N = C q̇ + B q̇ + G), and
-//! the guard asks for
+//! wrist past any brake the wrist has). So the guard works with the model: q̈_c = M⁻¹(τ_c − N)
+//! is the acceleration the commanded torque τ_c gives (N = C q̇ + B q̇ + G), and where some
+//! σ_i > 0 the guard asks for
 //!
 //!   q̈_i = (1 − σ_i) (λ q̈_c,i − (1 − λ) q̇_i / T_s) ∓ σ_i b_i   (∓: towards the inside),
 //!   τ = M q̈ + N,
@@ -58,7 +85,7 @@
 //! τ_b,i / M̄_ii) the torque is cut to the effort limits and the step reports the guard as
 //! saturated. A joint started faster than its parabola allows is braked at once, but may pass
 //! the inner line by u² / (2a) − d. The closed-loop tests check the shipped robots from starts
-//! across their ranges, with targets beyond the limits.
+//! across their ranges, moving, with targets beyond the limits.
 
 use nalgebra::DVector;
 
@@ -79,6 +106,9 @@ pub struct LimitGuardParams {
     /// Time T_w of the blending band (s): the brake ramps in over the speeds a T_w below the
     /// braking parabola.
     pub band: f64,
+    /// Speed v̄_i each joint is held to (n, rad/s or m/s; infinite: none): the brake also ramps
+    /// in over the speeds a_i T_w below v̄_i, against the velocity.
+    pub speed_limit: Vec<f64>,
 }
 
 /// Acceleration assumed, for a joint without an effort limit, to size its brake (rad/s²).
@@ -105,7 +135,7 @@ pub fn brake_torques(model: &RobotModel) -> Vec<f64> {
 impl LimitGuardParams {
     /// The guard for `model` under `params`: a_i = ½ (τ_b,i − Ḡ_i) / M̄_ii from the
     /// [`brake_torques`] (see the module doc), δ = 0.05 rad (or a fifth of the smallest q*), and
-    /// a band of five control periods.
+    /// a band of five control periods; v̄ the model's velocity limits (infinite where it has none).
     pub fn for_model(model: &RobotModel, params: &ControllerParams) -> Self {
         let deceleration = brake_torques(model)
             .into_iter()
@@ -129,6 +159,7 @@ impl LimitGuardParams {
             deceleration,
             margin: 0.05_f64.min(0.2 * smallest_range),
             band: 5.0 * params.period,
+            speed_limit: model.joints.iter().map(|j| j.limits.velocity).collect(),
         }
     }
 
@@ -155,6 +186,19 @@ impl LimitGuardParams {
         }
         if !(self.band.is_finite() && self.band > 0.0) {
             return Err(format!("band = {} s: expected a finite T_w > 0", self.band));
+        }
+        if self.speed_limit.len() != n {
+            return Err(format!(
+                "speed_limit has {} entries, the robot needs {n}",
+                self.speed_limit.len()
+            ));
+        }
+        for (i, &s) in self.speed_limit.iter().enumerate() {
+            if !(s > 0.0) {
+                return Err(format!(
+                    "speed_limit[{i}] = {s}: expected v̄ > 0 (infinite: none)"
+                ));
+            }
         }
         Ok(())
     }
@@ -188,6 +232,8 @@ pub struct LimitGuard {
     pub params: LimitGuardParams,
     data: RobotData<f64>,
     sigma: Vec<f64>,
+    /// Whether joint i's σ is its speed share σ_v (yields to the position brakes).
+    speeding: Vec<bool>,
     brake: Vec<f64>,
     command: DVector<f64>,
     accel: DVector<f64>,
@@ -201,6 +247,7 @@ impl LimitGuard {
             params,
             data: RobotData::new(model),
             sigma: vec![0.0; n],
+            speeding: vec![false; n],
             brake: vec![0.0; n],
             command: DVector::zeros(n),
             accel: DVector::zeros(n),
@@ -225,35 +272,47 @@ impl LimitGuard {
         if !self.params.enabled {
             return Ok(action);
         }
+        // q̈_c = M⁻¹ (τ_c − N): the speed each joint would have one control period on.
+        forward_dynamics(model, &mut self.data, q, v, tau)?;
+        self.command.copy_from(&self.data.qdd);
         let g = &self.params;
+        let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
         for i in 0..tau.len() {
             let x = q[i] - params.joint_center[i];
             let reach = params.joint_limit[i] - g.margin;
             let a = g.deceleration[i];
             let width = a * g.band;
-            let upper = brake_fraction(reach - x, v[i], a, width);
-            let lower = brake_fraction(reach + x, -v[i], a, width);
+            let qdd = self.command[i];
+            let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
+            let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
             // Signed: the braking acceleration is −σ b towards the upper line, +σ b the lower.
             (self.sigma[i], self.brake[i]) = if upper >= lower {
                 (-upper, braking_deceleration(reach - x, v[i], a))
             } else {
                 (lower, braking_deceleration(reach + x, -v[i], a))
             };
+            let speed = g.speed_limit[i];
+            let towards = v[i].signum();
+            let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed, width);
+            self.speeding[i] = fast > self.sigma[i].abs();
+            if self.speeding[i] {
+                (self.sigma[i], self.brake[i]) = (-towards * fast, a);
+            }
             action.braking += (self.sigma[i] != 0.0) as usize;
         }
         if action.braking == 0 {
             return Ok(action);
         }
-        forward_dynamics(model, &mut self.data, q, v, tau)?;
-        self.command.copy_from(&self.data.qdd);
         // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
             for i in 0..guard.sigma.len() {
                 let s = guard.sigma[i];
                 let settle = -v[i] / (SETTLE_BANDS * guard.params.band);
+                // The speed brakes yield with the decay: the position brakes come first.
+                let held = if guard.speeding[i] { decay } else { 1.0 };
                 guard.accel[i] = (1.0 - s.abs())
                     * (scale * guard.command[i] + (1.0 - scale) * decay * settle)
-                    + s * guard.brake[i];
+                    + held * s * guard.brake[i];
             }
             guard.trial.copy_from(&guard.data.tau);
             guard
@@ -267,28 +326,32 @@ impl LimitGuard {
         };
         if !fits(self, 1.0, 1.0) {
             // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
-            let (scale_of, decay_of): (Share, Share) = if fits(self, 0.0, 1.0) {
-                (|x| x, |_| 1.0)
-            } else {
-                (|_| 0.0, |x| x)
-            };
-            if fits(self, scale_of(0.0), decay_of(0.0)) {
-                let (mut low, mut high) = (0.0, 1.0);
-                for _ in 0..SCALE_BISECTIONS {
-                    let mid = 0.5 * (low + high);
-                    if fits(self, scale_of(mid), decay_of(mid)) {
-                        low = mid;
-                    } else {
-                        high = mid;
+            let lambda_fits = fits(self, 0.0, 1.0);
+            {
+                let (scale_of, decay_of): (Share, Share) = if lambda_fits {
+                    (|x| x, |_| 1.0)
+                } else {
+                    (|_| 0.0, |x| x)
+                };
+                if fits(self, scale_of(0.0), decay_of(0.0)) {
+                    let (mut low, mut high) = (0.0, 1.0);
+                    for _ in 0..SCALE_BISECTIONS {
+                        let mid = 0.5 * (low + high);
+                        if fits(self, scale_of(mid), decay_of(mid)) {
+                            low = mid;
+                        } else {
+                            high = mid;
+                        }
                     }
+                    fits(self, scale_of(low), decay_of(low));
+                    action.command_scale = scale_of(low);
+                } else {
+                    // Outside the domain: the brake with the full decay, cut to the effort
+                    // limits.
+                    fits(self, 0.0, 1.0);
+                    action.command_scale = 0.0;
+                    action.saturated = true;
                 }
-                fits(self, scale_of(low), decay_of(low));
-                action.command_scale = scale_of(low);
-            } else {
-                // Outside the domain: the brake with the full decay, cut to the effort limits.
-                fits(self, 0.0, 1.0);
-                action.command_scale = 0.0;
-                action.saturated = true;
             }
         }
         for (i, joint) in model.joints.iter().enumerate() {
@@ -313,6 +376,17 @@ fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
         MAX_BRAKE_FACTOR * a
     } else {
         (u * u / (2.0 * d)).clamp(a, MAX_BRAKE_FACTOR * a)
+    }
+}
+
+/// σ_v of the module doc for a speed `u` (its size) against the speed limit `limit`: the band
+/// is a_i T_w wide, at most half the limit (so that a joint at rest is never braked).
+fn speed_fraction(u: f64, limit: f64, width: f64) -> f64 {
+    let sigma = 1.0 + (u - limit) / width.min(0.5 * limit);
+    if sigma.is_nan() {
+        1.0
+    } else {
+        sigma.clamp(0.0, 1.0)
     }
 }
 
