@@ -10,7 +10,7 @@ use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use telesync_sim::TickRecord;
+use telesync_sim::{LogColumns, TickRecord};
 
 /// Where a log's bytes go: a file that can be cut back to a length.
 pub trait RowSink: Write {
@@ -39,12 +39,10 @@ pub struct CsvLog<W: RowSink = File> {
     path: PathBuf,
     file: W,
     buffer: String,
-    obstacles: usize,
+    columns: LogColumns,
     /// Bytes of whole rows known written.
     committed: u64,
 }
-
-const AXES: [&str; 3] = ["x", "y", "z"];
 
 impl CsvLog<File> {
     /// Creates the file and writes the header for n joints, the task axes and k obstacles.
@@ -58,71 +56,32 @@ impl CsvLog<File> {
 impl<W: RowSink> CsvLog<W> {
     /// A log into `file` (named `path` in errors) for n joints, the task axes and k obstacles.
     pub fn new(file: W, path: &Path, n: usize, task_axes: &[usize], obstacles: usize) -> Self {
-        let mut header = String::from("t");
-        let joints = |h: &mut String, name: &str| {
-            for i in 1..=n {
-                let _ = write!(h, ",{name}{i}");
-            }
-        };
-        joints(&mut header, "q");
-        joints(&mut header, "v");
-        for name in ["target", "tool", "error"] {
-            for &a in task_axes {
-                let _ = write!(header, ",{name}_{}", AXES[a]);
-            }
-        }
-        joints(&mut header, "tau");
-        joints(&mut header, "tau_o");
-        for k in 1..=obstacles {
-            let _ = write!(header, ",obstacle{k}_measured_x,obstacle{k}_measured_y,obstacle{k}_true_x,obstacle{k}_true_y");
-        }
-        joints(&mut header, "clearance");
-        header.push_str(",objective\n");
-        let mut log = Self {
+        let columns = LogColumns::new(n, task_axes, obstacles);
+        let mut buffer = String::with_capacity(1 << 17);
+        buffer.push_str(&columns.names().join(","));
+        buffer.push('\n');
+        Self {
             path: path.to_path_buf(),
             file,
-            buffer: String::with_capacity(1 << 17),
-            obstacles,
+            buffer,
+            columns,
             committed: 0,
-        };
-        log.buffer.push_str(&header);
-        log
+        }
     }
 
-    /// Appends one tick. Measured obstacles are matched to the true ones by proximity; a true
-    /// obstacle the camera does not see has empty measured cells.
+    /// Appends one tick (the columns of [`LogColumns`]; an empty cell where there is no value).
     pub fn row(&mut self, r: &TickRecord) -> Result<()> {
         let b = &mut self.buffer;
-        let _ = write!(b, "{}", r.t);
-        for list in [r.q, r.v, r.target, r.tool, r.error, r.tau, r.tau_o] {
-            for x in list {
-                let _ = write!(b, ",{x}");
+        let mut first = true;
+        self.columns.values(r, |x| {
+            if !std::mem::take(&mut first) {
+                b.push(',');
             }
-        }
-        for k in 0..self.obstacles {
-            let truth = r.truth.get(k).map(|(p, _)| *p);
-            let measured = truth.and_then(|p| {
-                r.measured
-                    .iter()
-                    .min_by(|a, c| (a.position - p).norm().total_cmp(&(c.position - p).norm()))
-            });
-            match measured {
-                Some(m) => {
-                    let _ = write!(b, ",{},{}", m.position.x, m.position.y);
-                }
-                None => b.push_str(",,"),
+            if let Some(x) = x {
+                let _ = write!(b, "{x}");
             }
-            match truth {
-                Some(p) => {
-                    let _ = write!(b, ",{},{}", p.x, p.y);
-                }
-                None => b.push_str(",,"),
-            }
-        }
-        for x in r.clearance {
-            let _ = write!(b, ",{x}");
-        }
-        let _ = writeln!(b, ",{}", r.objective);
+        });
+        b.push('\n');
         if self.buffer.len() >= 1 << 16 {
             self.flush()?;
         }

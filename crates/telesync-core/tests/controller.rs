@@ -579,6 +579,73 @@ fn the_master_at_its_start_pose_gives_the_still_target() {
     }
 }
 
+/// One tick of a master-driven loop: the master's reading is committed only if the controller
+/// accepts the step.
+fn master_tick(
+    master: &mut MasterTarget,
+    ctrl: &mut Controller,
+    time: f64,
+    master_q: &[f64],
+    q: &[f64],
+) -> Result<Vec<f64>, StepError> {
+    let reading = master.propose(time, master_q)?;
+    let report = ctrl.step(&ControlInput {
+        time,
+        q,
+        v: &[0.0; 3],
+        target: reading.target,
+        obstacles: &[],
+    })?;
+    let tau = report.tau.as_slice().to_vec();
+    master.commit(&reading);
+    Ok(tau)
+}
+
+#[test]
+fn a_step_the_controller_rejects_leaves_the_masters_velocity_estimate_unchanged() {
+    let master = || {
+        MasterTarget::new(
+            Box::new(PantographMaster::default()),
+            &ControllerParams::paper(3),
+        )
+    };
+    let (mut tested, mut twin) = (master(), master());
+    let (mut ctrl, mut ctrl_twin) = (controller(true), controller(true));
+    let q = [0.1, 0.2, -0.1];
+    // The master moves: q2 by 0.01 rad per 2 ms tick.
+    let reading = |k: usize| [0.0, FRAC_PI_2 + 0.01 * k as f64, 0.0];
+    for k in 0..3 {
+        let t = 0.002 * k as f64;
+        master_tick(&mut tested, &mut ctrl, t, &reading(k), &q).unwrap();
+        master_tick(&mut twin, &mut ctrl_twin, t, &reading(k), &q).unwrap();
+    }
+    let (velocity, last) = (tested.velocity_estimate(), tested.last_reading());
+    assert!(velocity.iter().any(|v| *v != 0.0), "the master moves");
+    // The master's reading is good, the slave's is not: the controller rejects the step after
+    // the master's target was computed.
+    let rejected = master_tick(
+        &mut tested,
+        &mut ctrl,
+        0.006,
+        &reading(9),
+        &[0.1, f64::NAN, 0.0],
+    );
+    assert!(matches!(rejected, Err(StepError::NonFiniteInput { .. })));
+    assert_eq!(tested.velocity_estimate(), velocity);
+    assert_eq!(tested.last_reading(), last);
+    // The next tick's target velocity and torque are those of the twin that never saw it.
+    let a = master_tick(&mut tested, &mut ctrl, 0.006, &reading(3), &q).unwrap();
+    let b = master_tick(&mut twin, &mut ctrl_twin, 0.006, &reading(3), &q).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(tested.velocity_estimate(), twin.velocity_estimate());
+    assert_ne!(
+        tested.velocity_estimate(),
+        velocity,
+        "an accepted step counts"
+    );
+    assert_eq!(tested.last_reading().map(|(t, _)| t), Some(0.006));
+}
+
 #[test]
 fn every_integrator_advances_over_the_measured_interval() {
     let mut ctrl = controller(false);

@@ -2,7 +2,7 @@
 //! directly or produced from a master's joint readings (`telesync.PaperMaster`).
 
 use nalgebra::Vector3;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -152,29 +152,25 @@ impl Controller {
         Ok(())
     }
 
-    /// The readings the controller would reject, checked before the master's velocity
-    /// estimator sees its reading, so that a rejected step changes nothing.
-    fn check_readings(&self, t: f64, q: &[f64], v: &[f64]) -> Result<(), StepError> {
-        let model = self.core.model();
-        model
-            .check_joint_vector("slave q", q)
-            .map_err(StepError::from_reading)?;
-        model
-            .check_joint_vector("slave v", v)
-            .map_err(StepError::from_reading)?;
-        if !t.is_finite() {
-            return Err(StepError::NonFiniteInput {
-                what: "time",
-                index: 0,
-                value: t,
-            });
+    /// `out` as a writable, contiguous float64 array of n entries, borrowed for the step.
+    fn torque_output<'py>(&self, out: &Bound<'py, PyAny>) -> PyResult<PyReadwriteArray1<'py, f64>> {
+        let n = self.core.model().dof();
+        let array = out.cast::<PyArray1<f64>>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "tau_out: expected a 1-D float64 numpy array of {n} entries"
+            ))
+        })?;
+        let mut out = array
+            .try_readwrite()
+            .map_err(|e| PyValueError::new_err(format!("tau_out: not writable ({e})")))?;
+        match out.as_slice_mut() {
+            Ok(slice) if slice.len() == n => Ok(out),
+            Ok(slice) => Err(PyValueError::new_err(format!(
+                "tau_out: {} entries, the robot has {n} joints",
+                slice.len()
+            ))),
+            Err(e) => Err(PyValueError::new_err(format!("tau_out: {e}"))),
         }
-        if let Some((_, previous)) = self.core.state().previous_error {
-            if t <= previous {
-                return Err(StepError::TimeNotIncreasing { time: t, previous });
-            }
-        }
-        Ok(())
     }
 
     /// A task-space vector of m entries into a `TaskTarget` slot.
@@ -239,11 +235,14 @@ impl Controller {
     /// velocities `v` (n). Give `target` (m task axes, m) and optionally `target_velocity`
     /// (m/s, zero if omitted) without a master, or `master_q` (3, rad) with one. `obstacles`:
     /// positions (x, y) or (x, y, z), or an N × 2/3 array (m), radius `obstacle_radius` (m, a
-    /// number or one per obstacle), seen at `obstacle_stamp` (s, `t` if None).
+    /// number or one per obstacle), seen at `obstacle_stamp` (s, `t` if None). With `tau_out`
+    /// (a writable float64 array of n entries, e.g. MuJoCo's `data.ctrl`) the torque is also
+    /// written into it, in place.
     ///
     /// Raises `StepError` for a reading the controller rejects (non-finite, wrong size, time not
-    /// increasing); the controller's state is then unchanged.
-    #[pyo3(signature = (t, q, v, *, target=None, target_velocity=None, master_q=None, obstacles=None, obstacle_radius=None, obstacle_stamp=None))]
+    /// increasing, a model failure at that state); the controller's state, the master's
+    /// velocity estimate and `tau_out` are then unchanged.
+    #[pyo3(signature = (t, q, v, *, target=None, target_velocity=None, master_q=None, obstacles=None, obstacle_radius=None, obstacle_stamp=None, tau_out=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -256,9 +255,11 @@ impl Controller {
         obstacles: Option<&Bound<'_, PyAny>>,
         obstacle_radius: Option<&Bound<'_, PyAny>>,
         obstacle_stamp: Option<f64>,
+        tau_out: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<StepResult> {
         let q = vector(q, "slave q")?;
         let v = vector(v, "slave v")?;
+        let mut tau_out = tau_out.map(|out| self.torque_output(out)).transpose()?;
         match obstacles {
             Some(o) => {
                 let py = o.py();
@@ -271,7 +272,7 @@ impl Controller {
             }
             None => self.obstacles.clear(),
         }
-        let target = match (&mut self.master, master_q, target) {
+        let (target, reading) = match (&self.master, master_q, target) {
             (Some(_), Some(_), Some(_)) | (None, Some(_), _) => {
                 return Err(PyValueError::new_err(
                     "master_q is for a controller built with a master; give target (and target_velocity) otherwise, not both",
@@ -293,13 +294,13 @@ impl Controller {
                     Some(v) => self.task_vector(v, "target velocity")?,
                     None => [0.0; 3],
                 };
-                TaskTarget { position, velocity }
+                (TaskTarget { position, velocity }, None)
             }
-            (Some(_), Some(master_q), None) => {
+            (Some(master), Some(master_q), None) => {
                 let master_q = vector(master_q, "master q")?;
-                self.check_readings(t, &q, &v).map_err(step_error)?;
-                let master = self.master.as_mut().expect("matched a master");
-                master.target(t, &master_q).map_err(step_error)?
+                // Nothing changes until the controller has accepted the step.
+                let reading = master.propose(t, &master_q).map_err(step_error)?;
+                (reading.target, Some(reading))
             }
         };
         let report = self
@@ -312,6 +313,14 @@ impl Controller {
                 obstacles: &self.obstacles,
             })
             .map_err(step_error)?;
+        if let (Some(master), Some(reading)) = (&mut self.master, reading) {
+            master.commit(&reading);
+        }
+        if let Some(out) = &mut tau_out {
+            out.as_slice_mut()
+                .map_err(|e| PyValueError::new_err(format!("tau_out: {e}")))?
+                .copy_from_slice(report.tau.as_slice());
+        }
         Ok(StepResult {
             report: report.clone(),
             task_dim: self.params.params.task_dim(),
@@ -358,7 +367,9 @@ impl Controller {
     }
 
     /// The internal state: `q_i` (m, the PID's error integral, m·s), `tau_o` (n, N·m), `S`
-    /// ((2n + m) × n, ∂ξ/∂τ_O), `ticks` (steps taken).
+    /// ((2n + m) × n, ∂ξ/∂τ_O), `ticks` (steps taken); with a master, `master_time` (s, the
+    /// last reading the estimator took, None before the first) and `master_velocity` (m, m/s,
+    /// its target-velocity estimate), both None without a master.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.core.state();
@@ -371,6 +382,16 @@ impl Controller {
             array2(py, sens.nrows(), sens.ncols(), |r, c| sens[(r, c)]),
         )?;
         dict.set_item("ticks", s.ticks)?;
+        let m = self.params.params.task_dim();
+        let (time, velocity) = match &self.master {
+            Some(master) => (
+                master.last_reading().map(|(t, _)| t),
+                Some(array1(py, &master.velocity_estimate()[..m])),
+            ),
+            None => (None, None),
+        };
+        dict.set_item("master_time", time)?;
+        dict.set_item("master_velocity", velocity)?;
         Ok(dict)
     }
 

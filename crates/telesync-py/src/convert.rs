@@ -1,6 +1,6 @@
 //! numpy and Python values in and out: float64 vectors and matrices, JSON-like values.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -12,7 +12,13 @@ pub const MAX_ENTRIES: usize = 4096;
 /// A float64 vector from a 1-D numpy array or any sequence of numbers; `what` names it in
 /// errors. Sizes are checked by the Rust call that reads it.
 pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    vector_up_to(obj, what, MAX_ENTRIES)
+}
+
+/// [`vector`] with at most `max` entries.
+pub fn vector_up_to(obj: &Bound<'_, PyAny>, what: &str, max: usize) -> PyResult<Vec<f64>> {
     let values = if let Ok(array) = obj.cast::<PyArray1<f64>>() {
+        bounded_by(what, array.len(), max)?;
         array
             .to_vec()
             .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?
@@ -20,11 +26,11 @@ pub fn vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
         let len = obj.len().map_err(|_| {
             PyValueError::new_err(format!("{what}: expected a sequence of numbers"))
         })?;
-        bounded(what, len)?;
+        bounded_by(what, len, max)?;
         obj.extract::<Vec<f64>>()
             .map_err(|e| PyValueError::new_err(format!("{what}: expected numbers ({e})")))?
     };
-    bounded(what, values.len())?;
+    bounded_by(what, values.len(), max)?;
     Ok(values)
 }
 
@@ -39,9 +45,14 @@ pub fn scalar(obj: &Bound<'_, PyAny>) -> Option<f64> {
 
 /// Refuses more than [`MAX_ENTRIES`] entries.
 pub fn bounded(what: &str, len: usize) -> PyResult<()> {
-    if len > MAX_ENTRIES {
+    bounded_by(what, len, MAX_ENTRIES)
+}
+
+/// Refuses more than `max` entries.
+fn bounded_by(what: &str, len: usize, max: usize) -> PyResult<()> {
+    if len > max {
         return Err(PyValueError::new_err(format!(
-            "{what}: {len} entries, at most {MAX_ENTRIES} are accepted"
+            "{what}: {len} entries, at most {max} are accepted"
         )));
     }
     Ok(())

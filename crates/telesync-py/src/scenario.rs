@@ -3,15 +3,17 @@
 
 use std::path::Path;
 
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telesync_core::control::MasterMap;
 use telesync_core::Kinematics;
+use telesync_sim::scenario::bounds::MAX_TICKS;
 use telesync_sim::scenario::{ExperimentSetup, Scenario as SimScenario};
 
 use crate::controller::PaperMaster;
-use crate::convert::{array1, array2};
+use crate::convert::{array1, array2, vector_up_to};
 use crate::errors::value_error;
 use crate::params::{as_path, is_text, PyParams};
 use crate::robot::Robot;
@@ -175,6 +177,56 @@ impl Scenario {
         array2(py, centres.len(), 3, |r, c| centres[r][c])
     }
 
+    /// The master's joint readings at each of `times` (T, s): T × 3 (rad), a row of NaN where
+    /// the operator's point is out of the master's reach. One call for a whole run.
+    fn master_q_path<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let times = read_times(times)?;
+        let rows: Vec<[f64; 3]> = times
+            .iter()
+            .map(|&t| self.setup.operator.joints(t).unwrap_or([f64::NAN; 3]))
+            .collect();
+        Ok(array2(py, rows.len(), 3, |r, c| rows[r][c]))
+    }
+
+    /// The slave's target on the task axes at each of `times` (T, s): T × m (m), a row of NaN
+    /// where the master cannot reach the operator's point.
+    fn target_path<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let times = read_times(times)?;
+        let m = self.map.dim;
+        let rows: Vec<[f64; 3]> = times
+            .iter()
+            .map(|&t| match self.setup.operator.joints(t) {
+                Some(q) => self.map.target(&self.setup.master.tool_position(&q)),
+                None => [f64::NAN; 3],
+            })
+            .collect();
+        Ok(array2(py, rows.len(), m, |r, c| rows[r][c]))
+    }
+
+    /// True obstacle centres at each of `times` (T, s): T × k × 3 (m).
+    fn obstacle_path<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let times = read_times(times)?;
+        let k = self.setup.obstacles.len();
+        let data: Vec<f64> = times
+            .iter()
+            .flat_map(|&t| self.setup.obstacles.iter().map(move |o| o.position(t)))
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
+        PyArray1::from_vec(py, data).reshape([times.len(), k, 3])
+    }
+
     /// Obstacle radii (k, m).
     #[getter]
     fn obstacle_radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -191,6 +243,17 @@ impl Scenario {
             self.setup.obstacles.len()
         )
     }
+}
+
+/// Times (s) for a path: finite, at most a scenario's tick bound.
+fn read_times(times: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let times = vector_up_to(times, "times", MAX_TICKS)?;
+    if let Some((k, t)) = times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "times[{k}] is not finite ({t})"
+        )));
+    }
+    Ok(times)
 }
 
 /// The default scenario's TOML text (the paper's experiment), to edit and pass back.

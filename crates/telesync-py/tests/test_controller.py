@@ -93,3 +93,68 @@ def test_scenario_target_and_obstacles_follow_the_script():
     np.testing.assert_allclose(
         s.target(30.0), 0.75 * m.tool_position(s.master_q(30.0))[:2] + [0.05, -0.1], atol=1e-15
     )
+
+
+def test_tau_out_receives_the_torque_in_place():
+    """`tau_out` (MuJoCo's data.ctrl, say) gets the step's torque, the same array object."""
+    robot = telesync.Robot.builtin("slave_planar3")
+    a, b = telesync.Controller(robot), telesync.Controller(robot)
+    out = np.zeros(3)
+    for k in range(5):
+        r = a.step(0.002 * k, Q, V, target=[0.2, -0.3], obstacles=[(0.0, -0.3)], tau_out=out)
+        s = b.step(0.002 * k, Q, V, target=[0.2, -0.3], obstacles=[(0.0, -0.3)])
+        np.testing.assert_array_equal(out, r.tau)
+        np.testing.assert_array_equal(out, s.tau)
+    assert np.any(out != 0.0)
+    view = np.zeros((2, 3))[1]  # a row view is written through
+    a.step(0.012, Q, V, target=[0.2, -0.3], tau_out=view)
+    assert np.any(view != 0.0)
+
+
+@pytest.mark.parametrize(
+    "out, message",
+    [
+        (np.zeros(2), "2 entries, the robot has 3 joints"),
+        (np.zeros(3, dtype=np.float32), "float64 numpy array of 3 entries"),
+        ([0.0, 0.0, 0.0], "float64 numpy array of 3 entries"),
+        (np.zeros(6)[::2], "tau_out"),
+    ],
+)
+def test_bad_tau_out_is_refused_before_the_step(out, message):
+    c = telesync.Controller(telesync.Robot.builtin("slave_planar3"))
+    with pytest.raises(ValueError, match=message):
+        c.step(0.0, Q, V, target=[0.2, -0.3], tau_out=out)
+    assert c.state["ticks"] == 0
+    frozen = np.zeros(3)
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="tau_out: not writable"):
+        c.step(0.0, Q, V, target=[0.2, -0.3], tau_out=frozen)
+    assert c.state["ticks"] == 0
+
+
+def test_every_field_is_an_attribute_with_its_dict_value():
+    robot = telesync.Robot.builtin("slave_planar3")
+    r = telesync.Controller(robot).step(0.0, Q, V, target=[0.2, -0.3], obstacles=[(0.0, -0.3)])
+    d = r.to_dict()
+    assert len(d) == 26
+    for name, value in d.items():
+        assert np.array_equal(getattr(r, name), value), name
+    assert r.status == "normal" and r.reset_reason is None
+    assert r.guard_command_scale == 1.0 and r.optimal_term_resets == 0
+    assert set(dir(r)) >= set(d)
+
+
+def test_scenario_paths_equal_the_calls_at_each_time():
+    s = telesync.Scenario()
+    times = np.array([0.0, 1.0, 10.0, 25.47, 30.0, 59.998])
+    master = s.master_q_path(times)
+    targets = s.target_path(times)
+    obstacles = s.obstacle_path(times)
+    assert master.shape == (6, 3) and targets.shape == (6, 2) and obstacles.shape == (6, 1, 3)
+    for k, t in enumerate(times):
+        np.testing.assert_array_equal(master[k], s.master_q(t))
+        np.testing.assert_array_equal(targets[k], s.target(t))
+        np.testing.assert_array_equal(obstacles[k], s.obstacles(t))
+    with pytest.raises(ValueError, match=r"times\[1\] is not finite"):
+        s.obstacle_path([0.0, np.nan])
+    assert s.obstacle_path([]).shape == (0, 1, 3)

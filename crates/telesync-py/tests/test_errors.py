@@ -78,8 +78,11 @@ def controller_pair():
     return make(), make()
 
 
+STATE = ("q_i", "tau_o", "S", "ticks", "master_time", "master_velocity")
+
+
 def equal_states(a, b):
-    return all(np.array_equal(a[k], b[k]) for k in ("q_i", "tau_o", "S", "ticks"))
+    return all(np.array_equal(a[k], b[k]) for k in STATE)
 
 
 READINGS = dict(obstacles=[(0.03, -0.28)], obstacle_radius=0.02)
@@ -102,11 +105,16 @@ def test_rejected_step_leaves_the_state_unchanged(bad):
         for c in (tested, twin):
             c.step(0.002 * k, q, v, master_q=mq + 0.01 * k, **READINGS)
     before = tested.state
-    args = dict(t=0.008, q=q, v=v, master_q=mq)
+    assert before["master_time"] == 0.004 and np.any(before["master_velocity"] != 0.0)
+    args = dict(t=0.008, q=q, v=v, master_q=mq + 0.2)
     args.update(bad)
+    tau_out = np.full(3, 7.0)
     with pytest.raises(telesync.StepError):
-        tested.step(args.pop("t"), args.pop("q"), args.pop("v"), **args, **READINGS)
+        tested.step(args.pop("t"), args.pop("q"), args.pop("v"), **args, **READINGS, tau_out=tau_out)
+    # The controller, the master's velocity estimate (its last reading included) and tau_out
+    # are as they were, though the master's reading was good and read before the rejection.
     assert equal_states(tested.state, before)
+    np.testing.assert_array_equal(tau_out, 7.0)
     # The next good step gives the same torque as the twin that never saw the bad reading:
     # q_I, τ_O, S and the master's velocity estimate were all left as they were.
     a = tested.step(0.008, q, v, master_q=mq + 0.05, **READINGS)

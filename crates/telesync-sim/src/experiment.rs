@@ -307,14 +307,18 @@ impl<'s> Loop<'s> {
         let q_read = self.encoders.read(&self.plant.q);
         let started = Instant::now();
         let controller = &mut self.controller;
-        let result = self.master.target(t, &self.master_q).and_then(|target| {
-            controller.step(&ControlInput {
+        // The master's reading counts in its velocity estimate only if the step is accepted.
+        let master = &mut self.master;
+        let result = master.propose(t, &self.master_q).and_then(|reading| {
+            let report = controller.step(&ControlInput {
                 time: t,
                 q: q_read,
                 v: self.plant.v.as_slice(),
-                target,
+                target: reading.target,
                 obstacles: &self.schedule.held,
-            })
+            })?;
+            master.commit(&reading);
+            Ok(report)
         });
         let step_ns = started.elapsed().as_nanos() as f64;
         if let Ok(report) = &result {

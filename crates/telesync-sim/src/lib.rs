@@ -5,10 +5,12 @@
 //! - [`operator`]: a simulated operator writing a text in Hershey's script font with the master.
 //! - [`obstacle_path`]: disks moving along timed, eased waypoints.
 //! - [`scenario`]: every parameter of a run, from TOML; the paper's experiment is embedded.
-//! - [`experiment`]: runs a scenario tick by tick and summarizes it.
+//! - [`experiment`]: runs a scenario tick by tick and summarizes it; [`log_columns`] names and
+//!   orders what each tick logs.
 
 pub mod experiment;
 pub mod font;
+pub mod log_columns;
 pub mod methods;
 pub mod obstacle_path;
 pub mod operator;
@@ -21,6 +23,7 @@ pub mod summary;
 pub mod sweep;
 
 pub use experiment::{Experiment, TickRecord};
+pub use log_columns::LogColumns;
 pub use plant::Plant;
 pub use scenario::{Scenario, ScenarioError};
 pub use summary::RunSummary;

@@ -83,6 +83,16 @@ impl VelocityEstimator {
         self.velocity
     }
 
+    /// The current estimate (m/s).
+    pub fn velocity(&self) -> [f64; 3] {
+        self.velocity
+    }
+
+    /// The last reading taken: its time (s) and position (m); None before the first.
+    pub fn previous(&self) -> Option<(f64, [f64; 3])> {
+        self.previous
+    }
+
     /// Forgets the history.
     pub fn reset(&mut self) {
         self.previous = None;

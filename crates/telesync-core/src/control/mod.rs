@@ -19,7 +19,9 @@
 //!
 //! The seam every loop meets is in `step.rs`: a [`ControlInput`] (time, joint state, the slave's
 //! [`TaskTarget`], obstacles) in, a [`StepReport`] out, through the [`SlaveController`] trait.
-//! [`MasterTarget`] is one producer of targets: the paper's master mapped by eq (17).
+//! [`MasterTarget`] is one producer of targets: the paper's master mapped by eq (17); its
+//! [`MasterReading`] is committed only after the controller accepted the step, so that a rejected
+//! step leaves the velocity estimate unchanged.
 //! [`analysis`] holds the closed-loop model's building blocks for tests and studies.
 
 mod closed_loop;
@@ -65,5 +67,5 @@ pub use pid_only::PidOnly;
 pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams};
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
-pub use target::MasterTarget;
+pub use target::{MasterReading, MasterTarget};
 pub use task_pid::{TaskPid, Tracking};

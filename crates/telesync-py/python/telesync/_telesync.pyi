@@ -148,6 +148,19 @@ class StepResult:
     obstacles_rejected: int
     oldest_obstacle_age: float
     step_interval: float
+    status: Literal["normal", "limit_guard_active", "optimal_term_reset", "optimal_term_held"]
+    """What acted besides the paper's law in this step."""
+    reset_reason: Optional[
+        Literal["sensitivity_clamped", "optimal_term_pinned", "objective_rising", "non_finite"]
+    ]
+    """Why the divergence monitor reset τ_O in this step; None if it did not."""
+    guarded_joints: int
+    """Joints the limit guard braked."""
+    guard_command_scale: float
+    guard_saturated: bool
+    tau_o_at_bound: int
+    optimal_term_resets: int
+    constraints_relaxed: bool
     def to_dict(self) -> dict[str, Any]: ...
 
 class Controller:
@@ -171,8 +184,11 @@ class Controller:
         obstacles: Optional[Union[Array, Sequence[Sequence[float]]]] = None,
         obstacle_radius: Optional[Union[float, Vector]] = None,
         obstacle_stamp: Optional[float] = None,
+        tau_out: Optional[Array] = None,
     ) -> StepResult:
-        """One control tick. Raises StepError for a rejected reading (state unchanged)."""
+        """One control tick; with `tau_out` (a writable float64 array of n entries, such as
+        MuJoCo's `data.ctrl`) the torque is also written into it. Raises StepError for a rejected
+        reading (the state, the master's velocity estimate and `tau_out` unchanged)."""
     def reset(self) -> None: ...
     def set_optimal_term(self, on: bool) -> None: ...
     @property
@@ -185,7 +201,8 @@ class Controller:
     def task_dim(self) -> int: ...
     @property
     def state(self) -> dict[str, Any]:
-        """{"q_i": (m,), "tau_o": (n,), "S": ((2n + m) × n), "ticks": int}."""
+        """{"q_i": (m,), "tau_o": (n,), "S": ((2n + m) × n), "ticks": int, "master_time":
+        float or None, "master_velocity": (m,) or None}."""
 
 class Plant:
     """telesync's simulated slave (RK4, torque held)."""
@@ -228,6 +245,12 @@ class Scenario:
         """The slave's target on the task axes at t (m)."""
     def obstacles(self, t: float) -> Array:
         """True obstacle centres at t (k × 3, m)."""
+    def master_q_path(self, times: Vector) -> Array:
+        """The master's readings at each time (T × 3, rad), NaN rows where out of reach."""
+    def target_path(self, times: Vector) -> Array:
+        """The slave's target at each time (T × m, m), NaN rows where out of reach."""
+    def obstacle_path(self, times: Vector) -> Array:
+        """True obstacle centres at each time (T × k × 3, m)."""
 
 def default_scenario() -> str:
     """The default scenario's TOML text."""

@@ -12,7 +12,7 @@ use telesync_urdf::{LoadOptions, UrdfError};
 
 use super::bounds::{self, MAX_DURATION_S, MAX_PLANT_STEPS, MAX_SUBSTEPS, MAX_TICKS, PERIOD_S};
 use super::error::{Problem, ScenarioError};
-use super::schema::{Method, PerJoint, Scenario};
+use super::schema::{Method, PerJoint, Scenario, CAMERA_MODES};
 use super::setup::ExperimentSetup;
 use super::source_map::SourceMap;
 use super::{ARM7_URDF, SLAVE_PLANAR3_URDF};
@@ -570,7 +570,7 @@ impl Check<'_> {
         let s = self.scenario;
         self.non_negative("encoders.noise_rad", s.encoders.noise_rad)?;
         let cam = &s.camera;
-        if cam.mode != "vision" && cam.mode != "true_position" {
+        if !CAMERA_MODES.contains(&cam.mode.as_str()) {
             return Err(self.error(
                 "camera.mode",
                 Problem::OutOfRange {

@@ -22,7 +22,7 @@ use std::path::Path;
 pub use error::{Problem, ScenarioError};
 pub use schema::{
     CameraSection, ControllerSection, EncoderSection, MasterSection, Method, ObstacleSection,
-    OperatorSection, PerJoint, PlantSection, Scenario, SlaveSection,
+    OperatorSection, PerJoint, PlantSection, Scenario, SlaveSection, CAMERA_MODES,
 };
 pub use setup::ExperimentSetup;
 pub use source_map::{Segment, SourceMap};

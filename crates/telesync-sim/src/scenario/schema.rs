@@ -223,6 +223,10 @@ pub struct EncoderSection {
     pub seed: u64,
 }
 
+/// The camera modes a scenario's `[camera] mode` names: the vision pipeline, or the obstacles'
+/// true centres.
+pub const CAMERA_MODES: [&str; 2] = ["vision", "true_position"];
+
 /// The camera's settings as the scenario writes them (`mode` "vision" or "true_position",
 /// `threshold` 0-255 or −1 for Otsu's); [`CameraSection::config`] gives the vision crate's typed
 /// [`CameraConfig`], which bounds them.
