@@ -86,6 +86,21 @@
 //! saturated. A joint started faster than its parabola allows is braked at once, but may pass
 //! the inner line by u² / (2a) − d. The closed-loop tests check the shipped robots from starts
 //! across their ranges, moving, with targets beyond the limits.
+//!
+//! Anti-windup. While some σ_i > 0 the controller keeps the PID's integral q_I at its value
+//! from before the tick (see [`super::Controller::step`]): the error the guard causes by holding
+//! the arm back is not integrated, so that the tool does not overshoot once it lets go.
+//!
+//! The sensitivities. The closed-loop model f(ξ, τ_O) behind S = ∂ξ/∂τ_O leaves the guard out,
+//! on purpose. Where the guard is silent (all but 196 of the 30 000 ticks of the paper's
+//! experiment) its torque is τ_c itself and f is exact. Where it acts, the map τ_c ↦ τ is piecewise:
+//! the braking joints' accelerations are fixed by the brake, so ∂q̈_i/∂τ_O = 0 there, the rest is
+//! scaled by a λ found by bisection, and the pieces (which joints brake, whether λ < 1) switch
+//! from tick to tick; its derivative exists only almost everywhere and S, the integral of
+//! those derivatives along the run, would jump with every switch. Leaving it out, the gradient
+//! ∇_τO I_a is that of the law the guard protects, and the gradient flow can at worst push τ_O
+//! against a brake that overrides it: τ_O is then held by its box, and the divergence monitor
+//! resets it if it stays at its bound.
 
 use nalgebra::DVector;
 
