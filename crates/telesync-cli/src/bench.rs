@@ -8,7 +8,8 @@ use clap::Args;
 use nalgebra::Vector3;
 use serde_json::json;
 use telesync_core::control::{
-    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+    ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
+    TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::planar::{paper_slave, uniform_chain};
@@ -45,6 +46,10 @@ fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
 }
 
 /// Controller step times (ns) over `iterations` steps after a warm-up, state held still.
+///
+/// The divergence monitor is off: it would read the still state as a runaway and hold the
+/// optimal term off, and a held step (no sensitivities) is not the step to time. Every timed
+/// step is checked to have run the optimal term.
 fn step_times(
     model: RobotModel,
     params: ControllerParams,
@@ -52,7 +57,9 @@ fn step_times(
     iterations: usize,
 ) -> (f64, f64) {
     let n = model.dof();
-    let mut ctrl = Controller::new(model, params).expect("valid parameters");
+    let mut safety = SafetyParams::for_model(&model, &params);
+    safety.monitor.enabled = false;
+    let mut ctrl = Controller::with_safety(model, params, safety).expect("valid parameters");
     let v = vec![0.05; n];
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.28, 0.0),
@@ -68,8 +75,10 @@ fn step_times(
             obstacles: &obstacles,
         };
         let start = Instant::now();
-        black_box(ctrl.step(black_box(&input)).expect("a finite step"));
-        start.elapsed().as_nanos() as f64
+        let report = black_box(ctrl.step(black_box(&input)).expect("a finite step"));
+        let elapsed = start.elapsed().as_nanos() as f64;
+        assert_ne!(report.status, StepStatus::OptimalTermHeld);
+        elapsed
     };
     // Warm-up: at least 0.3 s of steps, so that the processor's clock has settled.
     let warm = Instant::now();

@@ -5,7 +5,8 @@ use std::hint::black_box;
 
 use nalgebra::Vector3;
 use telesync_core::control::{
-    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+    ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
+    TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
@@ -89,8 +90,13 @@ fn planar3_kinematics_dual8(bencher: divan::Bencher) {
     bencher.bench_local(|| forward_kinematics(&model, &mut data, black_box(&q)));
 }
 
+/// A controller whose optimal term runs on every step: the bench holds the state still, which
+/// the divergence monitor would read as a runaway and answer by holding the term off (a step
+/// that skips the sensitivities, and not the one to time).
 fn controller_for(model: RobotModel, params: ControllerParams) -> Controller {
-    Controller::new(model, params).unwrap()
+    let mut safety = SafetyParams::for_model(&model, &params);
+    safety.monitor.enabled = false;
+    Controller::with_safety(model, params, safety).unwrap()
 }
 
 fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerParams) {
@@ -112,7 +118,9 @@ fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerPara
             target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
-        ctrl.step(black_box(&input)).unwrap().tau[0]
+        let report = ctrl.step(black_box(&input)).unwrap();
+        assert_ne!(report.status, StepStatus::OptimalTermHeld);
+        report.tau[0]
     });
 }
 
