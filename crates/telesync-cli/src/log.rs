@@ -91,12 +91,21 @@ impl<W: RowSink> CsvLog<W> {
 
     /// Appends one tick. Measured obstacles are matched to the true ones by proximity; a true
     /// obstacle the camera does not see has empty measured cells.
+    ///
+    /// Numbers are written in their shortest form that reads back to the same f64 (`zmij`, the
+    /// formatter serde_json uses, several times faster than `Display` for f64: the log was a
+    /// third of a run's time); `inf` and `NaN` as `Display` writes them.
     pub fn row(&mut self, r: &TickRecord) -> Result<()> {
         let b = &mut self.buffer;
-        let _ = write!(b, "{}", r.t);
+        let mut number = zmij::Buffer::new();
+        let mut cell = |b: &mut String, x: f64| {
+            b.push(',');
+            b.push_str(number.format(x));
+        };
+        b.push_str(zmij::Buffer::new().format(r.t));
         for list in [r.q, r.v, r.target, r.tool, r.error, r.tau, r.tau_o] {
-            for x in list {
-                let _ = write!(b, ",{x}");
+            for &x in list {
+                cell(b, x);
             }
         }
         for k in 0..self.obstacles {
@@ -108,21 +117,24 @@ impl<W: RowSink> CsvLog<W> {
             });
             match measured {
                 Some(m) => {
-                    let _ = write!(b, ",{},{}", m.position.x, m.position.y);
+                    cell(b, m.position.x);
+                    cell(b, m.position.y);
                 }
                 None => b.push_str(",,"),
             }
             match truth {
                 Some(p) => {
-                    let _ = write!(b, ",{},{}", p.x, p.y);
+                    cell(b, p.x);
+                    cell(b, p.y);
                 }
                 None => b.push_str(",,"),
             }
         }
-        for x in r.clearance {
-            let _ = write!(b, ",{x}");
+        for &x in r.clearance {
+            cell(b, x);
         }
-        let _ = writeln!(b, ",{}", r.objective);
+        cell(b, r.objective);
+        b.push('\n');
         if self.buffer.len() >= 1 << 16 {
             self.flush()?;
         }
@@ -239,5 +251,59 @@ mod tests {
             "full disk at 300 000 bytes: the log kept {} bytes of whole rows",
             text.len()
         );
+    }
+
+    /// A memory sink, for reading rows back.
+    impl RowSink for Vec<u8> {
+        fn truncate_to(&mut self, len: u64) -> io::Result<()> {
+            self.truncate(len as usize);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn every_cell_reads_back_to_the_number_logged() {
+        let q = [0.1, -1.0 / 3.0, 2.5e-17];
+        let v = [-7.25e12, f64::MIN_POSITIVE, -0.0];
+        let e = [1e-3, -2.000000000000001e-3];
+        let clearance = [f64::INFINITY, -f64::INFINITY, 0.07];
+        let truth = [(Vector3::new(-0.3, -0.28, 0.0), 0.02)];
+        let record = TickRecord {
+            t: 0.006,
+            q: &q,
+            v: &v,
+            target: &e,
+            tool: &e,
+            error: &e,
+            tau: &q,
+            tau_o: &v,
+            measured: &[],
+            truth: &truth,
+            clearance: &clearance,
+            objective: f64::NAN,
+        };
+        let mut log = CsvLog::new(Vec::new(), Path::new("log.csv"), 3, &[0, 1], 1);
+        log.row(&record).unwrap();
+        log.flush().unwrap();
+        let text = String::from_utf8(log.file.clone()).unwrap();
+        let row = text.lines().nth(1).unwrap();
+        let mut expected = vec![record.t];
+        for list in [&q[..], &v, &e, &e, &e, &q, &v] {
+            expected.extend_from_slice(list);
+        }
+        let cells: Vec<&str> = row.split(',').collect();
+        // t, 7 lists, two empty measured cells, the true obstacle, clearances, objective.
+        assert_eq!(cells.len(), expected.len() + 4 + 3 + 1, "{row}");
+        let number = |cell: &str| cell.parse::<f64>().unwrap();
+        for (cell, x) in cells.iter().zip(&expected) {
+            assert_eq!(number(cell).to_bits(), x.to_bits(), "{cell} for {x:e}");
+        }
+        let rest = &cells[expected.len()..];
+        assert_eq!(&rest[..2], &["", ""], "no measurement: empty cells");
+        assert_eq!((number(rest[2]), number(rest[3])), (-0.3, -0.28));
+        for (cell, x) in rest[4..7].iter().zip(&clearance) {
+            assert_eq!(number(cell), *x, "{cell}");
+        }
+        assert!(number(rest[7]).is_nan());
     }
 }
