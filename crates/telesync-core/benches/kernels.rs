@@ -162,3 +162,91 @@ fn planar3_linearize(bencher: divan::Bencher) {
 fn planar_chain_controller_step(bencher: divan::Bencher, n: usize) {
     bench_step(bencher, uniform_chain(n), ControllerParams::paper(n));
 }
+
+/// The parts of the 3-DOF step, each at the bench's state: the kinematics and Jacobian, the
+/// control torque (with gravity compensation), the pass along S (forward dynamics, the stiff
+/// part, the dual-number residual and objective) and the implicit–explicit step of S.
+mod planar3_step_parts {
+    use super::*;
+    use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
+
+    const TARGET: [f64; 3] = [0.2, -0.3, 0.0];
+
+    fn closed_loop() -> (ClosedLoop, Vec<f64>, Vec<f64>) {
+        let cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
+        let (q, v, _) = state(3);
+        (cl, q, v)
+    }
+
+    /// S as a run leaves it after a while (any finite S costs the same).
+    fn sensitivities() -> SensitivityIntegrator {
+        let mut integrator = SensitivityIntegrator::new(3, 2);
+        for (k, s) in integrator.s.iter_mut().enumerate() {
+            *s = 0.01 * (k as f64 - 10.0);
+        }
+        integrator
+    }
+
+    #[divan::bench]
+    fn kinematics(bencher: divan::Bencher) {
+        let (mut cl, q, _) = closed_loop();
+        bencher.bench_local(|| cl.kinematics(black_box(&q)));
+    }
+
+    #[divan::bench]
+    fn torque(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        cl.kinematics(&q);
+        bencher.bench_local(|| {
+            cl.torque_at_kinematics(&TARGET, &[0.0; 3], black_box(&v), &[0.0; 2], &[0.0; 3]);
+            cl.torque[0]
+        });
+    }
+
+    #[divan::bench]
+    fn sensitivity_rates(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        let s = sensitivities().s;
+        let obstacles = [ObstacleObservation {
+            position: Vector3::new(0.05, -0.2, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        }];
+        cl.kinematics(&q);
+        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        bencher.bench_local(|| {
+            cl.sensitivity_rates_at_torque(
+                &TARGET,
+                &[0.0; 3],
+                black_box(&q),
+                &v,
+                &[0.0; 2],
+                &[0.0; 3],
+                &s,
+                &obstacles,
+            )
+            .unwrap()
+            .objective
+        });
+    }
+
+    #[divan::bench]
+    fn sensitivity_step(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        let s = sensitivities().s;
+        cl.kinematics(&q);
+        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        let rates = cl
+            .sensitivity_rates_at_torque(&TARGET, &[0.0; 3], &q, &v, &[0.0; 2], &[0.0; 3], &s, &[])
+            .unwrap()
+            .clone();
+        let mut integrator = sensitivities();
+        bencher.bench_local(|| {
+            integrator.s.copy_from(&s);
+            integrator
+                .step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, black_box(0.002))
+                .unwrap();
+            integrator.s[0]
+        });
+    }
+}

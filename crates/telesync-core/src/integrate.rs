@@ -5,7 +5,9 @@
 //! k₁ = ẋ(x), k₂ = ẋ(x + h/2 k₁), k₃ = ẋ(x + h/2 k₂), k₄ = ẋ(x + h k₃),
 //! x ← x + h/6 (k₁ + 2 k₂ + 2 k₃ + k₄).
 //! The velocity parts of k are the stage velocities themselves, so only they and the four
-//! accelerations are stored.
+//! accelerations are stored. [`rk4_step_first_order`] is the same step for any first-order
+//! system ẋ = f(x) (the closed loop with its PID integral, whose state is not position and
+//! velocity pairs); on x = (q, v) with f = (v, a) the two give the same numbers.
 
 /// The stages of one RK4 step of an n-joint system.
 #[derive(Debug, Clone)]
@@ -68,4 +70,130 @@ pub fn rk4_step<E>(
         v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
     }
     Ok(())
+}
+
+/// The stages of one RK4 step of a first-order system of n states.
+#[derive(Debug, Clone)]
+pub struct Rk4FirstOrderStages {
+    x: Vec<f64>,
+    k: [Vec<f64>; 4],
+}
+
+impl Rk4FirstOrderStages {
+    /// Stages for n states.
+    pub fn new(n: usize) -> Self {
+        let z = || vec![0.0; n];
+        Self {
+            x: z(),
+            k: [z(), z(), z(), z()],
+        }
+    }
+}
+
+/// Advances x (n) by one RK4 step of `h` seconds of ẋ = f(x); `rate(x, out)` writes f(x) (n).
+/// On an error from `rate`, x is left as it was.
+pub fn rk4_step_first_order<E>(
+    x: &mut [f64],
+    stages: &mut Rk4FirstOrderStages,
+    h: f64,
+    mut rate: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+) -> Result<(), E> {
+    let n = x.len();
+    assert!(
+        stages.x.len() == n,
+        "RK4 stages for {} states, state of {n}",
+        stages.x.len()
+    );
+    let Rk4FirstOrderStages {
+        x: x_s,
+        k: [k1, k2, k3, k4],
+    } = stages;
+    rate(x, k1)?;
+    for i in 0..n {
+        x_s[i] = x[i] + 0.5 * h * k1[i];
+    }
+    rate(x_s, k2)?;
+    for i in 0..n {
+        x_s[i] = x[i] + 0.5 * h * k2[i];
+    }
+    rate(x_s, k3)?;
+    for i in 0..n {
+        x_s[i] = x[i] + h * k3[i];
+    }
+    rate(x_s, k4)?;
+    for i in 0..n {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A damped pendulum, q̈ = −sin q − 0.3 q̇.
+    fn pendulum(q: f64, v: f64) -> f64 {
+        -q.sin() - 0.3 * v
+    }
+
+    #[test]
+    fn the_first_order_step_on_position_and_velocity_is_the_second_order_step() {
+        let (mut q, mut v) = ([0.9], [-0.4]);
+        let mut x = [0.9, -0.4];
+        let mut stages = Rk4Stages::new(1);
+        let mut first = Rk4FirstOrderStages::new(2);
+        for _ in 0..1000 {
+            rk4_step::<()>(&mut q, &mut v, &mut stages, 0.01, |q, v, a| {
+                a[0] = pendulum(q[0], v[0]);
+                Ok(())
+            })
+            .unwrap();
+            rk4_step_first_order::<()>(&mut x, &mut first, 0.01, |x, f| {
+                f[0] = x[1];
+                f[1] = pendulum(x[0], x[1]);
+                Ok(())
+            })
+            .unwrap();
+        }
+        assert_eq!([q[0], v[0]], x, "the same numbers, bit for bit");
+    }
+
+    /// ẋ = λ x over 1 s in steps of h: the error of a fourth-order method falls 16-fold when h
+    /// halves.
+    #[test]
+    fn the_first_order_step_is_fourth_order() {
+        let lambda = -2.0;
+        let error = |steps: usize| {
+            let mut x = [1.0];
+            let mut stages = Rk4FirstOrderStages::new(1);
+            for _ in 0..steps {
+                rk4_step_first_order::<()>(&mut x, &mut stages, 1.0 / steps as f64, |x, f| {
+                    f[0] = lambda * x[0];
+                    Ok(())
+                })
+                .unwrap();
+            }
+            (x[0] - lambda.exp()).abs()
+        };
+        let ratio = error(20) / error(40);
+        assert!((14.0..18.0).contains(&ratio), "error ratio {ratio}");
+    }
+
+    #[test]
+    fn a_failed_rate_leaves_the_state_unchanged() {
+        let mut x = [1.0, 2.0];
+        let mut stages = Rk4FirstOrderStages::new(2);
+        let mut calls = 0;
+        let result = rk4_step_first_order(&mut x, &mut stages, 0.1, |_, f| {
+            calls += 1;
+            f.fill(1.0);
+            if calls == 3 {
+                Err("singular")
+            } else {
+                Ok(())
+            }
+        });
+        assert_eq!(result, Err("singular"));
+        assert_eq!(x, [1.0, 2.0]);
+    }
 }

@@ -11,7 +11,7 @@ use telesync_core::control::{
     ObstacleObservation, SensitivityScheme, StepError, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
-use telesync_core::integrate::{rk4_step, Rk4Stages};
+use telesync_core::integrate::{rk4_step, rk4_step_first_order, Rk4FirstOrderStages, Rk4Stages};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{derivative, seeded, Dual};
@@ -114,7 +114,7 @@ fn sensitivity_check(scheme: SensitivityScheme) {
     let integrate =
         |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
             let mut xi = xi0.to_vec();
-            let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
+            let mut stages = Rk4FirstOrderStages::new(8);
             for _ in 0..steps {
                 if let Some(s) = s.as_deref_mut() {
                     let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
@@ -144,24 +144,10 @@ fn sensitivity_check(scheme: SensitivityScheme) {
                         }
                     }
                 }
-                closed_loop
-                    .rate(&target, &target_velocity, &xi, p, &mut k[0])
-                    .unwrap();
-                let x2: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[0][i]).collect();
-                closed_loop
-                    .rate(&target, &target_velocity, &x2, p, &mut k[1])
-                    .unwrap();
-                let x3: Vec<f64> = (0..8).map(|i| xi[i] + 0.5 * dt * k[1][i]).collect();
-                closed_loop
-                    .rate(&target, &target_velocity, &x3, p, &mut k[2])
-                    .unwrap();
-                let x4: Vec<f64> = (0..8).map(|i| xi[i] + dt * k[2][i]).collect();
-                closed_loop
-                    .rate(&target, &target_velocity, &x4, p, &mut k[3])
-                    .unwrap();
-                for i in 0..8 {
-                    xi[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
-                }
+                rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
+                    closed_loop.rate(&target, &target_velocity, x, p, f)
+                })
+                .unwrap();
             }
             xi
         };
