@@ -148,7 +148,7 @@ impl<'a> JointFrame<'a> {
             joint,
             axis: a,
             turn,
-            origin_is_identity: joint.origin_rotation == Matrix3::identity(),
+            origin_is_identity: joint.origin_is_identity,
         }
     }
 

@@ -58,6 +58,8 @@ pub struct Joint {
     /// R_PJ and p_PJ of `origin`, for the body-frame recursions.
     pub(crate) origin_rotation: Matrix3<f64>,
     pub(crate) origin_translation: Vector3<f64>,
+    /// Whether R_PJ is the identity (the recursions then skip it).
+    pub(crate) origin_is_identity: bool,
 }
 
 impl Joint {
@@ -104,6 +106,7 @@ impl Joint {
             rot_sin,
             origin_rotation: r_pj,
             origin_translation: origin.translation.vector,
+            origin_is_identity: r_pj == Matrix3::identity(),
         })
     }
 
