@@ -134,10 +134,20 @@ fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f
     (f64_ns, dual_ns)
 }
 
-/// Both runs of the paper's experiment (no logs, no figures): wall seconds.
-fn paper_runs(vision: bool) -> Result<(f64, f64)> {
+/// CPU time this thread has run (s), from Linux's /proc/thread-self/schedstat (nanoseconds);
+/// `None` elsewhere. On a shared machine it counts what the run costs, not the waits.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Both runs of the paper's experiment (no logs, no figures): wall seconds, simulated seconds
+/// and, where the system says, CPU seconds.
+fn paper_runs(vision: bool) -> Result<(f64, f64, Option<f64>)> {
     let experiment = Experiment::new(Scenario::paper().build()?);
     let start = Instant::now();
+    let cpu_start = thread_cpu_s();
     for optimal in [true, false] {
         let mut camera: Box<dyn ObstacleCamera> = if vision {
             experiment.setup.obstacle_camera()?
@@ -146,9 +156,11 @@ fn paper_runs(vision: bool) -> Result<(f64, f64)> {
         };
         experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
     }
+    let cpu = cpu_start.zip(thread_cpu_s()).map(|(a, b)| b - a);
     Ok((
         start.elapsed().as_secs_f64(),
         2.0 * experiment.setup.duration,
+        cpu,
     ))
 }
 
@@ -201,8 +213,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let (p3_f64, p3_dual) = forward_dynamics_ns::<3>(&slave, batches);
     let (a7_f64, a7_dual) = forward_dynamics_ns::<7>(&arm, batches);
     say("running the paper's experiment twice, with each camera…".into());
-    let (wall, simulated) = paper_runs(false)?;
-    let (wall_camera, _) = paper_runs(true)?;
+    let (wall, simulated, cpu) = paper_runs(false)?;
+    let (wall_camera, _, cpu_camera) = paper_runs(true)?;
     say("measuring the vision pipeline and the scaling with joints…".into());
     let frame_ms = vision_frame_ms(frames);
     let mut scaling = Vec::new();
@@ -233,6 +245,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "paper_run": {
             "wall_s": wall, "realtime_factor": realtime,
             "wall_s_with_camera": wall_camera, "realtime_factor_with_camera": realtime_camera,
+            "cpu_s": cpu, "realtime_factor_cpu": cpu.map(|c| simulated / c),
+            "cpu_s_with_camera": cpu_camera,
             "runs": 2, "simulated_s": simulated,
         },
         "vision_frame_ms": frame_ms,
@@ -248,6 +262,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     crate::outln!("forward dynamics, planar3: f64 {p3_f64:.0} ns, 3 dual directions {p3_dual:.0} ns   (goals 200 ns, 1 µs)");
     crate::outln!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
     crate::outln!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
+    if let Some(cpu) = cpu {
+        crate::outln!(
+            "  … of which CPU: {cpu:.3} s, {:.0}× real time",
+            simulated / cpu
+        );
+    }
     crate::outln!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
     crate::outln!(
         "one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)"

@@ -318,6 +318,15 @@ fn the_benchmark_reports_every_measure() {
     for key in ["wall_s", "realtime_factor", "wall_s_with_camera"] {
         assert!(json["paper_run"][key].as_f64().unwrap() > 0.0);
     }
+    // CPU time where Linux gives it, and never more than the wall time it ran in.
+    if std::path::Path::new("/proc/thread-self/schedstat").exists() {
+        let run = &json["paper_run"];
+        let (cpu, wall) = (
+            run["cpu_s"].as_f64().unwrap(),
+            run["wall_s"].as_f64().unwrap(),
+        );
+        assert!(cpu > 0.0 && cpu <= wall * 1.01, "CPU {cpu} s in {wall} s");
+    }
     assert!(json["vision_frame_ms"].as_f64().unwrap() > 0.0);
     let dofs: Vec<u64> = json["scaling"]
         .as_array()
