@@ -1,0 +1,23 @@
+//! telesync on-line: the paper's system as four processes talking over Zenoh, in real time.
+//!
+//! - [`protocol`] and [`codec`]: the messages and their versioned little-endian layout;
+//!   [`inbox`]: what a receiver drops (malformed, wrong version, foreign, duplicated, out of order).
+//! - [`nodes`]: master, camera, robot and controller, each a process with its event log.
+//! - [`supervisor`]: the controller's watchdogs on the master and the camera (hold, protective
+//!   stop, rate-limited rejoin); the robot's brake on stale torques is in [`nodes::robot`].
+//! - [`teleop`]: starts the four on loopback, injects faults, and writes the run's results.
+//! - [`params`]: the watchdog thresholds, from the scenario's `[online]` table.
+
+pub mod clock;
+pub mod codec;
+pub mod events;
+pub mod faults;
+pub mod inbox;
+pub mod nodes;
+pub mod params;
+pub mod protocol;
+pub mod report;
+pub mod sim_camera;
+pub mod supervisor;
+pub mod teleop;
+pub mod transport;

@@ -1,0 +1,102 @@
+//! `telesync-net`: telesync on-line. `telesync-net node ROLE …` runs one node;
+//! `telesync-net teleop …` runs the four on loopback with the scenario in real time.
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use telesync_net::nodes::{self, controller::ControllerArgs, master::MasterArgs, NodeArgs};
+use telesync_net::protocol::{Body, Topic};
+use telesync_net::teleop::{self, TeleopArgs};
+use telesync_net::transport::{NetArgs, Outbox};
+
+#[derive(Parser)]
+#[command(
+    name = "telesync-net",
+    version,
+    about = "telesync on-line: master, camera, controller and robot as Zenoh nodes in real time"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one node.
+    #[command(subcommand)]
+    Node(Role),
+    /// Start the four nodes on loopback, run the scenario in real time, write its results.
+    Teleop(TeleopArgs),
+    /// Release the robot's latched brake.
+    Resume(NetArgs),
+}
+
+#[derive(Subcommand)]
+enum Role {
+    /// The master's joint readings at the control rate.
+    Master(MasterArgs),
+    /// Obstacle observations at the camera rate.
+    Camera(NodeArgs),
+    /// The slave robot (the simulated plant).
+    Robot(NodeArgs),
+    /// The controller.
+    Controller(ControllerArgs),
+}
+
+fn resume(net: &NetArgs) -> Result<()> {
+    let session = net.open()?;
+    // Give the session a moment to reach the robot before and after sending.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let mut out = Outbox::new(&session, &net.prefix, Topic::Resume, net.token)?;
+    out.send(0.0, Body::Resume)?;
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Node(Role::Master(a)) => nodes::master::run(&a),
+        Command::Node(Role::Camera(a)) => nodes::camera::run(&a),
+        Command::Node(Role::Robot(a)) => nodes::robot::run(&a),
+        Command::Node(Role::Controller(a)) => nodes::controller::run(&a),
+        Command::Teleop(a) => teleop::run(&a).map(|o| {
+            let s = &o.results.summary;
+            let t = &o.results.timing;
+            println!(
+                "{}: max error after {:.0} s {:.2} mm; min clearance per link (mm) [{}]; {}",
+                a.out.display(),
+                s.transient_s,
+                1e3 * s.max_error_m_after_transient,
+                s.min_clearance_m
+                    .iter()
+                    .map(|c| format!("{:+.1}", 1e3 * c))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if s.collided { "COLLISION" } else { "no collision" }
+            );
+            println!(
+                "timing: wake-up lateness p99 {:.0} µs; state → torque p50 {:.0} µs p99 {:.0} µs; {} missed deadlines of {} ticks",
+                t.wake_late.p99_us, t.state_to_torque.p50_us, t.state_to_torque.p99_us, t.missed_deadlines, t.ticks
+            );
+            println!(
+                "wrote {}",
+                o.results
+                    .written
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }),
+        Command::Resume(net) => resume(&net),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("telesync-net: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,88 @@
+//! The camera node: obstacle observations at the camera rate, each stamped with its capture
+//! time and published after the scenario's latency. The simulated camera (rendered frames
+//! through the detection pipeline, or the true positions with noise, as the scenario says) sees
+//! the scenario's scripted obstacles and the slave's links at their last published joint state.
+
+use anyhow::{anyhow, Result};
+use nalgebra::Vector3;
+use telesync_core::control::ObstacleObservation;
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::RobotData;
+use telesync_sim::sensors::SceneView;
+
+use super::{NodeArgs, NodeContext};
+use crate::protocol::{Body, Obstacle, Topic};
+use crate::sim_camera::simulated_camera;
+use crate::transport::{Outbox, Receiver};
+
+pub fn run(args: &NodeArgs) -> Result<()> {
+    let mut ctx = NodeContext::start("camera", args)?;
+    let setup = ctx.scenario.setup.clone();
+    let n = setup.slave.dof();
+    let rate = setup.camera.rate_hz;
+    if !(rate > 0.0 && rate <= 1000.0) {
+        return Err(anyhow!("camera rate_hz {rate}: expected 0 < rate ≤ 1000"));
+    }
+    let mut camera = simulated_camera(&setup.camera)?;
+    let net = &args.net;
+    let session = net.open()?;
+    let mut out = Outbox::new(&session, &net.prefix, Topic::Obstacles, net.token)?;
+    out.mute = args.mute.clone();
+    let mut state_in = Receiver::new(&session, &net.prefix, Topic::JointState, net.token)?;
+    let mut data = RobotData::<f64>::new(&setup.slave);
+    let mut q = setup.slave_q0.clone();
+    let mut truth: Vec<(Vector3<f64>, f64)> = setup
+        .obstacles
+        .iter()
+        .map(|o| (o.position(0.0), o.radius))
+        .collect();
+    let mut links = vec![(Vector3::zeros(), Vector3::zeros()); n];
+    let mut seen: Vec<ObstacleObservation> = Vec::with_capacity(8);
+    let mut frame: Vec<Obstacle> = Vec::with_capacity(8);
+    let duration = ctx.ticks as f64 * setup.params.period;
+    let mut j = 0u64;
+    loop {
+        let t = j as f64 / rate;
+        if t >= duration {
+            break;
+        }
+        ctx.clock.sleep_until(t);
+        if let Some(m) = state_in.latest() {
+            if let Body::JointState { q: sq, .. } = m.body {
+                if sq.len() == n {
+                    q.copy_from_slice(sq.as_slice());
+                }
+            }
+        }
+        forward_kinematics(&setup.slave, &mut data, &q);
+        for i in 0..n {
+            links[i] = (data.link_start[i], data.link_end[i]);
+        }
+        for (slot, o) in truth.iter_mut().zip(&setup.obstacles) {
+            slot.0 = o.position(t);
+        }
+        let scene = SceneView {
+            time: t,
+            obstacles: &truth,
+            links: &links,
+            link_radius: setup.params.link_radius,
+        };
+        if let Err(e) = camera.capture(&scene, &mut seen) {
+            ctx.events.event(t, "capture_failed", &e);
+            j += 1;
+            continue;
+        }
+        frame.clear();
+        frame.extend(seen.iter().map(|o| Obstacle {
+            position: [o.position.x, o.position.y, o.position.z],
+            radius: o.radius,
+        }));
+        ctx.clock.sleep_until(t + setup.camera.latency_s);
+        if let Err(e) = out.send(t, Body::obstacles(&frame)) {
+            ctx.events.event(t, "send_failed", &format!("{e:#}"));
+        }
+        j += 1;
+    }
+    ctx.events.event(ctx.clock.time(), "end", "");
+    Ok(())
+}

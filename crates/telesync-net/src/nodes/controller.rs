@@ -1,0 +1,300 @@
+//! The controller node: at each control tick (an absolute deadline on the monotonic clock) it
+//! waits for the robot's joint state of that tick, takes the newest master reading and obstacle
+//! frame, lets the [`Supervisor`] choose the target, steps the controller and publishes the
+//! torque and its status.
+//!
+//! It never computes with a joint state older than one period (by the robot's time-stamp): such
+//! a tick, or one whose state does not come, is counted late and sends nothing, so the robot's
+//! own watchdog decides what happens.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use nalgebra::Vector3;
+use telesync_core::control::{
+    ControlInput, Controller, MasterTarget, ObstacleObservation, TaskTarget,
+};
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::RobotData;
+
+use super::{NodeArgs, NodeContext};
+use crate::clock::unix_ns;
+use crate::protocol::{Body, Joints, Topic};
+use crate::supervisor::{Inputs, Supervisor, Transition};
+use crate::transport::{Outbox, Receiver};
+
+#[derive(Debug, Clone, Args)]
+pub struct ControllerArgs {
+    #[command(flatten)]
+    pub node: NodeArgs,
+    /// Run with the optimal term off (τ_O = 0), the PID-only baseline.
+    #[arg(long)]
+    pub pid_only: bool,
+}
+
+/// Fraction of the period the controller waits for the joint state of its tick.
+pub const STATE_WAIT: f64 = 0.8;
+/// Fraction of the period it waits, once the state is in, for the master reading sampled at the
+/// same tick (the master and the robot are sampled at the same instants).
+pub const MASTER_WAIT: f64 = 0.3;
+
+pub fn run(args: &ControllerArgs) -> Result<()> {
+    let mut ctx = NodeContext::start("controller", &args.node)?;
+    let setup = ctx.scenario.setup.clone();
+    let online = ctx.scenario.online;
+    let n = setup.slave.dof();
+    let mut params = setup.params.clone();
+    params.optimal_term = !args.pid_only;
+    let m = params.task_dim();
+    let h = params.period;
+    let axes = params.task_axes.clone();
+    let mut master = MasterTarget::new(Box::new(setup.master), &params);
+    let mut controller = Controller::new(setup.slave.clone(), params)?;
+    let mut data = RobotData::<f64>::new(&setup.slave);
+    let net = &args.node.net;
+    let session = net.open()?;
+    let mut torque_out = Outbox::new(&session, &net.prefix, Topic::Torque, net.token)?;
+    torque_out.mute = args.node.mute.clone();
+    let mut status_out = Outbox::new(&session, &net.prefix, Topic::Status, net.token)?;
+    let mut state_in = Receiver::new(&session, &net.prefix, Topic::JointState, net.token)?;
+    let mut master_in = Receiver::new(&session, &net.prefix, Topic::MasterJoints, net.token)?;
+    let mut obstacle_in = Receiver::new(&session, &net.prefix, Topic::Obstacles, net.token)?;
+    let mut log = match &args.node.log {
+        Some(p) => Some(BufWriter::new(
+            File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
+    if let Some(f) = &mut log {
+        let names = |s: &str, k: usize| (0..k).map(|i| format!("{s}{i}")).collect::<Vec<_>>();
+        let mut header = vec!["t".to_string(), "tick".into(), "mode".into()];
+        header.extend(names("target", m));
+        header.extend(names("tool", m));
+        header.extend(names("error", m));
+        header.push("error_norm".into());
+        header.extend(names("tau", n));
+        header.extend(names("tau_o", n));
+        for s in [
+            "objective",
+            "max_abs_sensitivity",
+            "saturated",
+            "clamped",
+            "obstacles_used",
+            "step_ns",
+            "latency_ns",
+            "wake_late_ns",
+        ] {
+            header.push(s.into());
+        }
+        writeln!(f, "{}", header.join(","))?;
+    }
+    let mut supervisor = Supervisor::new(online, m);
+    let mut transitions: Vec<Transition> = Vec::with_capacity(4);
+    let mut master_q: Option<([f64; 3], f64, Instant)> = None;
+    let mut obstacles: Vec<ObstacleObservation> = Vec::with_capacity(32);
+    let mut obstacles_at = ctx.clock.instant(0.0);
+    let mut late_ticks = 0u64;
+    let mut stale_states = 0u64;
+    let mut failed_steps = 0u64;
+    let mut last_state_tick: Option<u64> = None;
+    for k in 0..ctx.ticks {
+        let t = k as f64 * h;
+        let wake_late = ctx.clock.sleep_until(t);
+        // The joint state of this tick (older ones are passed over).
+        let deadline = ctx.clock.instant(t + STATE_WAIT * h);
+        let mut state = None;
+        while let Some(msg) = state_in.next_before(deadline) {
+            if let Body::JointState { tick, .. } = msg.body {
+                if tick >= k {
+                    state = Some(msg);
+                    break;
+                }
+            }
+        }
+        let Some(state) = state else {
+            late_ticks += 1;
+            if late_ticks == 1 || late_ticks.is_power_of_two() {
+                ctx.events.event(
+                    t,
+                    "late_tick",
+                    &format!("no joint state; {late_ticks} late ticks so far"),
+                );
+            }
+            continue;
+        };
+        let state_age_ns = unix_ns() - state.header.stamp_ns;
+        if state_age_ns as f64 > h * 1e9 {
+            stale_states += 1;
+            ctx.events.event(
+                t,
+                "stale_state",
+                &format!(
+                    "joint state {:.3} ms old: not used",
+                    state_age_ns as f64 / 1e6
+                ),
+            );
+            continue;
+        }
+        let Body::JointState { tick, q, v } = state.body else {
+            continue;
+        };
+        if last_state_tick.is_some_and(|last| tick > last + 1) {
+            late_ticks += tick - last_state_tick.unwrap_or(0) - 1;
+        }
+        last_state_tick = Some(tick);
+        let time = state.header.time;
+        // The master reading of this tick if it is on its way; else the newest.
+        let master_deadline = ctx.clock.instant(time + MASTER_WAIT * h);
+        loop {
+            let next = match master_q {
+                Some((_, mt, _)) if mt + 0.5 * h >= time => master_in.try_next(),
+                _ => master_in.next_before(master_deadline),
+            };
+            let Some(msg) = next else { break };
+            if let Body::MasterJoints { q: mq } = msg.body {
+                if mq.len() == 3 {
+                    let mut a = [0.0; 3];
+                    a.copy_from_slice(mq.as_slice());
+                    master_q = Some((a, msg.header.time, Instant::now()));
+                }
+            }
+        }
+        while let Some(msg) = obstacle_in.try_next() {
+            if let Body::Obstacles {
+                count,
+                obstacles: o,
+            } = msg.body
+            {
+                obstacles.clear();
+                obstacles.extend(o[..count].iter().map(|o| ObstacleObservation {
+                    position: Vector3::from(o.position),
+                    radius: o.radius,
+                    stamp: msg.header.time,
+                }));
+                obstacles_at = Instant::now();
+            }
+        }
+        // The supervisor's target.
+        forward_kinematics(&setup.slave, &mut data, q.as_slice());
+        let mut tool = [0.0; 3];
+        for (i, a) in axes.iter().enumerate() {
+            tool[i] = data.tool_position[*a];
+        }
+        let master_target = match &master_q {
+            Some((mq, _, _)) => master.target(time, mq).unwrap_or(TaskTarget::still(tool)),
+            None => TaskTarget::still(tool),
+        };
+        let now = Instant::now();
+        let inputs = Inputs {
+            dt: h,
+            master_age: master_q.map_or(f64::INFINITY, |(_, _, at)| (now - at).as_secs_f64()),
+            master_seen: master_q.is_some(),
+            obstacle_age: now.saturating_duration_since(obstacles_at).as_secs_f64(),
+            master_target,
+            tool,
+        };
+        transitions.clear();
+        let target = supervisor.update(&inputs, &mut transitions);
+        for tr in &transitions {
+            let what = if tr.from == tr.to {
+                "obstacles".to_string()
+            } else {
+                format!("{}->{}", tr.from.name(), tr.to.name())
+            };
+            ctx.events.event(time, &what, &tr.cause);
+        }
+        let started = Instant::now();
+        let result = controller.step(&ControlInput {
+            time,
+            q: q.as_slice(),
+            v: v.as_slice(),
+            target,
+            obstacles: &obstacles,
+        });
+        let step_ns = started.elapsed().as_nanos() as i64;
+        let report = match result {
+            Ok(r) => r,
+            Err(e) => {
+                failed_steps += 1;
+                ctx.events.event(time, "step_failed", &e.to_string());
+                continue;
+            }
+        };
+        let sent = torque_out.send(
+            time,
+            Body::Torque {
+                tick,
+                tau: Joints::from_slice(report.tau.as_slice()),
+            },
+        );
+        let latency_ns = unix_ns() - state.header.stamp_ns;
+        if let Err(e) = sent {
+            ctx.events.event(time, "torque_not_sent", &format!("{e:#}"));
+            continue;
+        }
+        let min_clearance = report
+            .clearance
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let _ = status_out.send(
+            time,
+            Body::Status {
+                tick,
+                mode: supervisor.mode(),
+                error_norm: report.error_norm,
+                min_clearance,
+                objective: report.objective,
+            },
+        );
+        if let Some(f) = &mut log {
+            let mut row = format!("{time:.6},{tick},{}", supervisor.mode() as u8);
+            let mut push = |x: f64| {
+                use std::fmt::Write as _;
+                let _ = write!(row, ",{x:.9e}");
+            };
+            report.target[..m].iter().for_each(|x| push(*x));
+            report.tool[..m].iter().for_each(|x| push(*x));
+            report.error[..m].iter().for_each(|x| push(*x));
+            push(report.error_norm);
+            report.tau.iter().for_each(|x| push(*x));
+            report.tau_o.iter().for_each(|x| push(*x));
+            push(report.objective);
+            push(report.max_abs_sensitivity);
+            writeln!(
+                f,
+                "{row},{},{},{},{step_ns},{latency_ns},{}",
+                (report.saturated_joints > 0) as u8,
+                report.sensitivity_clamped as u8,
+                report.obstacles_used,
+                (wake_late * 1e9) as i64
+            )?;
+        }
+    }
+    if let Some(f) = &mut log {
+        f.flush()?;
+    }
+    let end = ctx.clock.time();
+    for r in [&state_in, &master_in, &obstacle_in] {
+        let c = r.inbox.counts;
+        ctx.events.event(
+            end,
+            "counts",
+            &format!(
+                "{} accepted {} malformed {} wrong_version {} foreign {} duplicated {} out_of_order {}",
+                r.inbox.topic().suffix(),
+                c.accepted, c.malformed, c.wrong_version, c.foreign, c.duplicated, c.out_of_order
+            ),
+        );
+    }
+    ctx.events.event(
+        end,
+        "ticks",
+        &format!("late {late_ticks} stale_state {stale_states} failed {failed_steps}"),
+    );
+    ctx.events.event(end, "end", "");
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! The robot node: the simulated slave standing in for a hardware driver. Each control period it
+//! publishes the encoder readings and the joint velocities, waits a fraction of the period for
+//! the torque computed from them, and applies the newest torque it holds over the period.
+//!
+//! Brakes: the robot starts braked and releases on the first valid torque. Afterwards, if the
+//! torque it holds would be older than `command_timeout_s` by the end of the next period, it
+//! brakes (the joints are locked: q held, q̇ = 0, as a robot's holding brakes do), logs it and
+//! stays braked until a `resume` message of this run arrives. A torque of the wrong size, beyond
+//! the effort limits, or from a peer without the run's token is counted and never applied.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use telesync_sim::sensors::Encoders;
+use telesync_sim::Plant;
+
+use super::{NodeArgs, NodeContext};
+use crate::protocol::{Body, Joints, Topic};
+use crate::transport::{Outbox, Receiver};
+
+/// Fraction of the period the robot waits for the torque of the state it just published.
+pub const COMMAND_WAIT: f64 = 0.6;
+
+/// Why a torque was refused, or `None` to apply it.
+pub fn check_torque(tau: &[f64], efforts: &[f64]) -> Option<String> {
+    if tau.len() != efforts.len() {
+        return Some(format!(
+            "{} torques for {} joints",
+            tau.len(),
+            efforts.len()
+        ));
+    }
+    for (j, (t, e)) in tau.iter().zip(efforts).enumerate() {
+        if !(t.abs() <= *e) {
+            return Some(format!("torque {t} at joint {j} beyond its limit {e}"));
+        }
+    }
+    None
+}
+
+pub fn run(args: &NodeArgs) -> Result<()> {
+    let mut ctx = NodeContext::start("robot", args)?;
+    let setup = &ctx.scenario.setup;
+    let online = ctx.scenario.online;
+    let n = setup.slave.dof();
+    let h = setup.params.period;
+    let efforts: Vec<f64> = setup.slave.effort_limits().collect();
+    let session = args.net.open()?;
+    let net = &args.net;
+    let mut state_out = Outbox::new(&session, &net.prefix, Topic::JointState, net.token)?;
+    state_out.mute = args.mute.clone();
+    let mut torque_in = Receiver::new(&session, &net.prefix, Topic::Torque, net.token)?;
+    let mut resume_in = Receiver::new(&session, &net.prefix, Topic::Resume, net.token)?;
+    let mut log = match &args.log {
+        Some(p) => Some(BufWriter::new(
+            File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
+    if let Some(f) = &mut log {
+        let names = |s: &str| {
+            (0..n)
+                .map(|i| format!("{s}{i}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        writeln!(
+            f,
+            "t,tick,{},{},{},braked,command_tick",
+            names("q"),
+            names("v"),
+            names("tau")
+        )?;
+    }
+    let mut plant = Plant::new(setup.slave.clone(), &setup.slave_q0);
+    let e = &setup.encoders;
+    let mut encoders = Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed);
+    let mut tau = vec![0.0; n];
+    let mut command_tick: Option<u64> = None;
+    let mut last_command: Option<(Instant, f64)> = None;
+    let mut braked = true;
+    let mut latched = false;
+    let mut refused = 0u64;
+    for k in 0..ctx.ticks {
+        let t = k as f64 * h;
+        ctx.clock.sleep_until(t);
+        let q = encoders.read(&plant.q);
+        let body = Body::JointState {
+            tick: k,
+            q: Joints::from_slice(q),
+            v: Joints::from_slice(plant.v.as_slice()),
+        };
+        if let Err(e) = state_out.send(t, body) {
+            ctx.events.event(t, "send_failed", &format!("{e:#}"));
+        }
+        // The torque of this tick, or any newer one held meanwhile.
+        let deadline = ctx.clock.instant(t + COMMAND_WAIT * h);
+        while let Some(m) = torque_in.next_before(deadline) {
+            if let Body::Torque { tick, tau: command } = m.body {
+                if let Some(why) = check_torque(command.as_slice(), &efforts) {
+                    refused += 1;
+                    ctx.events.event(ctx.clock.time(), "torque_refused", &why);
+                    continue;
+                }
+                tau.copy_from_slice(command.as_slice());
+                command_tick = Some(tick);
+                last_command = Some((Instant::now(), ctx.clock.time()));
+                if braked && !latched {
+                    braked = false;
+                    ctx.events
+                        .event(ctx.clock.time(), "brakes_released", "first torque");
+                }
+                if tick >= k {
+                    break;
+                }
+            }
+        }
+        if resume_in.latest().is_some() && latched {
+            // The brake is released by the next valid torque.
+            latched = false;
+            ctx.events
+                .event(ctx.clock.time(), "resume", "resume message");
+        }
+        if let Some((at, received)) = last_command {
+            let age_at_period_end = at.elapsed().as_secs_f64() + h;
+            if !braked && age_at_period_end > online.command_timeout_s {
+                braked = true;
+                latched = true;
+                ctx.events.event(
+                    t,
+                    "brake",
+                    &format!(
+                        "last torque received at {received:.6} s would be {:.1} ms old; latched until resume",
+                        1e3 * age_at_period_end
+                    ),
+                );
+            }
+        }
+        if let Some(f) = &mut log {
+            let row = plant
+                .q
+                .iter()
+                .chain(plant.v.iter())
+                .chain(tau.iter())
+                .map(|x| format!("{x:.9e}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            let lag = command_tick.map_or(-1, |c| k as i64 - c as i64);
+            writeln!(f, "{t:.6},{k},{row},{},{lag}", braked as u8)?;
+        }
+        if braked {
+            plant.v.fill(0.0);
+        } else if let Err(e) = plant.advance(&tau, h, setup.substeps) {
+            ctx.events.event(t, "plant_failed", &e.to_string());
+            anyhow::bail!("the plant failed at t = {t:.3} s: {e}");
+        }
+    }
+    if let Some(f) = &mut log {
+        f.flush()?;
+    }
+    let c = torque_in.inbox.counts;
+    ctx.events.event(
+        ctx.clock.time(),
+        "counts",
+        &format!(
+            "torque accepted {} malformed {} wrong_version {} foreign {} duplicated {} out_of_order {} refused {refused}",
+            c.accepted, c.malformed, c.wrong_version, c.foreign, c.duplicated, c.out_of_order
+        ),
+    );
+    ctx.events.event(ctx.clock.time(), "end", "");
+    Ok(())
+}

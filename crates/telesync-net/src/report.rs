@@ -1,0 +1,321 @@
+//! The results of an on-line run, from the robot's and the controller's per-tick logs: the
+//! run's `log.csv`, `summary.json` with the keys `telesync run` writes, and `timing.json`.
+//!
+//! Clearances are against the true obstacle positions and the plant's true joints, as
+//! `telesync run` computes them, so the two runs compare directly.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Vector3;
+use serde::Serialize;
+use serde_json::json;
+use telesync_core::control::segment_distance;
+use telesync_core::kinematics::forward_kinematics;
+use telesync_core::RobotData;
+use telesync_sim::scenario::ExperimentSetup;
+use telesync_sim::stats::percentile;
+use telesync_sim::summary::SummaryAccumulator;
+use telesync_sim::RunSummary;
+
+use crate::nodes::robot::COMMAND_WAIT;
+
+/// A CSV of numbers with a header line.
+pub struct Table {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let mut lines = text.lines();
+        let columns: Vec<String> = lines
+            .next()
+            .with_context(|| format!("{}: empty", path.display()))?
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        let mut rows = Vec::new();
+        for (i, line) in lines.enumerate() {
+            let row: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
+            match row {
+                Ok(r) if r.len() == columns.len() => rows.push(r),
+                // A node killed mid-line leaves a last partial row: it is not used.
+                _ => {
+                    if i + 2 < text.lines().count() {
+                        bail!(
+                            "{}:{}: expected {} numbers",
+                            path.display(),
+                            i + 2,
+                            columns.len()
+                        );
+                    }
+                }
+            }
+        }
+        Ok(Self { columns, rows })
+    }
+
+    /// Index of column `name`.
+    pub fn col(&self, name: &str) -> Result<usize> {
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .with_context(|| format!("no column {name}"))
+    }
+}
+
+/// Percentiles of a timing (µs).
+#[derive(Debug, Clone, Serialize)]
+pub struct Percentiles {
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+    pub samples: usize,
+}
+
+impl Percentiles {
+    pub fn of_ns(values: &mut [f64]) -> Self {
+        let p50 = percentile(values, 50.0) / 1e3;
+        let p99 = percentile(values, 99.0) / 1e3;
+        Self {
+            p50_us: p50,
+            p99_us: p99,
+            max_us: values.last().copied().unwrap_or(f64::NAN) / 1e3,
+            samples: values.len(),
+        }
+    }
+}
+
+/// The controller loop's timing over a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Timing {
+    pub period_us: f64,
+    pub ticks: u64,
+    /// Ticks whose torque was computed (the others had no fresh joint state).
+    pub ticks_computed: usize,
+    /// How late the loop woke after each absolute deadline: the period jitter.
+    pub wake_late: Percentiles,
+    /// From a joint state's time-stamp at the robot to the torque computed from it.
+    pub state_to_torque: Percentiles,
+    /// The controller step alone.
+    pub step: Percentiles,
+    /// Ticks with no torque, or one computed after the robot stopped waiting for it.
+    pub missed_deadlines: u64,
+    /// Ticks on which the robot applied a torque older than the state it had just published.
+    pub robot_held_older_torque: u64,
+}
+
+/// What a run wrote.
+pub struct RunResults {
+    pub summary: RunSummary,
+    pub timing: Timing,
+    pub written: Vec<PathBuf>,
+}
+
+/// Writes `text` to `path` through a temporary name, so a failure leaves no complete-looking
+/// file.
+pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, text)
+        .with_context(|| format!("cannot write {}", partial.display()))?;
+    std::fs::rename(&partial, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Joins `robot.csv` and `controller.csv` in `dir` into log.csv, summary.json and timing.json.
+pub fn write_results(
+    setup: &ExperimentSetup,
+    dir: &Path,
+    optimal: bool,
+    camera: &str,
+    ticks: u64,
+    wall_s: f64,
+    online: serde_json::Value,
+) -> Result<RunResults> {
+    let robot = Table::read(&dir.join("robot.csv"))?;
+    let ctrl = Table::read(&dir.join("controller.csv"))?;
+    let n = setup.slave.dof();
+    let m = setup.params.task_dim();
+    let h = setup.params.period;
+    let (rq, rt, rtau, rbraked, rlag) = (
+        robot.col("q0")?,
+        robot.col("tick")?,
+        robot.col("tau0")?,
+        robot.col("braked")?,
+        robot.col("command_tick")?,
+    );
+    let (ct, cmode, cerr, cnorm, ctau_o, csens, csat, cclamp, cstep, clat, cwake) = (
+        ctrl.col("tick")?,
+        ctrl.col("mode")?,
+        ctrl.col("error0")?,
+        ctrl.col("error_norm")?,
+        ctrl.col("tau_o0")?,
+        ctrl.col("max_abs_sensitivity")?,
+        ctrl.col("saturated")?,
+        ctrl.col("clamped")?,
+        ctrl.col("step_ns")?,
+        ctrl.col("latency_ns")?,
+        ctrl.col("wake_late_ns")?,
+    );
+    let by_tick: HashMap<u64, &Vec<f64>> = ctrl.rows.iter().map(|r| (r[ct] as u64, r)).collect();
+    let mut summary = SummaryAccumulator::new(
+        n,
+        robot.rows.len(),
+        setup.transient,
+        &setup.params.joint_center,
+    );
+    let mut data = RobotData::<f64>::new(&setup.slave);
+    let mut clearance = vec![f64::INFINITY; n];
+    let mut last: Option<&Vec<f64>> = None;
+    let log_path = dir.join("log.csv");
+    let partial = log_path.with_extension("partial");
+    let mut log = BufWriter::new(
+        File::create(&partial).with_context(|| format!("cannot create {}", partial.display()))?,
+    );
+    let names = |s: &str, k: usize| (0..k).map(|i| format!("{s}{i}")).collect::<Vec<_>>();
+    let mut header = vec!["t".to_string()];
+    for (s, k) in [
+        ("q", n),
+        ("target", m),
+        ("tool", m),
+        ("error", m),
+        ("tau", n),
+        ("tau_o", n),
+        ("clearance", n),
+    ] {
+        header.extend(names(s, k));
+    }
+    header.extend(["mode".to_string(), "braked".to_string()]);
+    writeln!(log, "{}", header.join(","))?;
+    let mut held_older = 0;
+    let zeros = vec![0.0; n.max(m)];
+    let (tg, tl) = (ctrl.col("target0")?, ctrl.col("tool0")?);
+    for r in &robot.rows {
+        let t = r[0];
+        let q = &r[rq..rq + n];
+        forward_kinematics(&setup.slave, &mut data, q);
+        for i in 0..n {
+            clearance[i] = setup
+                .obstacles
+                .iter()
+                .map(|o| {
+                    let p: Vector3<f64> = o.position(t);
+                    segment_distance(&p, &data.link_start[i], &data.link_end[i])
+                        - o.radius
+                        - setup.params.link_radius
+                })
+                .fold(f64::INFINITY, f64::min);
+        }
+        let current = by_tick.get(&(r[rt] as u64)).copied();
+        if current.is_some() {
+            last = current;
+        }
+        if r[rlag] > 0.0 {
+            held_older += 1;
+        }
+        let (err, norm, tau_o, sens): (&[f64], f64, &[f64], f64) = match last {
+            Some(c) => (
+                &c[cerr..cerr + m],
+                c[cnorm],
+                &c[ctau_o..ctau_o + n],
+                c[csens],
+            ),
+            None => (&zeros[..m], 0.0, &zeros[..n], 0.0),
+        };
+        summary.tick(
+            t,
+            norm,
+            &clearance,
+            q,
+            &r[rtau..rtau + n],
+            tau_o,
+            sens,
+            current.is_some_and(|c| c[csat] > 0.0),
+            current.is_some_and(|c| c[cclamp] > 0.0),
+            current.is_none(),
+            current.map_or(0.0, |c| c[cstep]),
+        );
+        let mut row = vec![t];
+        row.extend_from_slice(q);
+        if let Some(c) = last {
+            row.extend_from_slice(&c[tg..tg + m]);
+            row.extend_from_slice(&c[tl..tl + m]);
+        } else {
+            row.extend(std::iter::repeat_n(f64::NAN, 2 * m));
+        }
+        row.extend_from_slice(err);
+        row.extend_from_slice(&r[rtau..rtau + n]);
+        row.extend_from_slice(tau_o);
+        row.extend_from_slice(&clearance);
+        let mode = last.map_or(2.0, |c| c[cmode]);
+        let text: Vec<String> = row.iter().map(|x| format!("{x:.9e}")).collect();
+        writeln!(
+            log,
+            "{},{},{}",
+            text.join(","),
+            mode as u8,
+            r[rbraked] as u8
+        )?;
+    }
+    log.flush()?;
+    drop(log);
+    std::fs::rename(&partial, &log_path)
+        .with_context(|| format!("cannot write {}", log_path.display()))?;
+    let duration = ticks as f64 * h;
+    let summary = summary.finish(optimal, camera, duration, &setup.params.joint_limit, wall_s);
+
+    let column = |i: usize| ctrl.rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
+    let mut latency = column(clat);
+    let window_ns = COMMAND_WAIT * h * 1e9;
+    let late = latency.iter().filter(|l| **l > window_ns).count() as u64;
+    let missing = ticks.saturating_sub(ctrl.rows.len() as u64);
+    let timing = Timing {
+        period_us: h * 1e6,
+        ticks,
+        ticks_computed: ctrl.rows.len(),
+        wake_late: Percentiles::of_ns(&mut column(cwake)),
+        state_to_torque: Percentiles::of_ns(&mut latency),
+        step: Percentiles::of_ns(&mut column(cstep)),
+        missed_deadlines: late + missing,
+        robot_held_older_torque: held_older,
+    };
+    let mut runs = serde_json::Map::new();
+    runs.insert(
+        if optimal { "optimal" } else { "pid_only" }.into(),
+        serde_json::to_value(&summary)?,
+    );
+    let mut outcomes = serde_json::Map::new();
+    let prefix = if optimal { "optimal" } else { "pid_only" };
+    outcomes.insert(
+        format!("{prefix}_error_below_10mm"),
+        json!(summary.max_error_m_after_transient < 0.01),
+    );
+    outcomes.insert(format!("{prefix}_no_collision"), json!(!summary.collided));
+    outcomes.insert(
+        format!("{prefix}_joint_limits_respected"),
+        json!(summary.joint_limits_respected),
+    );
+    let doc = json!({
+        "scenario": setup.name,
+        "runs": runs,
+        "paper_outcomes": outcomes,
+        "online": online,
+    });
+    let summary_path = dir.join("summary.json");
+    let timing_path = dir.join("timing.json");
+    write_atomic(
+        &timing_path,
+        &(serde_json::to_string_pretty(&timing)? + "\n"),
+    )?;
+    write_atomic(&summary_path, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+    Ok(RunResults {
+        summary,
+        timing,
+        written: vec![log_path, timing_path, summary_path],
+    })
+}

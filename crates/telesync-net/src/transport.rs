@@ -1,0 +1,213 @@
+//! Zenoh sessions, publishers and subscribers for the nodes.
+//!
+//! Defaults are loopback only: a node listens on `tcp/127.0.0.1:0` unless told otherwise,
+//! connects only to the endpoints it is given, and has Zenoh's multicast and gossip scouting off
+//! (multicast scouting sends to a multicast group; gossip passes locators on to peers). On a LAN
+//! `--scouting` turns both on. Only Zenoh's TCP transport is compiled in (no TLS yet: see
+//! docs/protocol.md); `--zenoh-config` starts from a Zenoh configuration file.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::Sample;
+use zenoh::{Config, Session, Wait};
+
+use crate::clock::unix_ns;
+use crate::codec::encode;
+use crate::inbox::Inbox;
+use crate::protocol::{Body, Header, Message, Topic, DEFAULT_PREFIX};
+
+/// How a node reaches its peers.
+#[derive(Debug, Clone, Args)]
+pub struct NetArgs {
+    /// Endpoint to connect to (e.g. tcp/127.0.0.1:7447); repeatable.
+    #[arg(long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoint to listen on; repeatable. Default: tcp/127.0.0.1:0 (loopback, any free port).
+    #[arg(long = "listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Key prefix of every topic.
+    #[arg(long, default_value = DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// Turn on Zenoh's multicast and gossip scouting (LAN discovery; off by default).
+    #[arg(long)]
+    pub scouting: bool,
+    /// The run's session token (hex); messages without it are dropped.
+    #[arg(long, value_parser = parse_token, default_value = "0")]
+    pub token: u64,
+    /// A Zenoh configuration file (JSON5) to start from; the flags above override it.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// A token from hexadecimal.
+pub fn parse_token(s: &str) -> Result<u64, String> {
+    u64::from_str_radix(s.trim_start_matches("0x"), 16)
+        .map_err(|e| format!("{s:?}: expected a hexadecimal token of at most 16 digits ({e})"))
+}
+
+fn json_list(items: &[String]) -> String {
+    serde_json::to_string(items).unwrap_or_else(|_| "[]".to_string())
+}
+
+impl NetArgs {
+    /// The Zenoh configuration these flags describe.
+    pub fn config(&self) -> Result<Config> {
+        let mut c = match &self.zenoh_config {
+            Some(p) => Config::from_file(p)
+                .map_err(|e| anyhow!("cannot read the Zenoh config {}: {e}", p.display()))?,
+            None => Config::default(),
+        };
+        let listen = if self.listen.is_empty() {
+            vec!["tcp/127.0.0.1:0".to_string()]
+        } else {
+            self.listen.clone()
+        };
+        let scouting = if self.scouting { "true" } else { "false" };
+        let mut set = |key: &str, value: String| {
+            c.insert_json5(key, &value)
+                .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))
+        };
+        set("mode", "\"peer\"".into())?;
+        set("listen/endpoints", json_list(&listen))?;
+        set("connect/endpoints", json_list(&self.connect))?;
+        set("scouting/multicast/enabled", scouting.into())?;
+        set("scouting/gossip/enabled", scouting.into())?;
+        // Peers started a moment apart find each other within a tenth of a second.
+        set(
+            "connect/retry",
+            "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}".into(),
+        )?;
+        Ok(c)
+    }
+
+    /// Opens the session.
+    pub fn open(&self) -> Result<Session> {
+        let config = self.config()?;
+        zenoh::open(config)
+            .wait()
+            .map_err(|e| anyhow!("cannot open the Zenoh session: {e}"))
+    }
+}
+
+/// The sending end of one topic: numbers, stamps and encodes each message.
+pub struct Outbox {
+    publisher: Publisher<'static>,
+    topic: Topic,
+    token: u64,
+    seq: u64,
+    buffer: Vec<u8>,
+    /// Scenario-time windows (start, end) in which nothing is sent (the `drop` fault).
+    pub mute: Vec<(f64, f64)>,
+}
+
+impl Outbox {
+    /// A publisher of `topic` under `prefix`, for real-time traffic: highest priority, not
+    /// batched, dropped rather than blocking when the link is congested.
+    pub fn new(session: &Session, prefix: &str, topic: Topic, token: u64) -> Result<Self> {
+        let publisher = session
+            .declare_publisher(topic.key(prefix))
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::RealTime)
+            .express(true)
+            .wait()
+            .map_err(|e| anyhow!("cannot declare the publisher of {}: {e}", topic.suffix()))?;
+        Ok(Self {
+            publisher,
+            topic,
+            token,
+            seq: 0,
+            buffer: Vec::with_capacity(1024),
+            mute: Vec::new(),
+        })
+    }
+
+    /// Sends `body` with the sample time `time` (s); returns whether it went out (false inside a
+    /// mute window).
+    pub fn send(&mut self, time: f64, body: Body) -> Result<bool> {
+        debug_assert_eq!(body.topic(), self.topic);
+        self.seq += 1;
+        let message = Message {
+            header: Header {
+                token: self.token,
+                seq: self.seq,
+                stamp_ns: unix_ns(),
+                time,
+            },
+            body,
+        };
+        encode(&message, &mut self.buffer)
+            .with_context(|| format!("cannot encode a {} message", self.topic.suffix()))?;
+        if self.mute.iter().any(|(a, b)| time >= *a && time < *b) {
+            return Ok(false);
+        }
+        self.publisher
+            .put(self.buffer.as_slice())
+            .wait()
+            .map_err(|e| anyhow!("cannot publish on {}: {e}", self.topic.suffix()))?;
+        Ok(true)
+    }
+}
+
+/// The receiving end of one topic: a ring of the newest samples and the [`Inbox`] checks.
+pub struct Receiver {
+    subscriber: Subscriber<RingChannelHandler<Sample>>,
+    pub inbox: Inbox,
+}
+
+/// Samples a receiver keeps between two reads; older ones are overwritten.
+pub const RECEIVE_RING: usize = 256;
+
+impl Receiver {
+    pub fn new(session: &Session, prefix: &str, topic: Topic, token: u64) -> Result<Self> {
+        let subscriber = session
+            .declare_subscriber(topic.key(prefix))
+            .with(RingChannel::new(RECEIVE_RING))
+            .wait()
+            .map_err(|e| anyhow!("cannot subscribe to {}: {e}", topic.suffix()))?;
+        Ok(Self {
+            subscriber,
+            inbox: Inbox::new(topic, token),
+        })
+    }
+
+    /// The next accepted message received before `deadline`, or `None` once it has passed.
+    pub fn next_before(&mut self, deadline: Instant) -> Option<Message> {
+        loop {
+            let sample = match self.subscriber.recv_deadline(deadline) {
+                Ok(Some(s)) => s,
+                _ => return None,
+            };
+            if let Some(m) = self.inbox.accept(&sample.payload().to_bytes()) {
+                return Some(m);
+            }
+        }
+    }
+
+    /// The next accepted message already received, if any.
+    pub fn try_next(&mut self) -> Option<Message> {
+        loop {
+            let sample = match self.subscriber.try_recv() {
+                Ok(Some(s)) => s,
+                _ => return None,
+            };
+            if let Some(m) = self.inbox.accept(&sample.payload().to_bytes()) {
+                return Some(m);
+            }
+        }
+    }
+
+    /// The newest accepted message already received (the others are checked and counted).
+    pub fn latest(&mut self) -> Option<Message> {
+        let mut newest = None;
+        while let Some(m) = self.try_next() {
+            newest = Some(m);
+        }
+        newest
+    }
+}

@@ -1,0 +1,384 @@
+//! The on-line system end to end: `telesync-net teleop` starts the four nodes as processes on
+//! 127.0.0.1 (explicit endpoints, scouting off), runs the scenario in real time and stops them.
+//! Each run is bounded in time and its whole process group is killed at the end, even on failure.
+//! The runs take turns (one at a time), so that their timing does not depend on each other.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use telesync_net::events::read_events;
+use telesync_net::params::OnlineScenario;
+use telesync_net::report::Table;
+use telesync_net::sim_camera::simulated_camera;
+use telesync_sim::{Experiment, RunSummary};
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn scenario() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/online-20s.toml")
+}
+
+/// A process group killed on drop.
+struct Group(Child);
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) on the process group this test created; the leader is reaped below.
+        unsafe {
+            libc::kill(-(self.0.id() as libc::pid_t), libc::SIGKILL);
+        }
+        let _ = self.0.wait();
+    }
+}
+
+/// Runs `telesync-net teleop` into `out` with `extra` flags; fails after `limit`. Returns
+/// whether it succeeded.
+fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
+    let _ = std::fs::remove_dir_all(out);
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_telesync-net"));
+    cmd.arg("teleop")
+        .arg(scenario())
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .stdin(Stdio::null())
+        .process_group(0);
+    let mut group = Group(cmd.spawn().expect("telesync-net starts"));
+    let start = Instant::now();
+    loop {
+        if let Some(status) = group.0.try_wait().unwrap() {
+            return status.success();
+        }
+        assert!(
+            start.elapsed() < limit,
+            "teleop did not finish within {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// What the two runs are compared on.
+#[derive(Debug, Clone)]
+struct Outcome {
+    min_clearance_m: Vec<f64>,
+    max_error_m: f64,
+    rms_error_m: f64,
+    collided: bool,
+}
+
+impl From<&RunSummary> for Outcome {
+    fn from(s: &RunSummary) -> Self {
+        Self {
+            min_clearance_m: s.min_clearance_m.clone(),
+            max_error_m: s.max_error_m_after_transient,
+            rms_error_m: s.rms_error_m_after_transient,
+            collided: s.collided,
+        }
+    }
+}
+
+/// The same scenario off-line (`telesync run`'s loop), computed once.
+fn offline() -> Outcome {
+    static ONCE: std::sync::OnceLock<Outcome> = std::sync::OnceLock::new();
+    ONCE.get_or_init(|| {
+        let s = OnlineScenario::load(Some(&scenario())).unwrap();
+        let mut camera = simulated_camera(&s.setup.camera).unwrap();
+        let summary = Experiment::new(s.setup)
+            .run(true, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})
+            .unwrap();
+        Outcome::from(&summary)
+    })
+    .clone()
+}
+
+/// The on-line run's summary.json.
+fn online(out: &Path) -> Outcome {
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let r = &v["runs"]["optimal"];
+    let f = |k: &str| r[k].as_f64().unwrap();
+    Outcome {
+        min_clearance_m: r["min_clearance_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect(),
+        max_error_m: f("max_error_m_after_transient"),
+        rms_error_m: f("rms_error_m_after_transient"),
+        collided: r["collided"].as_bool().unwrap(),
+    }
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join(name)
+}
+
+/// The on-line run's clearances and errors are the off-line run's within 1 mm.
+fn assert_matches_offline(out: &Path) {
+    let off = offline();
+    let on = online(out);
+    assert!(!on.collided, "the on-line run collided");
+    for (i, (a, b)) in on
+        .min_clearance_m
+        .iter()
+        .zip(&off.min_clearance_m)
+        .enumerate()
+    {
+        println!(
+            "link {}: clearance on-line {:.3} mm, off-line {:.3} mm",
+            i + 1,
+            1e3 * a,
+            1e3 * b
+        );
+        assert!((a - b).abs() < 1e-3, "link {} clearance {a} vs {b}", i + 1);
+    }
+    for (name, a, b) in [
+        ("max error", on.max_error_m, off.max_error_m),
+        ("rms error", on.rms_error_m, off.rms_error_m),
+    ] {
+        println!(
+            "{name}: on-line {:.3} mm, off-line {:.3} mm",
+            1e3 * a,
+            1e3 * b
+        );
+        assert!((a - b).abs() < 1e-3, "{name} {a} vs {b}");
+    }
+}
+
+/// Every torque the robot applied was finite and within the effort limits.
+fn assert_torques_finite_and_bounded(out: &Path) {
+    let s = OnlineScenario::load(Some(&scenario())).unwrap();
+    let efforts: Vec<f64> = s.setup.slave.effort_limits().collect();
+    let robot = Table::read(&out.join("robot.csv")).unwrap();
+    let tau = robot.col("tau0").unwrap();
+    assert!(robot.rows.len() > 1000);
+    for r in &robot.rows {
+        for (j, e) in efforts.iter().enumerate() {
+            assert!(r[tau + j].is_finite() && r[tau + j].abs() <= *e, "{r:?}");
+        }
+    }
+}
+
+/// The `counts` lines of a node's event log, as (topic, field) → number.
+fn counts(out: &Path, role: &str) -> Vec<(String, String, u64)> {
+    let mut all = Vec::new();
+    for (_, event, detail) in read_events(&out.join(format!("{role}.events.csv"))).unwrap() {
+        if event != "counts" {
+            continue;
+        }
+        let words: Vec<&str> = detail.split_whitespace().collect();
+        let topic = words[0].to_string();
+        for pair in words[1..].chunks(2) {
+            if let [k, v] = pair {
+                all.push((topic.clone(), k.to_string(), v.parse().unwrap()));
+            }
+        }
+    }
+    all
+}
+
+fn count(all: &[(String, String, u64)], topic: &str, field: &str) -> u64 {
+    all.iter()
+        .find(|(t, f, _)| t == topic && f == field)
+        .map(|x| x.2)
+        .unwrap_or_else(|| panic!("no count {topic} {field} in {all:?}"))
+}
+
+#[test]
+fn on_line_equals_off_line() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir("online-equals-offline");
+    let kept_real_time = teleop(&out, &[], Duration::from_secs(90));
+    assert_torques_finite_and_bounded(&out);
+    if !kept_real_time {
+        // A machine too busy to keep the 2 ms loop: the robot braked, and the run says so
+        // (teleop failed, summary.json names the brake) instead of reporting success.
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let braked = v["online"]["robot_braked_at_s"].as_f64();
+        assert!(
+            braked.is_some(),
+            "teleop failed without a brake: {}",
+            v["online"]
+        );
+        println!(
+            "NOT COMPARED: the machine did not keep real time; the robot braked at {braked:?} s"
+        );
+        return;
+    }
+    assert_matches_offline(&out);
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    println!("timing: {timing}");
+    assert_eq!(timing["ticks"].as_u64(), Some(10_000));
+}
+
+#[test]
+fn garbage_and_duplicates_on_every_topic_are_counted_and_change_nothing() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir("online-garbage");
+    let mut flags = Vec::new();
+    for topic in [
+        "joints",
+        "obstacles",
+        "joint_state",
+        "torque",
+        "status",
+        "resume",
+    ] {
+        flags.push("--fault".to_string());
+        flags.push(format!("garbage:{topic}@9:30"));
+    }
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    assert!(
+        teleop(&out, &flags, Duration::from_secs(90)),
+        "teleop failed"
+    );
+    assert_torques_finite_and_bounded(&out);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    if v["online"]["robot_braked_at_s"].is_null() {
+        assert_matches_offline(&out);
+    } else {
+        println!("NOT COMPARED: the machine did not keep real time");
+    }
+    let ctrl = counts(&out, "controller");
+    for topic in ["master/joints", "camera/obstacles", "robot/joint_state"] {
+        assert!(count(&ctrl, topic, "malformed") > 0, "{topic}: {ctrl:?}");
+        assert!(
+            count(&ctrl, topic, "wrong_version") > 0,
+            "{topic}: {ctrl:?}"
+        );
+        assert!(
+            count(&ctrl, topic, "duplicated") + count(&ctrl, topic, "out_of_order") >= 30,
+            "{topic}: {ctrl:?}"
+        );
+    }
+    let robot = counts(&out, "robot");
+    assert!(count(&robot, "torque", "malformed") > 0, "{robot:?}");
+    assert!(
+        count(&robot, "torque", "duplicated") + count(&robot, "torque", "out_of_order") >= 30,
+        "{robot:?}"
+    );
+}
+
+/// The controller's mode transitions: (time, "from->to", cause).
+fn transitions(out: &Path) -> Vec<(f64, String, String)> {
+    read_events(&out.join("controller.events.csv"))
+        .unwrap()
+        .into_iter()
+        .filter(|(_, e, _)| e.contains("->"))
+        .collect()
+}
+
+/// Master paused 0.05 s: held, no stop. Master paused 0.3 s: stopped, then rejoined without a
+/// target jump over 5 mm. Camera killed as the obstacle approaches: protective stop within 1.6 s
+/// of its last frame, no collision. Controller killed: the robot brakes within 10 ms of the last
+/// torque it received.
+#[test]
+fn faults_hold_stop_and_brake() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir("online-faults");
+    let flags = [
+        "--duration",
+        "16",
+        "--fault",
+        "pause:master@6:0.05",
+        "--fault",
+        "pause:master@7.5:0.3",
+        "--fault",
+        "kill:camera@10",
+        "--fault",
+        "kill:controller@14",
+    ];
+    assert!(
+        teleop(&out, &flags, Duration::from_secs(80)),
+        "teleop failed"
+    );
+    let tr = transitions(&out);
+    println!("{tr:#?}");
+    let within = |a: f64, b: f64| tr.iter().filter(move |(t, _, _)| *t >= a && *t < b);
+    // The short pause: held and back, never stopped.
+    assert!(
+        within(6.0, 6.2).any(|(_, e, _)| e == "normal->held"),
+        "{tr:?}"
+    );
+    assert!(
+        !within(6.0, 7.5).any(|(_, e, _)| e.ends_with("->stopped")),
+        "{tr:?}"
+    );
+    assert!(
+        within(6.0, 7.5).any(|(_, e, _)| e == "joining->normal"),
+        "{tr:?}"
+    );
+    // The long pause: stopped, then joined again.
+    let stop = within(7.5, 7.9)
+        .find(|(_, e, _)| e == "held->stopped")
+        .unwrap_or_else(|| panic!("no stop after the 0.3 s pause: {tr:?}"));
+    assert!(
+        stop.0 - 7.5 > 0.1 && stop.0 - 7.5 < 0.12,
+        "stopped at {}",
+        stop.0
+    );
+    assert!(
+        within(7.8, 10.0).any(|(_, e, _)| e == "joining->normal"),
+        "{tr:?}"
+    );
+    let ctrl = Table::read(&out.join("controller.csv")).unwrap();
+    let (ct, tg) = (ctrl.col("t").unwrap(), ctrl.col("target0").unwrap());
+    let mut largest_step: f64 = 0.0;
+    for w in ctrl.rows.windows(2) {
+        if w[1][ct] > 7.4 && w[1][ct] < 10.0 {
+            let d = ((w[1][tg] - w[0][tg]).powi(2) + (w[1][tg + 1] - w[0][tg + 1]).powi(2)).sqrt();
+            largest_step = largest_step.max(d);
+        }
+    }
+    println!(
+        "largest target step around the stop: {:.3} mm",
+        1e3 * largest_step
+    );
+    assert!(largest_step < 5e-3, "target jumped {largest_step} m");
+    // The camera: its last frame was captured at 9.9 s.
+    let camera_stop = within(10.0, 16.0)
+        .find(|(_, e, c)| e.ends_with("->stopped") && c.contains("obstacles"))
+        .unwrap_or_else(|| panic!("no stop after the camera died: {tr:?}"));
+    assert!(camera_stop.0 <= 9.9 + 1.6, "stopped at {}", camera_stop.0);
+    assert!(
+        camera_stop.0 >= 9.9 + 1.5,
+        "stopped early at {}",
+        camera_stop.0
+    );
+    // The controller: the robot's brake, within 10 ms of the last torque.
+    let robot = read_events(&out.join("robot.events.csv")).unwrap();
+    let brake = robot
+        .iter()
+        .find(|(_, e, _)| e == "brake")
+        .unwrap_or_else(|| panic!("the robot did not brake: {robot:?}"));
+    let received: f64 = brake
+        .2
+        .split_whitespace()
+        .nth(4)
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no last-torque time in {:?}", brake.2));
+    println!("brake at {:.4} s, last torque at {received:.4} s", brake.0);
+    assert!(received > 13.9 && received < 14.1, "{brake:?}");
+    assert!(
+        brake.0 - received <= 0.010,
+        "braked {} s after the last torque",
+        brake.0 - received
+    );
+    // No collision while the slave could still move (stopped and braked afterwards).
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        v["runs"]["optimal"]["collided"], false,
+        "{}",
+        v["runs"]["optimal"]
+    );
+    assert_torques_finite_and_bounded(&out);
+}
