@@ -37,6 +37,9 @@ pub fn simulated_camera(camera: &CameraSection) -> Result<Box<dyn ObstacleCamera
             .map_err(|e| anyhow!("the camera settings: {e}"))?;
         Ok(Box::new(c))
     } else {
-        Ok(Box::new(TruePositionCamera::new(camera.noise_m, camera.seed)))
+        Ok(Box::new(TruePositionCamera::new(
+            camera.noise_m,
+            camera.seed,
+        )))
     }
 }
