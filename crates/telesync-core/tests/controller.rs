@@ -11,6 +11,7 @@ use telesync_core::control::{
     ObstacleObservation, SensitivityScheme, StepError, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
+use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{derivative, seeded, Dual};
@@ -42,30 +43,17 @@ impl Plant {
         }
     }
 
-    fn accel(&mut self, q: &[f64], v: &[f64], tau: &[f64]) -> Vec<f64> {
-        forward_dynamics(&self.model, &mut self.data, q, v, tau).unwrap();
-        self.data.qdd.as_slice().to_vec()
-    }
-
     fn advance(&mut self, tau: &[f64], period: f64, substeps: usize) {
-        let n = self.q.len();
         let h = period / substeps as f64;
+        let mut stages = Rk4Stages::new(self.q.len());
+        let (model, data) = (&self.model, &mut self.data);
         for _ in 0..substeps {
-            let (q, v) = (self.q.clone(), self.v.clone());
-            let k1 = self.accel(&q, &v, tau);
-            let q2: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * h * v[i]).collect();
-            let v2: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * h * k1[i]).collect();
-            let k2 = self.accel(&q2, &v2, tau);
-            let q3: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * h * v2[i]).collect();
-            let v3: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * h * k2[i]).collect();
-            let k3 = self.accel(&q3, &v3, tau);
-            let q4: Vec<f64> = (0..n).map(|i| q[i] + h * v3[i]).collect();
-            let v4: Vec<f64> = (0..n).map(|i| v[i] + h * k3[i]).collect();
-            let k4 = self.accel(&q4, &v4, tau);
-            for i in 0..n {
-                self.q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                self.v[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            rk4_step(&mut self.q, &mut self.v, &mut stages, h, |q, v, qdd| {
+                forward_dynamics(model, data, q, v, tau)?;
+                qdd.copy_from_slice(data.qdd.as_slice());
+                Ok::<(), telesync_core::ModelError>(())
+            })
+            .unwrap();
         }
     }
 }
@@ -129,10 +117,32 @@ fn sensitivity_check(scheme: SensitivityScheme) {
             let mut k = [vec![0.0; 8], vec![0.0; 8], vec![0.0; 8], vec![0.0; 8]];
             for _ in 0..steps {
                 if let Some(s) = s.as_deref_mut() {
-                    let lin = closed_loop
-                        .linearize(&target, &target_velocity, &xi[..3], &xi[3..6], &xi[6..], p)
-                        .unwrap();
-                    s.step(lin, dt).unwrap();
+                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
+                    match scheme {
+                        SensitivityScheme::ImplicitTrapezoid => {
+                            let lin = closed_loop
+                                .linearize(&target, &target_velocity, q, v, q_i, p)
+                                .unwrap();
+                            s.step_trapezoid(lin, dt).unwrap();
+                        }
+                        SensitivityScheme::ImplicitExplicit => {
+                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
+                            let rates = closed_loop
+                                .sensitivity_rates_at_torque(
+                                    &target,
+                                    &target_velocity,
+                                    q,
+                                    v,
+                                    q_i,
+                                    p,
+                                    &s.s,
+                                    &[],
+                                )
+                                .unwrap();
+                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
+                                .unwrap();
+                        }
+                    }
                 }
                 closed_loop
                     .rate(&target, &target_velocity, &xi, p, &mut k[0])
@@ -517,7 +527,7 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                     let lin = closed_loop
                         .linearize(&target, &[0.0; 3], &q, &v, &q_i, &tau_o)
                         .unwrap();
-                    s.step(lin, 0.002).unwrap();
+                    s.step_trapezoid(lin, 0.002).unwrap();
                 }
                 SensitivityScheme::ImplicitExplicit => {
                     closed_loop.evaluate_torque(&target, &[0.0; 3], &q, &v, &q_i, &tau_o);
@@ -533,7 +543,8 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                             &[],
                         )
                         .unwrap();
-                    s.step_imex(&rates.stiff, &rates.rate_v, 0.002).unwrap();
+                    s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, 0.002)
+                        .unwrap();
                 }
             }
             history.push(s.max_abs());
@@ -607,4 +618,32 @@ fn every_integrator_advances_over_the_measured_interval() {
     let stalled = ctrl.step(&at(1.0)).unwrap();
     let cap = telesync_core::control::MAX_STEP_PERIODS * 0.002;
     assert!((stalled.step_interval - cap).abs() < 1e-15);
+}
+
+#[test]
+fn switching_the_optimal_term_off_zeroes_the_reported_gradient() {
+    let mut ctrl = controller(true);
+    let (q, v) = ([0.3, 0.4, 0.5], [0.0; 3]);
+    let obstacles = [ObstacleObservation {
+        position: Vector3::new(0.05, -0.2, 0.0),
+        radius: 0.02,
+        stamp: 0.0,
+    }];
+    let at = |time| ControlInput {
+        time,
+        q: &q,
+        v: &v,
+        target: STILL_TARGET,
+        obstacles: &obstacles,
+    };
+    ctrl.step(&at(0.0)).unwrap();
+    let on = ctrl.step(&at(0.002)).unwrap();
+    assert!(
+        on.gradient.iter().any(|g| *g != 0.0),
+        "near an obstacle the gradient is not zero"
+    );
+    ctrl.set_optimal_term(false);
+    let off = ctrl.step(&at(0.004)).unwrap();
+    assert!(off.gradient.iter().all(|g| *g == 0.0), "{:?}", off.gradient);
+    assert!(off.tau_o.iter().all(|t| *t == 0.0));
 }

@@ -17,7 +17,6 @@ pub mod nodes;
 pub mod params;
 pub mod protocol;
 pub mod report;
-pub mod sim_camera;
 pub mod supervisor;
 pub mod teleop;
 pub mod transport;

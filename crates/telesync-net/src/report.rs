@@ -13,12 +13,12 @@ use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use serde::Serialize;
 use serde_json::json;
-use telesync_core::control::segment_distance;
+use telesync_core::control::{segment_distance, StepReport};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_sim::scenario::ExperimentSetup;
 use telesync_sim::stats::percentile;
-use telesync_sim::summary::SummaryAccumulator;
+use telesync_sim::summary::{SummaryAccumulator, TickSample};
 use telesync_sim::RunSummary;
 
 use crate::nodes::robot::COMMAND_WAIT;
@@ -162,6 +162,15 @@ pub fn write_results(
         ctrl.col("latency_ns")?,
         ctrl.col("wake_late_ns")?,
     );
+    let (cguard, cbound, creset, crelax) = (
+        ctrl.col("guarded")?,
+        ctrl.col("tau_o_at_bound")?,
+        ctrl.col("resets")?,
+        ctrl.col("relaxed")?,
+    );
+    // The controller's report of each tick as far as the summary reads it; a tick without a
+    // torque of its own (the robot held an older one) is counted in timing.json, not here.
+    let mut report = StepReport::new(n);
     let by_tick: HashMap<u64, &Vec<f64>> = ctrl.rows.iter().map(|r| (r[ct] as u64, r)).collect();
     let mut summary = SummaryAccumulator::new(
         n,
@@ -227,19 +236,23 @@ pub fn write_results(
             ),
             None => (&zeros[..m], 0.0, &zeros[..n], 0.0),
         };
-        summary.tick(
+        report.max_abs_sensitivity = sens;
+        report.saturated_joints = current.map_or(0, |c| c[csat] as usize);
+        report.sensitivity_clamped = current.is_some_and(|c| c[cclamp] > 0.0);
+        report.guarded_joints = current.map_or(0, |c| c[cguard] as usize);
+        report.tau_o_at_bound = current.map_or(0, |c| c[cbound] as usize);
+        report.optimal_term_resets = last.map_or(0, |c| c[creset] as u64);
+        report.constraints_relaxed = current.is_some_and(|c| c[crelax] > 0.0);
+        summary.tick(&TickSample {
             t,
-            norm,
-            &clearance,
+            error_norm: norm,
+            clearance: &clearance,
             q,
-            &r[rtau..rtau + n],
+            tau: &r[rtau..rtau + n],
             tau_o,
-            sens,
-            current.is_some_and(|c| c[csat] > 0.0),
-            current.is_some_and(|c| c[cclamp] > 0.0),
-            current.is_none(),
-            current.map_or(0.0, |c| c[cstep]),
-        );
+            step: Ok(&report),
+            step_ns: current.map_or(0.0, |c| c[cstep]),
+        });
         let mut row = vec![t];
         row.extend_from_slice(q);
         if let Some(c) = last {

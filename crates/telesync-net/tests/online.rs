@@ -12,7 +12,6 @@ use std::time::{Duration, Instant};
 use telesync_net::events::read_events;
 use telesync_net::params::OnlineScenario;
 use telesync_net::report::Table;
-use telesync_net::sim_camera::simulated_camera;
 use telesync_sim::{Experiment, RunSummary};
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -85,7 +84,7 @@ fn offline() -> Outcome {
     static ONCE: std::sync::OnceLock<Outcome> = std::sync::OnceLock::new();
     ONCE.get_or_init(|| {
         let s = OnlineScenario::load(Some(&scenario())).unwrap();
-        let mut camera = simulated_camera(&s.setup.camera).unwrap();
+        let mut camera = s.setup.obstacle_camera().unwrap();
         let summary = Experiment::new(s.setup)
             .run(true, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})
             .unwrap();

@@ -20,6 +20,7 @@ mod fig5;
 mod fig6;
 mod fig7;
 mod series;
+pub mod sweep_figures;
 
 pub use animation::animation_svg;
 pub use fig4::fig4_trajectories;

@@ -12,7 +12,6 @@ use telesync_sim::sensors::SceneView;
 
 use super::{NodeArgs, NodeContext};
 use crate::protocol::{Body, Obstacle, Topic};
-use crate::sim_camera::simulated_camera;
 use crate::transport::{Outbox, Receiver};
 
 pub fn run(args: &NodeArgs) -> Result<()> {
@@ -23,7 +22,9 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     if !(rate > 0.0 && rate <= 1000.0) {
         return Err(anyhow!("camera rate_hz {rate}: expected 0 < rate ≤ 1000"));
     }
-    let mut camera = simulated_camera(&setup.camera)?;
+    let mut camera = setup
+        .obstacle_camera()
+        .map_err(|e| anyhow!("the scenario's [camera] section: {e}"))?;
     let net = &args.net;
     let session = net.open()?;
     let mut out = Outbox::new(&session, &net.prefix, Topic::Obstacles, net.token)?;

@@ -14,11 +14,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 use nalgebra::Vector3;
-use telesync_core::control::{
-    ControlInput, Controller, MasterTarget, ObstacleObservation, TaskTarget,
-};
+use telesync_core::control::{ControlInput, MasterTarget, ObstacleObservation, TaskTarget};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
+use telesync_sim::methods::{self, Method};
 
 use super::{NodeArgs, NodeContext};
 use crate::clock::unix_ns;
@@ -30,7 +29,7 @@ use crate::transport::{Outbox, Receiver};
 pub struct ControllerArgs {
     #[command(flatten)]
     pub node: NodeArgs,
-    /// Run with the optimal term off (τ_O = 0), the PID-only baseline.
+    /// Run the PID-only baseline (τ_O = 0) instead of the scenario's method.
     #[arg(long)]
     pub pid_only: bool,
 }
@@ -46,13 +45,24 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
     let setup = ctx.scenario.setup.clone();
     let online = ctx.scenario.online;
     let n = setup.slave.dof();
-    let mut params = setup.params.clone();
-    params.optimal_term = !args.pid_only;
+    let params = &setup.params;
     let m = params.task_dim();
     let h = params.period;
     let axes = params.task_axes.clone();
-    let mut master = MasterTarget::new(Box::new(setup.master), &params);
-    let mut controller = Controller::new(setup.slave.clone(), params)?;
+    let mut master = MasterTarget::new(Box::new(setup.master.clone()), params);
+    // The scenario's method with its safety layer, as `telesync run` builds it.
+    let method = if args.pid_only {
+        Method::PidOnly
+    } else {
+        setup.method
+    };
+    let mut controller =
+        methods::build(method, setup.slave.clone(), params, &setup.safety_params())?;
+    ctx.events.event(
+        ctx.clock.time(),
+        "method",
+        &format!("{} ({})", method, controller.name()),
+    );
     let mut data = RobotData::<f64>::new(&setup.slave);
     let net = &args.node.net;
     let session = net.open()?;
@@ -83,6 +93,10 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             "saturated",
             "clamped",
             "obstacles_used",
+            "guarded",
+            "tau_o_at_bound",
+            "resets",
+            "relaxed",
             "step_ns",
             "latency_ns",
             "wake_late_ns",
@@ -266,10 +280,14 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             push(report.max_abs_sensitivity);
             writeln!(
                 f,
-                "{row},{},{},{},{step_ns},{latency_ns},{}",
+                "{row},{},{},{},{},{},{},{},{step_ns},{latency_ns},{}",
                 (report.saturated_joints > 0) as u8,
                 report.sensitivity_clamped as u8,
                 report.obstacles_used,
+                report.guarded_joints,
+                report.tau_o_at_bound,
+                report.optimal_term_resets,
+                report.constraints_relaxed as u8,
                 (wake_late * 1e9) as i64
             )?;
         }

@@ -74,7 +74,8 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             names("tau")
         )?;
     }
-    let mut plant = Plant::new(setup.slave.clone(), &setup.slave_q0);
+    // The simulated slave, with the scenario's model errors when it has them.
+    let mut plant = Plant::new(setup.simulated_slave().clone(), &setup.slave_q0);
     let e = &setup.encoders;
     let mut encoders = Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed);
     let mut tau = vec![0.0; n];
