@@ -12,6 +12,10 @@ pub fn unix_ns() -> i64 {
     }
 }
 
+/// The end of a sleep spent spinning instead: long enough to cover the kernel's usual wake-up
+/// delay, short enough to cost little CPU (2.5 % of a 2 ms period).
+pub const SPIN: Duration = Duration::from_micros(50);
+
 /// Scenario time t = 0 at one instant.
 #[derive(Debug, Clone, Copy)]
 pub struct RunClock {
@@ -55,7 +59,8 @@ impl RunClock {
         self.start + Duration::from_secs_f64(t.max(0.0))
     }
 
-    /// Sleeps until scenario time `t`; returns how late it woke (s, ≥ 0).
+    /// Sleeps until scenario time `t`, the last [`SPIN`] of it spinning on the clock (the
+    /// kernel's wake-up after a sleep is late by tens of µs); returns how late it woke (s, ≥ 0).
     pub fn sleep_until(&self, t: f64) -> f64 {
         let deadline = self.instant(t);
         loop {
@@ -63,8 +68,19 @@ impl RunClock {
             if now >= deadline {
                 return (now - deadline).as_secs_f64();
             }
-            std::thread::sleep(deadline - now);
+            let left = deadline - now;
+            if left > SPIN {
+                std::thread::sleep(left - SPIN);
+            } else {
+                std::hint::spin_loop();
+            }
         }
+    }
+
+    /// The later of scenario time `t` and now, plus `wait` (s): the deadline of a wait that
+    /// starts at `t`, or now if the loop is already late.
+    pub fn wait_deadline(&self, t: f64, wait: f64) -> Instant {
+        self.instant(t).max(Instant::now()) + Duration::from_secs_f64(wait.max(0.0))
     }
 }
 

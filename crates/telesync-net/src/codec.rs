@@ -8,8 +8,10 @@
 //!
 //! Header (40 bytes): `magic "TS"` · `version u16` · `kind u8` · `count u8` · `reserved u16 = 0`
 //! · `token u64` · `seq u64` · `stamp_ns i64` · `time f64`. The body follows; `count` is the
-//! number of joints or obstacles. A message whose length is not exactly what its header implies
-//! is malformed.
+//! number of joints or obstacles. The last 4 bytes are the CRC-32 (IEEE) of all the bytes before
+//! them, so that a message damaged in a payload value (where any bit pattern would decode) is
+//! caught. A message whose length is not exactly what its header implies, or whose CRC does not
+//! match, is malformed.
 
 use thiserror::Error;
 
@@ -20,6 +22,18 @@ use crate::protocol::{
 
 /// Header length (bytes).
 pub const HEADER_LEN: usize = 40;
+
+/// Length of the CRC-32 trailer (bytes).
+pub const CHECKSUM_LEN: usize = 4;
+
+/// Rewrites the CRC-32 trailer of `bytes` (a whole message) for the bytes before it.
+pub fn seal(bytes: &mut [u8]) {
+    if bytes.len() >= CHECKSUM_LEN {
+        let end = bytes.len() - CHECKSUM_LEN;
+        let crc = crc32fast::hash(&bytes[..end]);
+        bytes[end..].copy_from_slice(&crc.to_le_bytes());
+    }
+}
 
 /// Why a buffer is not a message.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -41,6 +55,8 @@ pub enum DecodeError {
     NonFinite { field: &'static str },
     #[error("unknown controller mode {0}")]
     Mode(u8),
+    #[error("the CRC-32 does not match: the message was damaged")]
+    Checksum,
 }
 
 /// Why a message was not encoded.
@@ -141,6 +157,7 @@ pub fn encode(message: &Message, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         }
         Body::Resume => {}
     }
+    out.extend_from_slice(&crc32fast::hash(out).to_le_bytes());
     Ok(())
 }
 
@@ -220,12 +237,16 @@ pub fn decode(bytes: &[u8]) -> Result<Message, DecodeError> {
     if bytes[6] != 0 || bytes[7] != 0 {
         return Err(DecodeError::Reserved);
     }
-    let required = HEADER_LEN + body_len(topic, count);
+    let required = HEADER_LEN + body_len(topic, count) + CHECKSUM_LEN;
     if bytes.len() != required {
         return Err(DecodeError::Length {
             given: bytes.len(),
             required,
         });
+    }
+    let (signed, trailer) = bytes.split_at(required - CHECKSUM_LEN);
+    if crc32fast::hash(signed).to_le_bytes() != trailer {
+        return Err(DecodeError::Checksum);
     }
     let mut r = Reader { bytes, at: 8 };
     let token = r.u64();

@@ -4,7 +4,7 @@
 //! The byte layout is in [`crate::codec`] and in `docs/protocol.md`.
 
 /// Version of the byte layout; a message of another version is counted and dropped.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The two bytes every message starts with ("TS").
 pub const MAGIC: [u8; 2] = *b"TS";

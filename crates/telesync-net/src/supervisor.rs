@@ -1,8 +1,8 @@
 //! The controller's supervision of its inputs: which target the slave is given when the master
 //! or the camera falls silent.
 //!
-//! With a master age a_M and an obstacle age a_O (s since the last accepted message, or since
-//! the start when none has come):
+//! With a master age a_M and an obstacle age a_O (s between the joint state's sample time and the
+//! last accepted reading's, or the frame's capture; since the start when none has come):
 //! - a_M ≤ hold and a_O ≤ stop: the master's target (`normal`);
 //! - hold < a_M ≤ stop: the last target, held still (`held`);
 //! - a_M > stop, or a_O > obstacle stop, or no master reading yet: protective stop, the tool held

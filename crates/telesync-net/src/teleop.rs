@@ -54,19 +54,21 @@ fn parse_delay(s: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// SCHED_FIFO priority of the camera node (the others take the default, 40).
+pub const CAMERA_RT_PRIORITY: i32 = 10;
+
 /// A free TCP port on 127.0.0.1 (bound once, then released for the node to take).
 pub fn free_port() -> Result<u16> {
     let l = std::net::TcpListener::bind("127.0.0.1:0").context("no free port on 127.0.0.1")?;
     Ok(l.local_addr()?.port())
 }
 
-/// A fresh per-run token from the operating system's hash seed and the clock.
-pub fn run_token() -> u64 {
-    use std::hash::{BuildHasher, Hasher};
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_i64(unix_ns());
-    h.write_u32(std::process::id());
-    h.finish() | 1
+/// A fresh per-run token: 64 random bits from the operating system (never 0, the token of a
+/// node started without one).
+pub fn run_token() -> Result<u64> {
+    let mut bytes = [0u8; 8];
+    getrandom::getrandom(&mut bytes).map_err(|e| anyhow!("no random token: {e}"))?;
+    Ok(u64::from_le_bytes(bytes) | 1)
 }
 
 /// Sends a signal to a child (SIGSTOP, SIGCONT).
@@ -216,6 +218,7 @@ impl Injector {
             let mut forged = g.clone();
             forged[8..16].copy_from_slice(&(self.next() | 2).to_le_bytes());
             forged[16..24].copy_from_slice(&u64::MAX.to_le_bytes());
+            crate::codec::seal(&mut forged);
             for _ in 0..count {
                 self.session
                     .put(key.as_str(), forged.clone())
@@ -252,7 +255,7 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let ticks = (duration / setup.params.period).round() as u64;
     let exe = std::env::current_exe().context("cannot find the telesync-net executable")?;
     let ports: Vec<u16> = (0..4).map(|_| free_port()).collect::<Result<_>>()?;
-    let token = run_token();
+    let token = run_token()?;
     let start_ns = unix_ns() + (args.start_delay * 1e9) as i64;
     let prefix = crate::protocol::DEFAULT_PREFIX;
     let mut nodes = Nodes(Vec::new());
@@ -275,6 +278,11 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
         if matches!(role, Role::Robot | Role::Controller) {
             cmd.arg("--log")
                 .arg(args.out.join(format!("{}.csv", role.name())));
+        }
+        if role == Role::Camera {
+            // Rendering a frame takes milliseconds: below the control path, so that it never
+            // delays the robot's, the master's or the controller's cycle.
+            cmd.arg("--rt-priority").arg(CAMERA_RT_PRIORITY.to_string());
         }
         if role == Role::Controller && args.pid_only {
             cmd.arg("--pid-only");

@@ -2,7 +2,9 @@
 //! never a panic.
 
 use telesync_core::verify::SplitMix64;
-use telesync_net::codec::{decode, encode, DecodeError, EncodeError, HEADER_LEN};
+use telesync_net::codec::{
+    decode, encode, seal, DecodeError, EncodeError, CHECKSUM_LEN, HEADER_LEN,
+};
 use telesync_net::inbox::Inbox;
 use telesync_net::protocol::{
     Body, Header, Joints, Message, Mode, Obstacle, Topic, MAX_JOINTS, PROTOCOL_VERSION,
@@ -72,10 +74,11 @@ fn every_message_comes_back_as_it_was_sent() {
 }
 
 #[test]
-fn a_joint_state_of_three_joints_is_96_bytes() {
+fn a_joint_state_of_three_joints_is_100_bytes() {
     let mut buf = Vec::new();
     encode(&samples()[3], &mut buf).unwrap();
-    assert_eq!(buf.len(), HEADER_LEN + 8 + 2 * 3 * 8);
+    assert_eq!(buf.len(), HEADER_LEN + 8 + 2 * 3 * 8 + CHECKSUM_LEN);
+    assert_eq!(buf.len(), 100);
     assert_eq!(&buf[..2], b"TS");
     assert_eq!(u16::from_le_bytes([buf[2], buf[3]]), PROTOCOL_VERSION);
     assert_eq!(buf[4], Topic::JointState as u8);
@@ -106,10 +109,23 @@ fn a_non_finite_value_on_the_wire_is_refused() {
     encode(&samples()[4], &mut buf).unwrap();
     let at = HEADER_LEN + 8 + 8;
     buf[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+    assert_eq!(decode(&buf), Err(DecodeError::Checksum));
+    // Even with a CRC that matches (a sender that computed it over the NaN).
+    seal(&mut buf);
     assert_eq!(
         decode(&buf),
         Err(DecodeError::NonFinite { field: "torque" })
     );
+}
+
+#[test]
+fn a_value_damaged_on_the_way_is_caught_by_the_crc() {
+    let mut buf = Vec::new();
+    encode(&samples()[4], &mut buf).unwrap();
+    // One bit of a torque: still a finite number, so only the CRC can tell.
+    let at = HEADER_LEN + 8 + 3;
+    buf[at] ^= 0x01;
+    assert_eq!(decode(&buf), Err(DecodeError::Checksum));
 }
 
 #[test]
@@ -134,7 +150,9 @@ fn too_many_joints_are_refused_before_reading_them() {
 }
 
 /// Random bytes, and valid messages with random bytes changed, cut or appended: decode returns
-/// a value or an error, never panics; whatever decodes encodes back to the same bytes.
+/// a value or an error, never panics; whatever decodes encodes back to the same bytes. Changed
+/// bytes are caught by the CRC; half of them get a matching CRC (`seal`), so that the fuzzer
+/// also reaches the bodies' checks.
 #[test]
 fn the_decoder_survives_random_and_mutated_bytes() {
     let mut rng = SplitMix64::new(7);
@@ -145,18 +163,25 @@ fn the_decoder_survives_random_and_mutated_bytes() {
         valid.push(b);
     }
     let mut accepted = 0;
+    let mut damaged_accepted = 0;
     let mut again = Vec::new();
     for i in 0..200_000 {
         let bytes: Vec<u8> = if i % 2 == 0 {
             let len = (rng.next_u64() % 300) as usize;
             (0..len).map(|_| rng.next_u64() as u8).collect()
         } else {
-            let mut b = valid[(rng.next_u64() as usize) % valid.len()].clone();
+            let original = &valid[(rng.next_u64() as usize) % valid.len()];
+            let mut b = original.clone();
             match rng.next_u64() % 3 {
                 0 => {
                     for _ in 0..1 + rng.next_u64() % 3 {
                         let at = (rng.next_u64() as usize) % b.len();
                         b[at] = rng.next_u64() as u8;
+                    }
+                    if rng.next_u64() % 2 == 0 {
+                        seal(&mut b);
+                    } else if b != *original && decode(&b).is_ok() {
+                        damaged_accepted += 1;
                     }
                 }
                 1 => b.truncate((rng.next_u64() as usize) % b.len()),
@@ -173,7 +198,9 @@ fn the_decoder_survives_random_and_mutated_bytes() {
             }
         }
     }
-    // Single-byte changes in payload values still decode: the fuzzer reached the bodies.
+    // Without a matching CRC no damaged message decodes.
+    assert_eq!(damaged_accepted, 0);
+    // Sealed single-byte changes in payload values decode: the fuzzer reached the bodies.
     assert!(accepted > 1000, "only {accepted} decoded");
 }
 

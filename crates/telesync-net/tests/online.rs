@@ -191,25 +191,12 @@ fn count(all: &[(String, String, u64)], topic: &str, field: &str) -> u64 {
 fn on_line_equals_off_line() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let out = out_dir("online-equals-offline");
-    let kept_real_time = teleop(&out, &[], Duration::from_secs(90));
+    assert!(
+        teleop(&out, &[], Duration::from_secs(90)),
+        "teleop failed: see {}",
+        out.display()
+    );
     assert_torques_finite_and_bounded(&out);
-    if !kept_real_time {
-        // A machine too busy to keep the 2 ms loop: the robot braked, and the run says so
-        // (teleop failed, summary.json names the brake) instead of reporting success.
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                .unwrap();
-        let braked = v["online"]["robot_braked_at_s"].as_f64();
-        assert!(
-            braked.is_some(),
-            "teleop failed without a brake: {}",
-            v["online"]
-        );
-        println!(
-            "NOT COMPARED: the machine did not keep real time; the robot braked at {braked:?} s"
-        );
-        return;
-    }
     assert_matches_offline(&out);
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
@@ -239,13 +226,7 @@ fn garbage_and_duplicates_on_every_topic_are_counted_and_change_nothing() {
         "teleop failed"
     );
     assert_torques_finite_and_bounded(&out);
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    if v["online"]["robot_braked_at_s"].is_null() {
-        assert_matches_offline(&out);
-    } else {
-        println!("NOT COMPARED: the machine did not keep real time");
-    }
+    assert_matches_offline(&out);
     let ctrl = counts(&out, "controller");
     for topic in ["master/joints", "camera/obstacles", "robot/joint_state"] {
         assert!(count(&ctrl, topic, "malformed") > 0, "{topic}: {ctrl:?}");
@@ -258,7 +239,14 @@ fn garbage_and_duplicates_on_every_topic_are_counted_and_change_nothing() {
             "{topic}: {ctrl:?}"
         );
     }
+    // A peer without the run's token (well-formed messages, newest sequence numbers): every one
+    // counted as foreign, none applied (one accepted would have shut the genuine stream out as
+    // out of order, and the outcome above would not be the off-line one).
+    for topic in ["master/joints", "camera/obstacles", "robot/joint_state"] {
+        assert!(count(&ctrl, topic, "foreign") >= 30, "{topic}: {ctrl:?}");
+    }
     let robot = counts(&out, "robot");
+    assert!(count(&robot, "torque", "foreign") >= 30, "{robot:?}");
     assert!(count(&robot, "torque", "malformed") > 0, "{robot:?}");
     assert!(
         count(&robot, "torque", "duplicated") + count(&robot, "torque", "out_of_order") >= 30,
@@ -319,8 +307,10 @@ fn faults_hold_stop_and_brake() {
     let stop = within(7.5, 7.9)
         .find(|(_, e, _)| e == "held->stopped")
         .unwrap_or_else(|| panic!("no stop after the 0.3 s pause: {tr:?}"));
+    // The last reading was sampled within one period before the pause (teleop's fault clock
+    // polls every 0.5 ms); the stop comes on the first tick past 0.1 s after it.
     assert!(
-        stop.0 - 7.5 > 0.1 && stop.0 - 7.5 < 0.12,
+        stop.0 - 7.5 > 0.1 - 0.002 - 1e-9 && stop.0 - 7.5 <= 0.1 + 0.002 + 1e-9,
         "stopped at {}",
         stop.0
     );

@@ -6,6 +6,13 @@
 //! It never computes with a joint state older than one period (by the robot's time-stamp): such
 //! a tick, or one whose state does not come, is counted late and sends nothing, so the robot's
 //! own watchdog decides what happens.
+//!
+//! The master's and the camera's ages are on the samples' clock: the joint state's sample time
+//! minus the reading's (or the frame's capture time), so that a stall of the whole machine,
+//! after which every node catches up, ages nothing, while a silent master or camera does. A
+//! reading sampled after the state (a master ahead after a stall) waits for its own tick. After
+//! a stall the waits start from when the loop got there, and a robot ahead is followed from its
+//! tick on.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -21,7 +28,7 @@ use telesync_sim::methods::{self, Method};
 
 use super::{NodeArgs, NodeContext};
 use crate::clock::unix_ns;
-use crate::protocol::{Body, Joints, Topic};
+use crate::protocol::{Body, Joints, Message, Topic};
 use crate::supervisor::{Inputs, Supervisor, Transition};
 use crate::transport::{Outbox, Receiver};
 
@@ -107,22 +114,56 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
     }
     let mut supervisor = Supervisor::new(online, m);
     let mut transitions: Vec<Transition> = Vec::with_capacity(4);
-    let mut master_q: Option<([f64; 3], f64, Instant)> = None;
+    // The master reading in use and one received ahead of the state being computed, each
+    // (joints, sample time s); likewise the obstacle frame (its capture time).
+    let mut master_q: Option<([f64; 3], f64)> = None;
+    let mut master_ahead: Option<([f64; 3], f64)> = None;
     let mut obstacles: Vec<ObstacleObservation> = Vec::with_capacity(32);
-    let mut obstacles_at = ctx.clock.instant(0.0);
+    let mut obstacles_time: Option<f64> = None;
+    let mut frame_ahead: Option<Message> = None;
+    let camera_latency = setup.camera.latency_s;
     let mut late_ticks = 0u64;
     let mut stale_states = 0u64;
     let mut failed_steps = 0u64;
     let mut last_state_tick: Option<u64> = None;
-    for k in 0..ctx.ticks {
+    let mut next_k = 0u64;
+    while next_k < ctx.ticks {
+        let k = next_k;
+        next_k = k + 1;
         let t = k as f64 * h;
         let wake_late = ctx.clock.sleep_until(t);
-        // The joint state of this tick (older ones are passed over).
-        let deadline = ctx.clock.instant(t + STATE_WAIT * h);
+        // The next joint state (of this tick, or of an earlier one from a robot running late:
+        // it is used if it is fresh); late, the wait starts now.
+        let deadline = ctx.clock.wait_deadline(t, STATE_WAIT * h);
+        let is_new = |m: &Message| match m.body {
+            Body::JointState { tick, .. } => last_state_tick.is_none_or(|last| tick > last),
+            _ => false,
+        };
+        let age_ns = |m: &Message| unix_ns() - m.header.stamp_ns;
+        let fresh = |m: &Message| age_ns(m) as f64 <= h * 1e9;
+        // The newest state already in, if fresh; else the next one to come.
         let mut state = None;
-        while let Some(msg) = state_in.next_before(deadline) {
-            if let Body::JointState { tick, .. } = msg.body {
-                if tick >= k {
+        while let Some(msg) = state_in.try_next() {
+            if is_new(&msg) {
+                state = Some(msg);
+            }
+        }
+        if let Some(old) = state.take_if(|m| !fresh(m)) {
+            stale_states += 1;
+            if stale_states == 1 || stale_states.is_power_of_two() {
+                ctx.events.event(
+                    t,
+                    "stale_state",
+                    &format!(
+                        "joint state {:.3} ms old: not used; {stale_states} so far",
+                        age_ns(&old) as f64 / 1e6
+                    ),
+                );
+            }
+        }
+        if state.is_none() {
+            while let Some(msg) = state_in.next_before(deadline) {
+                if is_new(&msg) && fresh(&msg) {
                     state = Some(msg);
                     break;
                 }
@@ -134,49 +175,68 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
                 ctx.events.event(
                     t,
                     "late_tick",
-                    &format!("no joint state; {late_ticks} late ticks so far"),
+                    &format!("no fresh joint state; {late_ticks} late ticks so far"),
                 );
             }
             continue;
         };
-        let state_age_ns = unix_ns() - state.header.stamp_ns;
-        if state_age_ns as f64 > h * 1e9 {
-            stale_states += 1;
-            ctx.events.event(
-                t,
-                "stale_state",
-                &format!(
-                    "joint state {:.3} ms old: not used",
-                    state_age_ns as f64 / 1e6
-                ),
-            );
-            continue;
-        }
         let Body::JointState { tick, q, v } = state.body else {
             continue;
         };
+        // A robot ahead of this loop (after a stall) is followed from its tick on.
+        next_k = next_k.max(tick + 1);
         if last_state_tick.is_some_and(|last| tick > last + 1) {
             late_ticks += tick - last_state_tick.unwrap_or(0) - 1;
         }
         last_state_tick = Some(tick);
         let time = state.header.time;
-        // The master reading of this tick if it is on its way; else the newest.
-        let master_deadline = ctx.clock.instant(time + MASTER_WAIT * h);
-        loop {
-            let next = match master_q {
-                Some((_, mt, _)) if mt + 0.5 * h >= time => master_in.try_next(),
-                _ => master_in.next_before(master_deadline),
-            };
-            let Some(msg) = next else { break };
-            if let Body::MasterJoints { q: mq } = msg.body {
-                if mq.len() == 3 {
-                    let mut a = [0.0; 3];
-                    a.copy_from_slice(mq.as_slice());
-                    master_q = Some((a, msg.header.time, Instant::now()));
-                }
+        // The master reading sampled with this state (the master and the robot sample at the
+        // same instants): waited for briefly if it is on its way, never one sampled after it.
+        let horizon = time + 0.5 * h;
+        if let Some(a) = master_ahead.take() {
+            if a.1 <= horizon {
+                master_q = Some(a);
+            } else {
+                master_ahead = Some(a);
             }
         }
-        while let Some(msg) = obstacle_in.try_next() {
+        if master_ahead.is_none() {
+            let master_deadline = ctx.clock.wait_deadline(time, MASTER_WAIT * h);
+            loop {
+                let next = match master_q {
+                    Some((_, mt)) if mt + 0.5 * h >= time => master_in.try_next(),
+                    _ => master_in.next_before(master_deadline),
+                };
+                let Some(msg) = next else { break };
+                let Body::MasterJoints { q: mq } = msg.body else {
+                    continue;
+                };
+                if mq.len() != 3 {
+                    continue;
+                }
+                let mut a = [0.0; 3];
+                a.copy_from_slice(mq.as_slice());
+                if msg.header.time > horizon {
+                    master_ahead = Some((a, msg.header.time));
+                    break;
+                }
+                master_q = Some((a, msg.header.time));
+            }
+        }
+        // The newest obstacle frame delivered by now (captured at least the camera's latency
+        // before this state).
+        loop {
+            let msg = match frame_ahead.take() {
+                Some(m) => m,
+                None => match obstacle_in.try_next() {
+                    Some(m) => m,
+                    None => break,
+                },
+            };
+            if msg.header.time + camera_latency > horizon {
+                frame_ahead = Some(msg);
+                break;
+            }
             if let Body::Obstacles {
                 count,
                 obstacles: o,
@@ -188,7 +248,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
                     radius: o.radius,
                     stamp: msg.header.time,
                 }));
-                obstacles_at = Instant::now();
+                obstacles_time = Some(msg.header.time);
             }
         }
         // The supervisor's target.
@@ -198,15 +258,16 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             tool[i] = data.tool_position[*a];
         }
         let master_target = match &master_q {
-            Some((mq, _, _)) => master.target(time, mq).unwrap_or(TaskTarget::still(tool)),
+            Some((mq, _)) => master.target(time, mq).unwrap_or(TaskTarget::still(tool)),
             None => TaskTarget::still(tool),
         };
-        let now = Instant::now();
+        // Ages on the samples' clock: how long before this joint state the inputs were sampled
+        // (since the start when none has come).
         let inputs = Inputs {
             dt: h,
-            master_age: master_q.map_or(f64::INFINITY, |(_, _, at)| (now - at).as_secs_f64()),
+            master_age: master_q.map_or(f64::INFINITY, |(_, mt)| time - mt),
             master_seen: master_q.is_some(),
-            obstacle_age: now.saturating_duration_since(obstacles_at).as_secs_f64(),
+            obstacle_age: time - obstacles_time.unwrap_or(0.0),
             master_target,
             tool,
         };

@@ -5,12 +5,19 @@
 //! Brakes: the robot starts braked and releases on the first valid torque. Afterwards, if the
 //! torque it holds would be older than `command_timeout_s` by the end of the next period, it
 //! brakes (the joints are locked: q held, q̇ = 0, as a robot's holding brakes do), logs it and
-//! stays braked until a `resume` message of this run arrives. A torque of the wrong size, beyond
+//! stays braked until a `resume` message of this run arrives.
+//!
+//! The command's age is counted in the robot's own cycles, as a robot's controller counts lost
+//! packets (Franka's FCI does): a torque received in cycle r is (k + 1 − r)·h old by the end of
+//! cycle k. A stall of the whole machine (the robot's process included) therefore does not age
+//! it, since the plant did not move either, while a silent controller does. After such a stall
+//! every wait starts from when the robot actually got there, so the loop catches up in step with
+//! the controller instead of running through its cycles without torques; each cycle's lateness
+//! is in the log (`late_us`) and the count of cycles over a period late in the event log. A torque of the wrong size, beyond
 //! the effort limits, or from a peer without the run's token is counted and never applied.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::time::Instant;
 
 use anyhow::{Context, Result};
 use telesync_sim::sensors::Encoders;
@@ -68,7 +75,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         };
         writeln!(
             f,
-            "t,tick,{},{},{},braked,command_tick",
+            "t,tick,{},{},{},braked,command_tick,late_us",
             names("q"),
             names("v"),
             names("tau")
@@ -80,13 +87,19 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     let mut encoders = Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed);
     let mut tau = vec![0.0; n];
     let mut command_tick: Option<u64> = None;
-    let mut last_command: Option<(Instant, f64)> = None;
+    // The cycle in which the last valid torque came.
+    let mut last_command: Option<u64> = None;
+    let timeout_cycles = online.command_timeout_s / h;
+    let mut late_cycles = 0u64;
     let mut braked = true;
     let mut latched = false;
     let mut refused = 0u64;
     for k in 0..ctx.ticks {
         let t = k as f64 * h;
-        ctx.clock.sleep_until(t);
+        let late = ctx.clock.sleep_until(t);
+        if late > h {
+            late_cycles += 1;
+        }
         let q = encoders.read(&plant.q);
         let body = Body::JointState {
             tick: k,
@@ -97,7 +110,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             ctx.events.event(t, "send_failed", &format!("{e:#}"));
         }
         // The torque of this tick, or any newer one held meanwhile.
-        let deadline = ctx.clock.instant(t + COMMAND_WAIT * h);
+        let deadline = ctx.clock.wait_deadline(t, COMMAND_WAIT * h);
         while let Some(m) = torque_in.next_before(deadline) {
             if let Body::Torque { tick, tau: command } = m.body {
                 if let Some(why) = check_torque(command.as_slice(), &efforts) {
@@ -107,7 +120,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 }
                 tau.copy_from_slice(command.as_slice());
                 command_tick = Some(tick);
-                last_command = Some((Instant::now(), ctx.clock.time()));
+                last_command = Some(k);
                 if braked && !latched {
                     braked = false;
                     ctx.events
@@ -124,9 +137,11 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             ctx.events
                 .event(ctx.clock.time(), "resume", "resume message");
         }
-        if let Some((at, received)) = last_command {
-            let age_at_period_end = at.elapsed().as_secs_f64() + h;
-            if !braked && age_at_period_end > online.command_timeout_s {
+        if let Some(r) = last_command {
+            let age_cycles = (k + 1 - r) as f64;
+            let age_at_period_end = age_cycles * h;
+            let received = r as f64 * h;
+            if !braked && age_cycles > timeout_cycles + 1e-9 {
                 braked = true;
                 latched = true;
                 ctx.events.event(
@@ -149,7 +164,12 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(",");
             let lag = command_tick.map_or(-1, |c| k as i64 - c as i64);
-            writeln!(f, "{t:.6},{k},{row},{},{lag}", braked as u8)?;
+            writeln!(
+                f,
+                "{t:.6},{k},{row},{},{lag},{:.1}",
+                braked as u8,
+                late * 1e6
+            )?;
         }
         if braked {
             plant.v.fill(0.0);
@@ -169,6 +189,11 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             "torque accepted {} malformed {} wrong_version {} foreign {} duplicated {} out_of_order {} refused {refused}",
             c.accepted, c.malformed, c.wrong_version, c.foreign, c.duplicated, c.out_of_order
         ),
+    );
+    ctx.events.event(
+        ctx.clock.time(),
+        "cycles",
+        &format!("late_over_one_period {late_cycles}"),
     );
     ctx.events.event(ctx.clock.time(), "end", "");
     Ok(())
