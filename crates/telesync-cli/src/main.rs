@@ -5,6 +5,7 @@ mod calibrate;
 mod detect;
 mod log;
 mod model;
+mod online;
 mod run;
 mod sweep;
 mod urdf;
@@ -79,6 +80,19 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Measure the speed of the controller, the dynamics, the vision and the whole experiment.
     Bench(bench::BenchArgs),
+    /// On-line: the four nodes on loopback in real time (runs `telesync-net teleop`; see
+    /// `telesync teleop --help`).
+    #[command(disable_help_flag = true)]
+    Teleop {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
+    /// On-line: one node, master, camera, robot or controller (runs `telesync-net node`).
+    #[command(disable_help_flag = true)]
+    Node {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -100,6 +114,8 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Bench(args) => bench::bench(&args),
         Command::Sweep(args) => sweep::sweep(&args),
+        Command::Teleop { args } => online::exec("teleop", &args),
+        Command::Node { args } => online::exec("node", &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -30,6 +30,70 @@ enum Command {
     Teleop(TeleopArgs),
     /// Release the robot's latched brake.
     Resume(NetArgs),
+    /// The on-line loop's timing: teleop on loopback at the scenario's rate (the paper's 500 Hz)
+    /// for 60 s, no faults; prints and writes timing.json with the machine's load.
+    BenchTiming(BenchTimingArgs),
+}
+
+#[derive(clap::Args)]
+struct BenchTimingArgs {
+    /// Scenario TOML; the embedded paper experiment if omitted.
+    scenario: Option<std::path::PathBuf>,
+    /// Seconds of real time.
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Output folder.
+    #[arg(long, default_value = "out-bench-timing")]
+    out: std::path::PathBuf,
+}
+
+/// The 1, 5 and 15 minute load averages (Linux), or an empty string.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
+}
+
+fn bench_timing(a: &BenchTimingArgs) -> Result<()> {
+    let load_before = load_average();
+    let args = TeleopArgs {
+        scenario: a.scenario.clone(),
+        out: a.out.clone(),
+        faults: Vec::new(),
+        pid_only: false,
+        duration: Some(a.duration),
+        start_delay: 3.0,
+    };
+    let outcome = teleop::run(&args)?;
+    let t = &outcome.results.timing;
+    let load_after = load_average();
+    println!(
+        "{} ticks at {:.0} Hz over {:.0} s; load average before {load_before}, after {load_after}",
+        t.ticks,
+        1e6 / t.period_us,
+        a.duration
+    );
+    println!(
+        "period jitter (wake-up after the absolute deadline): p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs",
+        t.wake_late.p50_us, t.wake_late.p99_us, t.wake_late.max_us
+    );
+    println!(
+        "missed deadlines: {} of {} ticks; joint state published → torque computed: p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+        t.missed_deadlines,
+        t.ticks,
+        t.state_to_torque.p50_us,
+        t.state_to_torque.p99_us,
+        t.state_to_torque.max_us
+    );
+    let path = a.out.join("bench-timing.json");
+    let json = serde_json::json!({
+        "timing": t,
+        "load_average_before": load_before,
+        "load_average_after": load_after,
+    });
+    telesync_net::report::write_atomic(&path, &serde_json::to_string_pretty(&json)?)?;
+    println!("wrote {}", path.display());
+    Ok(())
 }
 
 #[derive(Subcommand)]
@@ -91,6 +155,7 @@ fn main() -> ExitCode {
             );
         }),
         Command::Resume(net) => resume(&net),
+        Command::BenchTiming(a) => bench_timing(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
