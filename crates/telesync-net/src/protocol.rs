@@ -158,6 +158,10 @@ impl Mode {
 }
 
 /// A message's body.
+///
+/// Fixed-size arrays, not vectors, so that receiving allocates nothing; an obstacle frame is the
+/// largest (about 1 kB), and a message lives on the stack for one tick.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Body {
     /// Master joint positions (rad).

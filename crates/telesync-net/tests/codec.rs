@@ -178,7 +178,7 @@ fn the_decoder_survives_random_and_mutated_bytes() {
                         let at = (rng.next_u64() as usize) % b.len();
                         b[at] = rng.next_u64() as u8;
                     }
-                    if rng.next_u64() % 2 == 0 {
+                    if rng.next_u64().is_multiple_of(2) {
                         seal(&mut b);
                     } else if b != *original && decode(&b).is_ok() {
                         damaged_accepted += 1;

@@ -56,7 +56,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
     let m = params.task_dim();
     let h = params.period;
     let axes = params.task_axes.clone();
-    let mut master = MasterTarget::new(Box::new(setup.master.clone()), params);
+    let mut master = MasterTarget::new(Box::new(setup.master), params);
     // The scenario's method with its safety layer, as `telesync run` builds it.
     let method = if args.pid_only {
         Method::PidOnly
