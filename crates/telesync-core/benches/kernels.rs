@@ -5,7 +5,8 @@ use std::hint::black_box;
 
 use nalgebra::Vector3;
 use telesync_core::control::{
-    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+    ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
+    TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::kinematics::forward_kinematics;
@@ -89,8 +90,13 @@ fn planar3_kinematics_dual8(bencher: divan::Bencher) {
     bencher.bench_local(|| forward_kinematics(&model, &mut data, black_box(&q)));
 }
 
+/// A controller whose optimal term runs on every step: the bench holds the state still, which
+/// the divergence monitor would read as a runaway and answer by holding the term off (a step
+/// that skips the sensitivities, and not the one to time).
 fn controller_for(model: RobotModel, params: ControllerParams) -> Controller {
-    Controller::new(model, params).unwrap()
+    let mut safety = SafetyParams::for_model(&model, &params);
+    safety.monitor.enabled = false;
+    Controller::with_safety(model, params, safety).unwrap()
 }
 
 fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerParams) {
@@ -112,7 +118,9 @@ fn bench_step(bencher: divan::Bencher, model: RobotModel, params: ControllerPara
             target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
-        ctrl.step(black_box(&input)).unwrap().tau[0]
+        let report = ctrl.step(black_box(&input)).unwrap();
+        assert_ne!(report.status, StepStatus::OptimalTermHeld);
+        report.tau[0]
     });
 }
 
@@ -153,4 +161,92 @@ fn planar3_linearize(bencher: divan::Bencher) {
 #[divan::bench(args = [3, 7, 14, 28])]
 fn planar_chain_controller_step(bencher: divan::Bencher, n: usize) {
     bench_step(bencher, uniform_chain(n), ControllerParams::paper(n));
+}
+
+/// The parts of the 3-DOF step, each at the bench's state: the kinematics and Jacobian, the
+/// control torque (with gravity compensation), the pass along S (forward dynamics, the stiff
+/// part, the dual-number residual and objective) and the implicit–explicit step of S.
+mod planar3_step_parts {
+    use super::*;
+    use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
+
+    const TARGET: [f64; 3] = [0.2, -0.3, 0.0];
+
+    fn closed_loop() -> (ClosedLoop, Vec<f64>, Vec<f64>) {
+        let cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
+        let (q, v, _) = state(3);
+        (cl, q, v)
+    }
+
+    /// S as a run leaves it after a while (any finite S costs the same).
+    fn sensitivities() -> SensitivityIntegrator {
+        let mut integrator = SensitivityIntegrator::new(3, 2);
+        for (k, s) in integrator.s.iter_mut().enumerate() {
+            *s = 0.01 * (k as f64 - 10.0);
+        }
+        integrator
+    }
+
+    #[divan::bench]
+    fn kinematics(bencher: divan::Bencher) {
+        let (mut cl, q, _) = closed_loop();
+        bencher.bench_local(|| cl.kinematics(black_box(&q)));
+    }
+
+    #[divan::bench]
+    fn torque(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        cl.kinematics(&q);
+        bencher.bench_local(|| {
+            cl.torque_at_kinematics(&TARGET, &[0.0; 3], black_box(&v), &[0.0; 2], &[0.0; 3]);
+            cl.torque[0]
+        });
+    }
+
+    #[divan::bench]
+    fn sensitivity_rates(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        let s = sensitivities().s;
+        let obstacles = [ObstacleObservation {
+            position: Vector3::new(0.05, -0.2, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        }];
+        cl.kinematics(&q);
+        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        bencher.bench_local(|| {
+            cl.sensitivity_rates_at_torque(
+                &TARGET,
+                &[0.0; 3],
+                black_box(&q),
+                &v,
+                &[0.0; 2],
+                &[0.0; 3],
+                &s,
+                &obstacles,
+            )
+            .unwrap()
+            .objective
+        });
+    }
+
+    #[divan::bench]
+    fn sensitivity_step(bencher: divan::Bencher) {
+        let (mut cl, q, v) = closed_loop();
+        let s = sensitivities().s;
+        cl.kinematics(&q);
+        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        let rates = cl
+            .sensitivity_rates_at_torque(&TARGET, &[0.0; 3], &q, &v, &[0.0; 2], &[0.0; 3], &s, &[])
+            .unwrap()
+            .clone();
+        let mut integrator = sensitivities();
+        bencher.bench_local(|| {
+            integrator.s.copy_from(&s);
+            integrator
+                .step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, black_box(0.002))
+                .unwrap();
+            integrator.s[0]
+        });
+    }
 }
