@@ -25,11 +25,14 @@
 //!   −τ_max ≤ τ ≤ τ_max
 //!
 //! with Clarabel (an interior-point conic solver; a well-kept crate, so no QP is written by
-//! hand). The one slack δ keeps the QP feasible when the effort limits cannot meet every
-//! condition (a fast obstacle, or a target behind an obstacle that the integral keeps pulling
-//! at): the filter then applies the torque of least violation and reports the tick as relaxed
-//! ([`StepReport::tau_o`] holds τ − τ_task). If the solver itself fails, the PID's torque cut to
-//! the effort limits is sent and the tick is also counted as relaxed.
+//! hand). Its torque then goes through the safety layer every method shares
+//! ([`TaskPid::finish`]: the effort cut, the joint-limit guard). The one slack δ keeps the QP
+//! feasible when the effort limits cannot meet every condition (a fast obstacle, or a target
+//! behind an obstacle that the integral keeps pulling at): the filter then applies the torque of
+//! least violation and reports the tick as relaxed
+//! ([`StepReport::tau_o`](telesync_core::control::StepReport::tau_o) holds τ − τ_task). If the
+//! solver itself fails, the PID's torque is sent (through the same layer) and the tick is also
+//! counted as relaxed.
 //!
 //! The obstacles' velocities are estimated from their successive frames (matched by order, capped
 //! at `max_obstacle_speed`): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
@@ -45,8 +48,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::{DMatrix, DVector, Vector3};
 use telesync_core::control::{
-    add_point_force, ControlInput, ControllerParams, ParamError, SlaveController, StepError,
-    StepReport, TaskPid, Tracking,
+    add_point_force, ControlInput, ControllerParams, ParamError, SafetyParams, StepError, TaskPid,
+    TaskPidMethod, Tracking,
 };
 use telesync_core::dynamics::forward_dynamics_at_kinematics;
 use telesync_core::kinematics::forward_kinematics;
@@ -246,32 +249,42 @@ pub struct CbfFilter {
     gradient: DVector<f64>,
     conditions: Conditions,
     filtered: DVector<f64>,
-    report: StepReport,
     relaxed_ticks: u64,
     last_relaxed: bool,
     last_slack: f64,
 }
 
 impl CbfFilter {
-    /// The filter `cbf` on the PID of `params` for `slave`.
+    /// The filter `cbf` on the PID of `params` for `slave`, with the default safety layer.
     pub fn new(
         slave: RobotModel,
         params: ControllerParams,
         cbf: CbfParams,
+    ) -> Result<Self, ParamError> {
+        let safety = SafetyParams::for_model(&slave, &params);
+        Self::with_safety(slave, params, cbf, safety)
+    }
+
+    /// [`CbfFilter::new`] with the given safety layer (its joint-limit guard acts on the QP's
+    /// torque).
+    pub fn with_safety(
+        slave: RobotModel,
+        params: ControllerParams,
+        cbf: CbfParams,
+        safety: SafetyParams,
     ) -> Result<Self, ParamError> {
         cbf.validate()?;
         let n = slave.dof();
         Ok(Self {
             tracks: vec![None; telesync_core::control::MAX_OBSTACLES],
             data: RobotData::new(&slave),
-            pid: TaskPid::new(slave, params)?,
+            pid: TaskPid::with_safety(slave, params, safety)?,
             cbf,
             minv: DMatrix::zeros(n, n),
             minv_b: DVector::zeros(n),
             gradient: DVector::zeros(n),
             conditions: Conditions::default(),
             filtered: DVector::zeros(n),
-            report: StepReport::new(n),
             relaxed_ticks: 0,
             last_relaxed: false,
             last_slack: 0.0,
@@ -387,13 +400,9 @@ impl CbfFilter {
     /// solution (the closest torque of the box, inside the other constraints too), and is taken
     /// into `filtered` without calling the solver.
     fn nominal_is_safe(&mut self) -> bool {
-        for (j, effort) in self.pid.model().effort_limits().enumerate() {
-            let t = self.pid.torque[j];
-            self.filtered[j] = if t.abs() > effort {
-                t.signum() * effort
-            } else {
-                t
-            };
+        for j in 0..self.filtered.len() {
+            let (lo, hi) = self.pid.command_range(j);
+            self.filtered[j] = self.pid.torque[j].clamp(lo, hi);
         }
         self.conditions.active().iter().all(|c| {
             c.a.iter()
@@ -409,7 +418,6 @@ impl CbfFilter {
     fn solve(&mut self) -> Option<f64> {
         let n = self.minv_b.len();
         let nominal = &self.pid.torque;
-        let efforts: Vec<f64> = self.pid.model().effort_limits().collect();
         // Rows: the conditions (−a τ − δ ≤ −bound), δ ≥ 0, then the finite effort limits.
         let mut dense: Vec<Vec<f64>> = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
         let mut rhs = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
@@ -423,13 +431,14 @@ impl CbfFilter {
         slack_row[n] = -1.0;
         dense.push(slack_row);
         rhs.push(0.0);
-        for (j, &effort) in efforts.iter().enumerate() {
-            if effort.is_finite() {
-                for sign in [1.0, -1.0] {
+        for j in 0..n {
+            let (lo, hi) = self.pid.command_range(j);
+            for (sign, limit) in [(1.0, hi), (-1.0, -lo)] {
+                if limit.is_finite() {
                     let mut row = vec![0.0; n + 1];
                     row[j] = sign;
                     dense.push(row);
-                    rhs.push(effort);
+                    rhs.push(limit);
                 }
             }
         }
@@ -468,9 +477,24 @@ impl CbfFilter {
             _ => None,
         }
     }
+}
 
-    fn try_step(&mut self, input: &ControlInput) -> Result<(Tracking, usize), StepError> {
-        let tracking = self.pid.track(input)?;
+impl TaskPidMethod for CbfFilter {
+    fn name(&self) -> &'static str {
+        "cbf"
+    }
+
+    fn pid(&self) -> &TaskPid {
+        &self.pid
+    }
+
+    fn pid_mut(&mut self) -> &mut TaskPid {
+        &mut self.pid
+    }
+
+    /// The QP's torque (τ_task, if it meets every condition; the PID's torque if the solver
+    /// fails, the tick then counted as relaxed).
+    fn command(&mut self, input: &ControlInput, _tracking: &Tracking) -> Result<(), StepError> {
         self.build_conditions(input)?;
         let solved = if self.nominal_is_safe() {
             Some(0.0)
@@ -484,50 +508,18 @@ impl CbfFilter {
                 (true, f64::NAN)
             }
         };
-        let saturated = self.pid.cut_to_effort(&self.filtered, &mut self.report)?;
+        self.pid.command.copy_from(&self.filtered);
         self.last_relaxed = relaxed;
         self.last_slack = slack;
-        Ok((tracking, saturated))
-    }
-}
-
-impl SlaveController for CbfFilter {
-    fn name(&self) -> &'static str {
-        "cbf"
+        Ok(())
     }
 
-    fn model(&self) -> &RobotModel {
-        self.pid.model()
+    fn committed(&mut self) {
+        self.pid.report_mut().constraints_relaxed = self.last_relaxed;
+        self.relaxed_ticks += self.last_relaxed as u64;
     }
 
-    fn params(&self) -> &ControllerParams {
-        self.pid.params()
-    }
-
-    /// The QP's torque, cut to the effort limits. On error the PID's integral is restored and
-    /// no torque is returned.
-    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
-        match self.try_step(input) {
-            Ok((tracking, saturated)) => {
-                self.pid.commit(&tracking, input.time);
-                self.pid.fill_report(input, &tracking, &mut self.report);
-                for j in 0..self.report.tau.len() {
-                    self.report.tau_o[j] = self.report.tau[j] - self.pid.torque[j];
-                }
-                self.report.saturated_joints = saturated;
-                self.report.constraints_relaxed = self.last_relaxed;
-                self.relaxed_ticks += self.last_relaxed as u64;
-                Ok(&self.report)
-            }
-            Err(e) => {
-                self.pid.rollback();
-                Err(e)
-            }
-        }
-    }
-
-    fn reset(&mut self) {
-        self.pid.reset();
+    fn reset_method(&mut self) {
         self.tracks.fill(None);
         self.relaxed_ticks = 0;
     }

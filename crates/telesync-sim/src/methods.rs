@@ -10,8 +10,9 @@
 //! - `cbf`: the exponential control-barrier-function QP filter around the same PID (Ames et al.
 //!   2019; Nguyen and Sreenath 2016), in `telesync-cbf`, built with the `cbf` feature.
 //!
-//! Every method gets the scenario's gains, task, period and gravity compensation, and runs
-//! through the one [`SlaveController`] step.
+//! Every method gets the scenario's gains, task, period and gravity compensation and the same
+//! safety layer (the scenario's [`SafetyParams`]: the box of the avoidance torque, the effort
+//! limits, the joint-limit guard), and runs through the one [`SlaveController`] step.
 
 use std::fmt;
 
@@ -116,12 +117,13 @@ pub fn build(
             Box::new(Controller::with_safety(slave, params, safety.clone())?)
         }
         Method::PidOnly => Box::new(PidOnly::with_safety(slave, params, safety.clone())?),
-        Method::PotentialField => Box::new(PotentialField::new(
+        Method::PotentialField => Box::new(PotentialField::with_safety(
             slave,
             params,
             PotentialFieldParams::default(),
+            safety.clone(),
         )?),
-        Method::Cbf => build_cbf(slave, params)?,
+        Method::Cbf => build_cbf(slave, params, safety)?,
     })
 }
 
@@ -129,11 +131,13 @@ pub fn build(
 fn build_cbf(
     slave: RobotModel,
     params: ControllerParams,
+    safety: &SafetyParams,
 ) -> Result<Box<dyn SlaveController>, MethodError> {
-    Ok(Box::new(telesync_cbf::CbfFilter::new(
+    Ok(Box::new(telesync_cbf::CbfFilter::with_safety(
         slave,
         params,
         telesync_cbf::CbfParams::default(),
+        safety.clone(),
     )?))
 }
 
@@ -141,6 +145,7 @@ fn build_cbf(
 fn build_cbf(
     _slave: RobotModel,
     _params: ControllerParams,
+    _safety: &SafetyParams,
 ) -> Result<Box<dyn SlaveController>, MethodError> {
     Err(MethodError::NotBuilt(Method::Cbf))
 }

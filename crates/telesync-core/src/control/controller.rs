@@ -223,26 +223,6 @@ impl Controller {
         self.monitor = DivergenceMonitor::default();
     }
 
-    /// The interval this tick integrates over (see the module doc), or an error for a time that
-    /// is not finite or does not increase.
-    fn step_interval(&self, time: f64) -> Result<f64, StepError> {
-        if !time.is_finite() {
-            return Err(StepError::NonFiniteInput {
-                what: "time",
-                index: 0,
-                value: time,
-            });
-        }
-        let period = self.closed_loop.params().period;
-        match self.state.previous_error {
-            None => Ok(period),
-            Some((_, previous)) if time > previous => {
-                Ok((time - previous).min(MAX_STEP_PERIODS * period))
-            }
-            Some((_, previous)) => Err(StepError::TimeNotIncreasing { time, previous }),
-        }
-    }
-
     /// Keeps the finite observations, at most [`MAX_OBSTACLES`]; returns (rejected, oldest age).
     fn select_obstacles(
         &mut self,
@@ -254,16 +234,14 @@ impl Controller {
 
     /// Checks the readings and the target; returns the step interval h (s).
     fn check_input(&self, input: &ControlInput) -> Result<f64, StepError> {
-        let n = self.closed_loop.model().dof();
-        let m = self.closed_loop.params().task_dim();
-        let check = |what, x: &[f64], required| {
-            crate::error::check_vector(what, x, required).map_err(StepError::from_reading)
-        };
-        check("slave q", input.q, n)?;
-        check("slave v", input.v, n)?;
-        check("target position", &input.target.position[..m], m)?;
-        check("target velocity", &input.target.velocity[..m], m)?;
-        self.step_interval(input.time)
+        let params = self.closed_loop.params();
+        let previous = self.state.previous_error.map(|(_, t)| t);
+        input.check(
+            self.model().dof(),
+            params.task_dim(),
+            params.period,
+            previous,
+        )
     }
 
     /// Tool position and error on the task axes; updates q_I by the trapezoid over `h`.

@@ -66,4 +66,4 @@ pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams}
 pub(crate) use sensitivity::SensitivityIntegrator;
 pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
 pub use target::MasterTarget;
-pub use task_pid::{TaskPid, Tracking};
+pub use task_pid::{TaskPid, TaskPidMethod, Tracking};

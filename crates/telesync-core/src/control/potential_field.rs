@@ -18,15 +18,16 @@
 //! τ = τ_task + τ_rep, or, with `null_space`, τ = τ_task + N τ_rep with the dynamically consistent
 //! projector N = I − Jᵀ J̄ᵀ, J̄ = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ (J the task Jacobian): the avoidance then
 //! does not accelerate the tool, and the task takes the hit when the obstacle is on the tool's
-//! own path. The report's `tau_o` holds the avoidance torque actually added.
+//! own path. τ goes through the safety layer of every method ([`TaskPid::finish`]: τ_rep on the
+//! box of the paper's τ_O, the effort cut, the joint-limit guard); the report's `tau_o` holds
+//! the avoidance torque actually added.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::closest_point_on_segment;
-use super::task_pid::{TaskPid, Tracking};
+use super::task_pid::{TaskPid, TaskPidMethod, Tracking};
 use super::{
-    ControlInput, ControllerParams, ObstacleObservation, ParamError, SlaveController, StepError,
-    StepReport,
+    ControlInput, ControllerParams, ObstacleObservation, ParamError, SafetyParams, StepError,
 };
 use crate::cholesky;
 use crate::dynamics::mass_matrix_at_kinematics;
@@ -140,31 +141,38 @@ pub struct PotentialField {
     field: PotentialFieldParams,
     data: RobotData<f64>,
     repulsion: DVector<f64>,
-    total: DVector<f64>,
     scratch: DVector<f64>,
     minv_jt: DMatrix<f64>,
-    report: StepReport,
 }
 
 impl PotentialField {
-    /// The field `field` on the PID of `params` for `slave`.
+    /// The field `field` on the PID of `params` for `slave`, with the default safety layer.
     pub fn new(
         slave: RobotModel,
         params: ControllerParams,
         field: PotentialFieldParams,
+    ) -> Result<Self, ParamError> {
+        let safety = SafetyParams::for_model(&slave, &params);
+        Self::with_safety(slave, params, field, safety)
+    }
+
+    /// [`PotentialField::new`] with the given safety layer.
+    pub fn with_safety(
+        slave: RobotModel,
+        params: ControllerParams,
+        field: PotentialFieldParams,
+        safety: SafetyParams,
     ) -> Result<Self, ParamError> {
         field.validate()?;
         let n = slave.dof();
         let m = params.task_dim();
         Ok(Self {
             data: RobotData::new(&slave),
-            pid: TaskPid::new(slave, params)?,
+            pid: TaskPid::with_safety(slave, params, safety)?,
             field,
             repulsion: DVector::zeros(n),
-            total: DVector::zeros(n),
             scratch: DVector::zeros(n),
             minv_jt: DMatrix::zeros(n, m),
-            report: StepReport::new(n),
         })
     }
 
@@ -291,9 +299,27 @@ impl PotentialField {
         }
         Ok(())
     }
+}
 
-    fn try_step(&mut self, input: &ControlInput) -> Result<(Tracking, usize), StepError> {
-        let tracking = self.pid.track(input)?;
+impl TaskPidMethod for PotentialField {
+    fn name(&self) -> &'static str {
+        if self.field.null_space {
+            "potential_field_null_space"
+        } else {
+            "potential_field"
+        }
+    }
+
+    fn pid(&self) -> &TaskPid {
+        &self.pid
+    }
+
+    fn pid_mut(&mut self) -> &mut TaskPid {
+        &mut self.pid
+    }
+
+    /// τ = τ_task + τ_rep (or N τ_rep).
+    fn command(&mut self, input: &ControlInput, _tracking: &Tracking) -> Result<(), StepError> {
         let model = self.pid.model();
         forward_kinematics(model, &mut self.data, input.q);
         crate::kinematics::tool_jacobian(model, &mut self.data);
@@ -309,50 +335,9 @@ impl PotentialField {
         if self.field.null_space {
             self.project()?;
         }
-        self.total.copy_from(&self.pid.torque);
-        self.total += &self.repulsion;
-        let saturated = self.pid.cut_to_effort(&self.total, &mut self.report)?;
-        Ok((tracking, saturated))
-    }
-}
-
-impl SlaveController for PotentialField {
-    fn name(&self) -> &'static str {
-        if self.field.null_space {
-            "potential_field_null_space"
-        } else {
-            "potential_field"
-        }
-    }
-
-    fn model(&self) -> &RobotModel {
-        self.pid.model()
-    }
-
-    fn params(&self) -> &ControllerParams {
-        self.pid.params()
-    }
-
-    /// τ = τ_task + τ_rep (or N τ_rep), cut to the effort limits. On error the PID's integral
-    /// is restored and no torque is returned.
-    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
-        match self.try_step(input) {
-            Ok((tracking, saturated)) => {
-                self.pid.commit(&tracking, input.time);
-                self.pid.fill_report(input, &tracking, &mut self.report);
-                self.report.tau_o.copy_from(&self.repulsion);
-                self.report.saturated_joints = saturated;
-                Ok(&self.report)
-            }
-            Err(e) => {
-                self.pid.rollback();
-                Err(e)
-            }
-        }
-    }
-
-    fn reset(&mut self) {
-        self.pid.reset();
+        self.pid.command.copy_from(&self.pid.torque);
+        self.pid.command += &self.repulsion;
+        Ok(())
     }
 }
 

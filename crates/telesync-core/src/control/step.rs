@@ -55,6 +55,46 @@ pub struct ControlInput<'a> {
     pub obstacles: &'a [ObstacleObservation],
 }
 
+impl ControlInput<'_> {
+    /// Checks the readings and the target of an n-joint slave on m task axes, and returns the
+    /// interval h (s) this tick integrates over: the time since `previous` (the last accepted
+    /// tick's time), at most [`super::MAX_STEP_PERIODS`] × `period`, or `period` on the first
+    /// tick. Errors name the first size mismatch or non-finite entry, or a time that is not
+    /// finite or does not increase. Every method's step starts with it.
+    pub fn check(
+        &self,
+        n: usize,
+        m: usize,
+        period: f64,
+        previous: Option<f64>,
+    ) -> Result<f64, StepError> {
+        let check = |what, x: &[f64], required| {
+            crate::error::check_vector(what, x, required).map_err(StepError::from_reading)
+        };
+        check("slave q", self.q, n)?;
+        check("slave v", self.v, n)?;
+        check("target position", &self.target.position[..m], m)?;
+        check("target velocity", &self.target.velocity[..m], m)?;
+        if !self.time.is_finite() {
+            return Err(StepError::NonFiniteInput {
+                what: "time",
+                index: 0,
+                value: self.time,
+            });
+        }
+        match previous {
+            None => Ok(period),
+            Some(previous) if self.time > previous => {
+                Ok((self.time - previous).min(super::MAX_STEP_PERIODS * period))
+            }
+            Some(previous) => Err(StepError::TimeNotIncreasing {
+                time: self.time,
+                previous,
+            }),
+        }
+    }
+}
+
 /// Why a step produced no torque. The controller's state is left as it was before the step.
 #[derive(Debug, Clone, Error, PartialEq)]
 #[non_exhaustive]

@@ -5,14 +5,27 @@
 //! paper's controller with τ_O = 0, term for term (the same `control_torque`). The potential
 //! field adds its repulsion to τ_task; the CBF filter uses it as the nominal torque it stays
 //! closest to. [`TaskPid`] also holds what every method's step does the same way: the input
-//! checks, the obstacle selection, the effort cut and the report's clearances and limit flag.
+//! checks ([`ControlInput::check`], shared with the paper's controller), the obstacle selection,
+//! the report's clearances and limit flag, and the safety layer of the paper's controller
+//! ([`SafetyParams`]) every method's torque goes through ([`TaskPid::finish`]):
+//!
+//!   τ = guard(cut(τ_method)),
+//!
+//! the method's torque cut to the effort limits, then the joint-limit guard
+//! ([`super::LimitGuard`]), each entry checked finite. The paper's box on τ_O is not applied to
+//! the other methods' avoidance torque τ_method − τ_task: it bounds the state of its gradient
+//! flow (with the divergence monitor, against an optimizer running away), which the other
+//! methods do not have; at its 25 % of the effort it leaves a CBF filter unable to hold a
+//! static obstacle against the PID (the arm then passes 29 mm into it).
+//! [`TaskPidMethod`] is the one [`SlaveController`] step of every method built on it.
 
 use nalgebra::DVector;
 
 use super::closed_loop::control_torque;
+use super::guard::{GuardAction, LimitGuard};
 use super::{
-    segment_distance, ControlInput, ControllerParams, ObstacleObservation, ParamError, StepError,
-    StepReport, MAX_OBSTACLES, MAX_STEP_PERIODS,
+    segment_distance, ControlInput, ControllerParams, ObstacleObservation, ParamError,
+    SafetyParams, SlaveController, StepError, StepReport, StepStatus, MAX_OBSTACLES,
 };
 use crate::dynamics::gravity_at_kinematics;
 use crate::kinematics::{forward_kinematics, tool_jacobian};
@@ -28,8 +41,13 @@ pub struct TaskPid {
     saved_integral: [f64; 3],
     previous: Option<([f64; 3], f64)>,
     obstacles: Vec<ObstacleObservation>,
+    safety: SafetyParams,
+    guard: LimitGuard,
+    report: StepReport,
     /// τ_task of the last [`TaskPid::track`] (n, N·m), before any effort cut.
     pub torque: DVector<f64>,
+    /// The method's torque τ_method for this tick (n, N·m), before [`TaskPid::finish`].
+    pub command: DVector<f64>,
 }
 
 /// What [`TaskPid::track`] measured at one tick.
@@ -48,20 +66,58 @@ pub struct Tracking {
 }
 
 impl TaskPid {
-    /// The PID of `params` (its gains, task axes, period and gravity compensation) for `model`.
+    /// The PID of `params` (its gains, task axes, period and gravity compensation) for `model`,
+    /// with the default safety layer of [`SafetyParams::for_model`].
     pub fn new(model: RobotModel, params: ControllerParams) -> Result<Self, ParamError> {
+        let safety = SafetyParams::for_model(&model, &params);
+        Self::with_safety(model, params, safety)
+    }
+
+    /// [`TaskPid::new`] with the given safety layer (validated against `model`).
+    pub fn with_safety(
+        model: RobotModel,
+        params: ControllerParams,
+        safety: SafetyParams,
+    ) -> Result<Self, ParamError> {
         params.validate(model.dof())?;
+        safety.validate(&model, &params)?;
         let n = model.dof();
         Ok(Self {
             data: RobotData::new(&model),
+            guard: LimitGuard::new(&model, safety.limit_guard.clone()),
+            safety,
             model,
             params,
             integral: [0.0; 3],
             saved_integral: [0.0; 3],
             previous: None,
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
+            report: StepReport::new(n),
             torque: DVector::zeros(n),
+            command: DVector::zeros(n),
         })
+    }
+
+    /// The safety layer every torque goes through.
+    pub fn safety(&self) -> &SafetyParams {
+        &self.safety
+    }
+
+    /// The report of the last successful step.
+    pub fn report(&self) -> &StepReport {
+        &self.report
+    }
+
+    /// The same, for a method's own fields (such as [`StepReport::constraints_relaxed`]).
+    pub fn report_mut(&mut self) -> &mut StepReport {
+        &mut self.report
+    }
+
+    /// The range [lo, hi] (N·m) of the torque joint `j` can be sent after [`TaskPid::finish`]
+    /// (before the guard): its effort limits, for a method that wants to choose within them.
+    pub fn command_range(&self, j: usize) -> (f64, f64) {
+        let effort = self.model.joints[j].limits.effort;
+        (-effort, effort)
     }
 
     pub fn model(&self) -> &RobotModel {
@@ -97,7 +153,13 @@ impl TaskPid {
     /// and computes τ_task into [`TaskPid::torque`]. Call [`TaskPid::commit`] once the step
     /// succeeds, [`TaskPid::rollback`] if it fails after this.
     pub fn track(&mut self, input: &ControlInput) -> Result<Tracking, StepError> {
-        let h = self.check_input(input)?;
+        let previous = self.previous.map(|(_, t)| t);
+        let h = input.check(
+            self.model.dof(),
+            self.params.task_dim(),
+            self.params.period,
+            previous,
+        )?;
         let (rejected, oldest) = self.select_obstacles(input.time, input.obstacles);
         let m = self.params.task_dim();
         forward_kinematics(&self.model, &mut self.data, input.q);
@@ -148,36 +210,6 @@ impl TaskPid {
         self.integral = self.saved_integral;
     }
 
-    fn check_input(&self, input: &ControlInput) -> Result<f64, StepError> {
-        let n = self.model.dof();
-        let m = self.params.task_dim();
-        let check = |what, x: &[f64], required| {
-            crate::error::check_vector(what, x, required).map_err(StepError::from_reading)
-        };
-        check("slave q", input.q, n)?;
-        check("slave v", input.v, n)?;
-        check("target position", &input.target.position[..m], m)?;
-        check("target velocity", &input.target.velocity[..m], m)?;
-        if !input.time.is_finite() {
-            return Err(StepError::NonFiniteInput {
-                what: "time",
-                index: 0,
-                value: input.time,
-            });
-        }
-        let period = self.params.period;
-        match self.previous {
-            None => Ok(period),
-            Some((_, previous)) if input.time > previous => {
-                Ok((input.time - previous).min(MAX_STEP_PERIODS * period))
-            }
-            Some((_, previous)) => Err(StepError::TimeNotIncreasing {
-                time: input.time,
-                previous,
-            }),
-        }
-    }
-
     /// Keeps the finite observations, at most [`MAX_OBSTACLES`]; returns (rejected, oldest age).
     fn select_obstacles(
         &mut self,
@@ -187,31 +219,60 @@ impl TaskPid {
         super::obstacle::select_usable(time, observations, &mut self.obstacles)
     }
 
-    /// Cuts `raw` (n, N·m) to the effort limits into `report.tau`; returns the number of joints
-    /// cut, or an error naming the first non-finite entry.
-    pub fn cut_to_effort(
-        &self,
-        raw: &DVector<f64>,
-        report: &mut StepReport,
-    ) -> Result<usize, StepError> {
+    /// The safety layer on [`TaskPid::command`] into the report's torque (see the module doc):
+    /// τ_method cut to the effort limits, then the joint-limit guard at the measured (q, q̇);
+    /// the report's `tau_o` gets τ_method − τ_task, and its other fields are filled for the
+    /// tick of `tracking`. An error names the first non-finite entry (or the model's failure in
+    /// the guard); the report is then not complete.
+    pub fn finish(&mut self, input: &ControlInput, tracking: &Tracking) -> Result<(), StepError> {
         let mut saturated = 0;
         for (j, effort) in self.model.effort_limits().enumerate() {
-            let t = raw[j];
-            if !t.is_finite() {
+            let t = self.command[j];
+            if !t.is_finite() || !self.torque[j].is_finite() {
                 return Err(StepError::NonFiniteTorque { index: j });
             }
-            report.tau[j] = if t.abs() > effort {
+            self.report.tau_o[j] = t - self.torque[j];
+            self.report.tau[j] = if t.abs() > effort {
                 saturated += 1;
                 t.signum() * effort
             } else {
                 t
             };
         }
-        Ok(saturated)
+        let guarded = self.guard.apply(
+            &self.model,
+            &self.params,
+            input.q,
+            input.v,
+            self.report.tau.as_mut_slice(),
+        )?;
+        if let Some(j) = self.report.tau.iter().position(|t| !t.is_finite()) {
+            return Err(StepError::NonFiniteTorque { index: j });
+        }
+        self.fill_report(input, tracking, saturated, guarded);
+        Ok(())
     }
 
-    /// Fills the report's tracking, clearance and limit fields for the tick of `tracking`.
-    pub fn fill_report(&self, input: &ControlInput, tracking: &Tracking, report: &mut StepReport) {
+    /// Fills the report's tracking, clearance, limit and safety fields for the tick of
+    /// `tracking`.
+    fn fill_report(
+        &mut self,
+        input: &ControlInput,
+        tracking: &Tracking,
+        saturated: usize,
+        guarded: GuardAction,
+    ) {
+        let report = &mut self.report;
+        report.saturated_joints = saturated;
+        report.tau_o_at_bound = 0;
+        report.guarded_joints = guarded.braking;
+        report.guard_command_scale = guarded.command_scale;
+        report.guard_saturated = guarded.saturated;
+        report.status = if guarded.braking > 0 {
+            StepStatus::LimitGuardActive
+        } else {
+            StepStatus::Normal
+        };
         let m = self.params.task_dim();
         let n = self.model.dof();
         for i in 0..n {
@@ -245,5 +306,62 @@ impl TaskPid {
         report.step_interval = tracking.interval;
         report.max_abs_sensitivity = 0.0;
         report.sensitivity_clamped = false;
+    }
+}
+
+/// An avoidance method built on the shared [`TaskPid`]: it says what torque it wants, and the
+/// one [`SlaveController`] step below does the rest the same way for every such method (input
+/// checks and tracking, the safety layer of [`TaskPid::finish`], the report, and the PID's
+/// integral restored on error).
+pub trait TaskPidMethod: Send {
+    /// Short name of the method, for logs and summaries.
+    fn name(&self) -> &'static str;
+    fn pid(&self) -> &TaskPid;
+    fn pid_mut(&mut self) -> &mut TaskPid;
+    /// The method's torque for the tick of `tracking` into the PID's [`TaskPid::command`]
+    /// (τ_task is in [`TaskPid::torque`]). On error the step returns it and sends nothing.
+    fn command(&mut self, input: &ControlInput, tracking: &Tracking) -> Result<(), StepError>;
+    /// After a successful step: the method's own report fields and counters.
+    fn committed(&mut self) {}
+    /// Back to the initial state, the PID's apart (reset by the step's `reset`).
+    fn reset_method(&mut self) {}
+}
+
+impl<T: TaskPidMethod> SlaveController for T {
+    fn name(&self) -> &'static str {
+        TaskPidMethod::name(self)
+    }
+
+    fn model(&self) -> &RobotModel {
+        self.pid().model()
+    }
+
+    fn params(&self) -> &ControllerParams {
+        self.pid().params()
+    }
+
+    /// Tracking, the method's torque, the safety layer; on error the PID's integral is
+    /// restored and no torque is returned.
+    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
+        let tracking = self.pid_mut().track(input)?;
+        let result = self
+            .command(input, &tracking)
+            .and_then(|()| self.pid_mut().finish(input, &tracking));
+        match result {
+            Ok(()) => {
+                self.pid_mut().commit(&tracking, input.time);
+                self.committed();
+                Ok(self.pid().report())
+            }
+            Err(e) => {
+                self.pid_mut().rollback();
+                Err(e)
+            }
+        }
+    }
+
+    fn reset(&mut self) {
+        self.pid_mut().reset();
+        self.reset_method();
     }
 }
