@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::distribution::DrawnScenario;
 use crate::methods::Method;
 use crate::stats::percentile;
 use crate::summary::RunSummary;
@@ -45,21 +46,39 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    pub fn from_summary(
-        scenario: u64,
-        method: Method,
-        word: &str,
-        obstacles: usize,
-        latency: f64,
-        s: &RunSummary,
-    ) -> Self {
-        Self {
-            scenario,
+    /// The record of `method` on `drawn`: the numbers of its summary, or, for a run that could
+    /// not finish, why, with NaN or false everywhere else (never counted as a success).
+    pub fn new(drawn: &DrawnScenario, method: Method, outcome: Result<RunSummary, String>) -> Self {
+        let unfinished = Self {
+            scenario: drawn.index,
             method,
-            word: word.to_string(),
-            obstacles,
-            camera_latency_s: latency,
+            word: drawn.word.clone(),
+            obstacles: drawn.obstacles,
+            camera_latency_s: drawn.latency_s,
             failure: None,
+            collided: false,
+            first_collision_s: None,
+            min_clearance_m: f64::NAN,
+            max_error_m: f64::NAN,
+            rms_error_m: f64::NAN,
+            joint_limits_respected: false,
+            max_abs_tau_nm: f64::NAN,
+            saturated_ticks: 0,
+            rejected_steps: 0,
+            constraints_relaxed_ticks: 0,
+            step_p50_ns: f64::NAN,
+            step_p99_ns: f64::NAN,
+        };
+        let s = match outcome {
+            Ok(s) => s,
+            Err(why) => {
+                return Self {
+                    failure: Some(why),
+                    ..unfinished
+                }
+            }
+        };
+        Self {
             collided: s.collided,
             first_collision_s: s.first_collision_s,
             min_clearance_m: s
@@ -76,36 +95,7 @@ impl RunRecord {
             constraints_relaxed_ticks: s.constraints_relaxed_ticks,
             step_p50_ns: s.controller_step_ns.p50,
             step_p99_ns: s.controller_step_ns.p99,
-        }
-    }
-
-    pub fn failed(
-        scenario: u64,
-        method: Method,
-        word: &str,
-        obstacles: usize,
-        latency: f64,
-        why: String,
-    ) -> Self {
-        Self {
-            scenario,
-            method,
-            word: word.to_string(),
-            obstacles,
-            camera_latency_s: latency,
-            failure: Some(why),
-            collided: false,
-            first_collision_s: None,
-            min_clearance_m: f64::NAN,
-            max_error_m: f64::NAN,
-            rms_error_m: f64::NAN,
-            joint_limits_respected: false,
-            max_abs_tau_nm: f64::NAN,
-            saturated_ticks: 0,
-            rejected_steps: 0,
-            constraints_relaxed_ticks: 0,
-            step_p50_ns: f64::NAN,
-            step_p99_ns: f64::NAN,
+            ..unfinished
         }
     }
 

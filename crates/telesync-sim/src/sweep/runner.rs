@@ -30,34 +30,19 @@ impl Shard {
 
 /// Runs one method on one drawn scenario.
 fn run_one(drawn: &DrawnScenario, method: crate::methods::Method) -> RunRecord {
-    let fail = |why: String| {
-        RunRecord::failed(
-            drawn.index,
-            method,
-            &drawn.word,
-            drawn.obstacles,
-            drawn.latency_s,
-            why,
-        )
-    };
-    let setup = match drawn.scenario.build() {
-        Ok(s) => s,
-        Err(e) => return fail(e.to_string()),
-    };
-    let experiment = Experiment::new(setup);
-    let camera = &experiment.setup.camera;
-    let mut camera = TruePositionCamera::new(camera.noise_m, camera.seed);
-    match experiment.run_method(method, &mut camera, &mut |_| Ok(()), &mut |_| {}) {
-        Ok(summary) => RunRecord::from_summary(
-            drawn.index,
-            method,
-            &drawn.word,
-            drawn.obstacles,
-            drawn.latency_s,
-            &summary,
-        ),
-        Err(e) => fail(e.to_string()),
-    }
+    let outcome = drawn
+        .scenario
+        .build()
+        .map_err(|e| e.to_string())
+        .and_then(|setup| {
+            let experiment = Experiment::new(setup);
+            let camera = &experiment.setup.camera;
+            let mut camera = TruePositionCamera::new(camera.noise_m, camera.seed);
+            experiment
+                .run_method(method, &mut camera, &mut |_| Ok(()), &mut |_| {})
+                .map_err(|e| e.to_string())
+        });
+    RunRecord::new(drawn, method, outcome)
 }
 
 /// Draws the shard's scenarios and runs every method on each, on `jobs` threads; `progress`
