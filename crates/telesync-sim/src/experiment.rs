@@ -4,7 +4,8 @@
 //! state; a camera frame when one is due and the frames whose latency has passed; the encoders'
 //! reading and the master's target; one controller step (a rejected step holds the previous
 //! torque and is counted, with the first time and reason); the tick's record to the caller; the
-//! plant advanced over one period with the torque held.
+//! plant advanced to the next tick with the torque held. Tick k runs at k·T + U(0, jitter)
+//! (the scenario's control-period jitter, seeded by the encoders' seed; on time without it).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -13,6 +14,7 @@ use nalgebra::Vector3;
 use telesync_core::control::{
     segment_distance, ControlInput, Controller, MasterTarget, ObstacleObservation, SlaveController,
 };
+use telesync_core::verify::SplitMix64;
 use thiserror::Error;
 
 use crate::methods::{self, Method};
@@ -151,13 +153,15 @@ impl Experiment {
             && matches!(controller.name(), "paper" | "closest_point");
         let mut loop_ = Loop::new(s, controller);
         let mut next_progress = 0;
+        let mut t = loop_.tick_time(0);
         for k in 0..ticks {
             if stop.load(Ordering::Relaxed) {
                 loop_.summary.interrupt();
                 break;
             }
-            let t = k as f64 * loop_.period;
-            loop_.tick(t, camera, on_tick)?;
+            let next = loop_.tick_time(k + 1);
+            loop_.tick(t, next - t, camera, on_tick)?;
+            t = next;
             if k * 100 >= next_progress * ticks {
                 progress(k as f64 / ticks as f64);
                 next_progress += 1;
@@ -178,6 +182,8 @@ impl Experiment {
 struct Loop<'s> {
     setup: &'s ExperimentSetup,
     period: f64,
+    /// Draws each tick's lateness U(0, jitter).
+    jitter: SplitMix64,
     master: MasterTarget,
     controller: Box<dyn SlaveController>,
     plant: Plant,
@@ -204,11 +210,15 @@ impl<'s> Loop<'s> {
         Self {
             setup: s,
             period: params.period,
+            jitter: SplitMix64::new(e.seed ^ 0x6a17_7e12),
             master: MasterTarget::new(Box::new(s.master), params),
             controller,
             plant: Plant::new(s.simulated_slave().clone(), &s.slave_q0),
             encoders: Encoders::new(n, e.counts_per_rev, e.noise_rad, e.seed),
-            schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s),
+            schedule: FrameSchedule::new(s.camera.rate_hz, s.camera.latency_s).with_drops(
+                s.camera.drop_probability.unwrap_or(0.0),
+                s.camera.seed ^ 0xd209_f4a3,
+            ),
             summary: SummaryAccumulator::new(n, s.ticks(), s.transient, &s.params.joint_center),
             truth: s
                 .obstacles
@@ -227,10 +237,21 @@ impl<'s> Loop<'s> {
         }
     }
 
-    /// One control tick at time t.
+    /// Time of tick k (s): k·T, late by U(0, jitter) with a jitter.
+    fn tick_time(&mut self, k: usize) -> f64 {
+        let on_time = k as f64 * self.period;
+        if self.setup.period_jitter > 0.0 {
+            on_time + self.jitter.uniform(0.0, self.setup.period_jitter)
+        } else {
+            on_time
+        }
+    }
+
+    /// One control tick at time t, the plant then advanced over `interval` (s).
     fn tick(
         &mut self,
         t: f64,
+        interval: f64,
         camera: &mut dyn ObstacleCamera,
         on_tick: &mut TickSink,
     ) -> Result<(), RunError> {
@@ -254,7 +275,7 @@ impl<'s> Loop<'s> {
         };
         on_tick(&record).map_err(|message| RunError::Log { t, message })?;
         self.plant
-            .advance(&self.tau, self.period, self.setup.substeps)
+            .advance(&self.tau, interval, self.setup.substeps)
             .map_err(|source| RunError::Plant { t, source })
     }
 

@@ -9,6 +9,7 @@ use std::collections::VecDeque;
 use nalgebra::DVector;
 use telesync_core::control::ObstacleObservation;
 pub use telesync_core::sensing::{ObstacleCamera, SceneView, TruePositionCamera};
+use telesync_core::verify::SplitMix64;
 pub use telesync_vision::{CameraConfig, CameraMode};
 
 use crate::stats::Gaussian;
@@ -53,11 +54,17 @@ impl Encoders {
     }
 }
 
-/// Frames at a fixed rate, each delivered after a latency and held until the next arrives.
+/// Frames at a fixed rate, each delivered after a latency and held until the next arrives; each
+/// frame is lost with probability `drop_probability` (a seeded draw per frame), and the
+/// controller then keeps the frame it last got.
 #[derive(Debug, Clone)]
 pub struct FrameSchedule {
     pub rate_hz: f64,
     pub latency: f64,
+    pub drop_probability: f64,
+    drops: SplitMix64,
+    /// Frames lost so far.
+    pub dropped: u64,
     next_frame: u64,
     in_flight: VecDeque<(f64, Vec<ObstacleObservation>)>,
     spare: Vec<Vec<ObstacleObservation>>,
@@ -70,11 +77,21 @@ impl FrameSchedule {
         Self {
             rate_hz,
             latency,
+            drop_probability: 0.0,
+            drops: SplitMix64::new(0),
+            dropped: 0,
             next_frame: 0,
             in_flight: VecDeque::with_capacity(8),
             spare: Vec::new(),
             held: Vec::with_capacity(8),
         }
+    }
+
+    /// Loses each frame with probability `probability` (0 ≤ p < 1), drawn from `seed`.
+    pub fn with_drops(mut self, probability: f64, seed: u64) -> Self {
+        self.drop_probability = probability;
+        self.drops = SplitMix64::new(seed);
+        self
     }
 
     /// Time of the next frame to capture (s).
@@ -95,8 +112,13 @@ impl FrameSchedule {
     ) -> Result<(), String> {
         let mut frame = self.spare.pop().unwrap_or_default();
         camera.capture(scene, &mut frame)?;
-        self.in_flight.push_back((scene.time + self.latency, frame));
         self.next_frame += 1;
+        if self.drop_probability > 0.0 && self.drops.uniform(0.0, 1.0) < self.drop_probability {
+            self.dropped += 1;
+            self.spare.push(frame);
+            return Ok(());
+        }
+        self.in_flight.push_back((scene.time + self.latency, frame));
         Ok(())
     }
 

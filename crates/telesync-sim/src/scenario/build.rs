@@ -62,6 +62,7 @@ impl Scenario {
             safety,
             obstacles,
             substeps: self.plant.substeps,
+            period_jitter: self.controller.period_jitter_s.unwrap_or(0.0),
             encoders: self.encoders.clone(),
             camera: self.camera.clone(),
         })
@@ -587,6 +588,29 @@ impl Check<'_> {
                     allowed: "0-255, or -1 for Otsu's".into(),
                 },
             ));
+        }
+        if let Some(p) = cam.drop_probability {
+            if !(0.0..1.0).contains(&p) {
+                return Err(self.error(
+                    "camera.drop_probability",
+                    Problem::OutOfRange {
+                        value: p.to_string(),
+                        allowed: "0 ≤ p < 1".into(),
+                    },
+                ));
+            }
+        }
+        if let Some(j) = s.controller.period_jitter_s {
+            let period = s.controller.period_s;
+            if !(j.is_finite() && (0.0..0.5 * period).contains(&j)) {
+                return Err(self.error(
+                    "controller.period_jitter_s",
+                    Problem::OutOfRange {
+                        value: j.to_string(),
+                        allowed: format!("0 ≤ jitter < half the period ({} s)", 0.5 * period),
+                    },
+                ));
+            }
         }
         // The vision crate's bounds (rate, latency, noise, frame size, view, blur).
         cam.config().check().map_err(|e| {

@@ -149,6 +149,10 @@ pub struct ControllerSection {
     #[serde(default)]
     pub gravity_compensation: bool,
     pub sensitivity_scheme: SensitivityScheme,
+    /// Control-period jitter (s): each tick runs late by U(0, jitter) after its nominal time
+    /// k·period, and the plant runs between the ticks' actual times; 0 if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period_jitter_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -243,6 +247,10 @@ pub struct CameraSection {
     pub threshold: i32,
     pub min_area_px: u32,
     pub seed: u64,
+    /// Probability that a frame is lost (never delivered; the controller keeps the last one it
+    /// got), each frame drawn apart from the camera's `seed`; 0 if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drop_probability: Option<f64>,
 }
 
 impl CameraSection {

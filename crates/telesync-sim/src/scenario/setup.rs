@@ -37,6 +37,9 @@ pub struct ExperimentSetup {
     pub obstacles: Vec<ScriptedObstacle>,
     /// Plant integration steps per control period.
     pub substeps: usize,
+    /// Control-period jitter (s): tick k runs at k·period + U(0, jitter), seeded by the
+    /// encoders' seed; 0 for ticks on time.
+    pub period_jitter: f64,
     pub encoders: EncoderSection,
     pub camera: CameraSection,
 }

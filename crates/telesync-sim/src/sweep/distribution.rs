@@ -16,9 +16,14 @@
 //!   inertia × U(0.8, 1.2);
 //! - encoders: ideal, or 2^12, 2^14 or 2^16 counts per revolution (each ¼);
 //! - the true-position camera at 10 Hz (no rendering: the sweep measures the methods, not the
-//!   vision), latency U(0, 100) ms, Gaussian noise U(0, 1) px at 640 px/m.
+//!   vision), latency U(0, 100) ms, Gaussian noise U(0, 1) px at 640 px/m, each frame lost with
+//!   a probability U(0, 0.3) (the controller keeps the last frame it got);
+//! - control-period jitter: each 2 ms tick runs late by U(0, J), J ~ U(0, 0.4) ms, the plant
+//!   integrating between the ticks' actual times and the controller over the measured interval.
 //!
-//! Not drawn (the loop does not model them yet): dropped frames and control-period jitter.
+//! The frame losses and the jitter are drawn last, so the rest of each scenario is what it was
+//! before they were modelled; each run's losses and lateness are seeded by the scenario (the
+//! camera's and the encoders' seeds).
 
 use std::path::Path;
 
@@ -198,6 +203,9 @@ fn draw_once(
     camera.insert("latency_s".into(), float(latency));
     camera.insert("noise_m".into(), float(rng.uniform(0.0, 1.0) / 640.0));
     camera.insert("seed".into(), Value::Integer((rng.next_u64() >> 1) as i64));
+    camera.insert("drop_probability".into(), float(rng.uniform(0.0, 0.3)));
+    let jitter = rng.uniform(0.0, 0.4e-3);
+    section(&mut t, "controller").insert("period_jitter_s".into(), float(jitter));
 
     let text = format!(
         "# Scenario {index} of the sweep with seed {seed}: `telesync run` reruns it; add a top-level\n# method = \"paper\" | \"closest_point\" | \"pid_only\" | \"potential_field\" | \"cbf\" to pick the method.\n{}",
