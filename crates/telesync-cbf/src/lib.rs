@@ -10,6 +10,12 @@
 //!
 //!   ḧ + k₁ ḣ + k₀ h ≥ 0,  k₁ = 2λ, k₀ = λ² (both roots of s² + k₁ s + k₀ at −λ),
 //!
+//! and, for each joint with a finite velocity limit v̄_i (the model's), the first-order barrier
+//! ḣ + λ h ≥ 0 on h = v̄_i ∓ q̇_i (relative degree 1): without it the filter lets a joint swing
+//! past its velocity limit (20 rad/s against the paper slave's 10 rad/s, on a sweep scenario)
+//! while it holds a link at its barrier, and a link that fast crosses a 5 mm buffer within a
+//! few control periods;
+//!
 //! with ḣ = ∇h q̇ = u·v_p, ḧ = u·(J_p q̈ + J̇_p q̇) + (|v_p|² − (u·v_p)²)/|p − o| for a link
 //! (u the unit vector from o to p, v_p = J_p q̇, the point held on the link), less
 //! (∂²f/∂t∂q q̇)²/∂²f/∂t² while the closest point slides inside the link (h is the minimum over
@@ -77,6 +83,9 @@ pub struct CbfParams {
     pub estimate_velocity: bool,
     /// Estimated speeds are capped at this (m/s), against a mismatched pair of frames.
     pub max_obstacle_speed: f64,
+    /// Keep each joint within its model's velocity limit v̄_i (where finite), by the
+    /// first-order barrier of the module doc.
+    pub velocity_limits: bool,
 }
 
 impl Default for CbfParams {
@@ -92,6 +101,7 @@ impl Default for CbfParams {
             slack_tolerance: 1e-4,
             estimate_velocity: true,
             max_obstacle_speed: 1.0,
+            velocity_limits: true,
         }
     }
 }
@@ -391,6 +401,19 @@ impl CbfFilter {
             let row = self.conditions.push(n, minv_b_i - k1 * v - k0 * h_lower);
             for c in 0..n {
                 row[c] = self.minv[(i, c)];
+            }
+            // The joint's velocity limit v̄ (first order): ḣ + λ h ≥ 0 on h = v̄ ∓ q̇_i.
+            let limit = model.joints[i].limits.velocity;
+            if self.cbf.velocity_limits && limit.is_finite() {
+                let lambda = self.cbf.lambda;
+                let row = self.conditions.push(n, -minv_b_i - lambda * (limit - v));
+                for c in 0..n {
+                    row[c] = -self.minv[(i, c)];
+                }
+                let row = self.conditions.push(n, minv_b_i - lambda * (limit + v));
+                for c in 0..n {
+                    row[c] = self.minv[(i, c)];
+                }
             }
         }
         Ok(())

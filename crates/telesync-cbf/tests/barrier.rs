@@ -176,3 +176,40 @@ fn the_filter_keeps_every_barrier_non_negative_with_an_obstacle_in_the_way() {
     assert_eq!(relaxed, 0);
     assert!(clearance >= 0.0 && limit_distance >= 0.0);
 }
+
+/// Largest |q̇_i| over 2 s of `controller` from the hanging pose towards a target on the other
+/// side of the base, with no obstacle (rad/s).
+fn fastest_joint(controller: &mut dyn SlaveController) -> f64 {
+    let model = paper_slave();
+    let mut data = RobotData::new(&model);
+    let (mut q, mut v) = ([0.0; 3], [0.0; 3]);
+    let mut fastest: f64 = 0.0;
+    for k in 0..1000 {
+        let report = controller
+            .step(&ControlInput {
+                time: k as f64 * 0.002,
+                q: &q,
+                v: &v,
+                target: TaskTarget::still([-0.3, 0.2, 0.0]),
+                obstacles: &[],
+            })
+            .expect("finite readings");
+        let tau = [report.tau[0], report.tau[1], report.tau[2]];
+        advance(&model, &mut data, &mut q, &mut v, &tau);
+        fastest = v.iter().fold(fastest, |m, x| m.max(x.abs()));
+    }
+    fastest
+}
+
+#[test]
+fn the_filter_keeps_every_joint_within_its_velocity_limit() {
+    let params = ControllerParams::paper(3);
+    let limit = paper_slave().joints[0].limits.velocity;
+    let mut pid = PidOnly::new(paper_slave(), params.clone()).unwrap();
+    let free = fastest_joint(&mut pid);
+    let mut cbf = CbfFilter::new(paper_slave(), params, CbfParams::default()).unwrap();
+    let filtered = fastest_joint(&mut cbf);
+    println!("fastest joint: PID alone {free:.2} rad/s, CBF {filtered:.3} rad/s, limit {limit}");
+    assert!(free > limit, "the PID alone must exceed the limit here");
+    assert!(filtered <= limit * (1.0 + 1e-3), "{filtered} rad/s");
+}

@@ -210,7 +210,7 @@ fn write_outputs(results: &SweepResults, out: &Path, figures: bool) -> Result<Ve
 
 fn print_table(results: &SweepResults) {
     crate::outln!(
-        "{:<16} {:>5} {:>6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>9} {:>9} {:>8}",
+        "{:<16} {:>5} {:>6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>9} {:>9} {:>8} {:>8}",
         "method",
         "runs",
         "coll.",
@@ -221,11 +221,12 @@ fn print_table(results: &SweepResults) {
         "limits",
         "max |τ|",
         "step p50",
-        "relaxed"
+        "relaxed",
+        "RT/run"
     );
     for m in &results.methods {
         crate::outln!(
-            "{:<16} {:>5} {:>5.1}% {:>8.1}% {:>8.1}mm {:>8.1}mm {:>8.2}mm {:>8} {:>7.2}Nm {:>7.1}µs {:>8}",
+            "{:<16} {:>5} {:>5.1}% {:>8.1}% {:>8.1}mm {:>8.1}mm {:>8.2}mm {:>8} {:>7.2}Nm {:>7.1}µs {:>8} {:>7.0}×",
             m.method.key(),
             m.scenarios,
             100.0 * m.collision_rate,
@@ -237,6 +238,7 @@ fn print_table(results: &SweepResults) {
             m.max_abs_tau_nm,
             m.step_p50_ns / 1e3,
             m.constraints_relaxed_ticks,
+            m.real_time_factor_p50,
         );
         if m.failed_runs > 0 {
             crate::outln!("  {} runs of {} could not finish", m.failed_runs, m.method);

@@ -44,10 +44,12 @@ fn sweep_json(dir: &Path) -> Value {
     for run in v["runs"].as_array_mut().unwrap() {
         run["step_p50_ns"] = Value::Null;
         run["step_p99_ns"] = Value::Null;
+        run["wall_s"] = Value::Null;
     }
     for m in v["methods"].as_array_mut().unwrap() {
         m["step_p50_ns"] = Value::Null;
         m["step_p99_ns"] = Value::Null;
+        m["real_time_factor_p50"] = Value::Null;
     }
     v
 }

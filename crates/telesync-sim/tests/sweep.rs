@@ -19,6 +19,7 @@ fn without_timing(r: &SweepResults) -> SweepResults {
     for m in &mut r.methods {
         m.step_p50_ns = 0.0;
         m.step_p99_ns = 0.0;
+        m.real_time_factor_p50 = 0.0;
     }
     r
 }

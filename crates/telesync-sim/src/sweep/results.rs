@@ -43,6 +43,9 @@ pub struct RunRecord {
     /// Controller step time (ns): measured, so it varies from run to run.
     pub step_p50_ns: f64,
     pub step_p99_ns: f64,
+    /// Wall time of the whole run on its worker thread (s): measured; on a loaded machine it
+    /// includes the time the thread waited for a core.
+    pub wall_s: f64,
 }
 
 impl RunRecord {
@@ -68,6 +71,7 @@ impl RunRecord {
             constraints_relaxed_ticks: 0,
             step_p50_ns: f64::NAN,
             step_p99_ns: f64::NAN,
+            wall_s: f64::NAN,
         };
         let s = match outcome {
             Ok(s) => s,
@@ -95,6 +99,7 @@ impl RunRecord {
             constraints_relaxed_ticks: s.constraints_relaxed_ticks,
             step_p50_ns: s.controller_step_ns.p50,
             step_p99_ns: s.controller_step_ns.p99,
+            wall_s: s.wall_s,
             ..unfinished
         }
     }
@@ -104,6 +109,7 @@ impl RunRecord {
         Self {
             step_p50_ns: 0.0,
             step_p99_ns: 0.0,
+            wall_s: 0.0,
             ..self.clone()
         }
     }
@@ -153,6 +159,8 @@ pub struct MethodStats {
     /// Median over the runs of each run's p50 and p99 step time (ns).
     pub step_p50_ns: f64,
     pub step_p99_ns: f64,
+    /// Median over the runs of simulated time / wall time of the run on its thread (measured).
+    pub real_time_factor_p50: f64,
     pub constraints_relaxed_ticks: u64,
     pub rejected_steps: u64,
 }
@@ -213,6 +221,7 @@ impl SweepResults {
                 let rate = |k: usize, of: usize| if of == 0 { 0.0 } else { k as f64 / of as f64 };
                 let mut p50: Vec<f64> = ok.iter().map(|r| r.step_p50_ns).collect();
                 let mut p99: Vec<f64> = ok.iter().map(|r| r.step_p99_ns).collect();
+                let mut speed: Vec<f64> = ok.iter().map(|r| config.duration_s / r.wall_s).collect();
                 MethodStats {
                     method,
                     scenarios: ok.len() as u64,
@@ -229,6 +238,7 @@ impl SweepResults {
                     max_abs_tau_nm: ok.iter().map(|r| r.max_abs_tau_nm).fold(0.0, f64::max),
                     step_p50_ns: percentile(&mut p50, 50.0),
                     step_p99_ns: percentile(&mut p99, 50.0),
+                    real_time_factor_p50: percentile(&mut speed, 50.0),
                     constraints_relaxed_ticks: ok.iter().map(|r| r.constraints_relaxed_ticks).sum(),
                     rejected_steps: ok.iter().map(|r| r.rejected_steps).sum(),
                 }
