@@ -10,6 +10,12 @@
 //!
 //!   ḧ + k₁ ḣ + k₀ h ≥ 0,  k₁ = 2λ, k₀ = λ² (both roots of s² + k₁ s + k₀ at −λ),
 //!
+//! and, for each joint with a finite velocity limit v̄_i (the model's), the first-order barrier
+//! ḣ + λ h ≥ 0 on h = v̄_i ∓ q̇_i (relative degree 1): without it the filter lets a joint swing
+//! past its velocity limit (20 rad/s against the paper slave's 10 rad/s, on a sweep scenario)
+//! while it holds a link at its barrier, and a link that fast crosses a 5 mm buffer within a
+//! few control periods;
+//!
 //! with ḣ = ∇h q̇ = u·v_p, ḧ = u·(J_p q̈ + J̇_p q̇) + (|v_p|² − (u·v_p)²)/|p − o| for a link
 //! (u the unit vector from o to p, v_p = J_p q̇, the point held on the link), less
 //! (∂²f/∂t∂q q̇)²/∂²f/∂t² while the closest point slides inside the link (h is the minimum over
@@ -25,11 +31,14 @@
 //!   −τ_max ≤ τ ≤ τ_max
 //!
 //! with Clarabel (an interior-point conic solver; a well-kept crate, so no QP is written by
-//! hand). The one slack δ keeps the QP feasible when the effort limits cannot meet every
-//! condition (a fast obstacle, or a target behind an obstacle that the integral keeps pulling
-//! at): the filter then applies the torque of least violation and reports the tick as relaxed
-//! ([`StepReport::tau_o`] holds τ − τ_task). If the solver itself fails, the PID's torque cut to
-//! the effort limits is sent and the tick is also counted as relaxed.
+//! hand). Its torque then goes through the safety layer every method shares
+//! ([`TaskPid::finish`]: the effort cut, the joint-limit guard). The one slack δ keeps the QP
+//! feasible when the effort limits cannot meet every condition (a fast obstacle, or a target
+//! behind an obstacle that the integral keeps pulling at): the filter then applies the torque of
+//! least violation and reports the tick as relaxed
+//! ([`StepReport::tau_o`](telesync_core::control::StepReport::tau_o) holds τ − τ_task). If the
+//! solver itself fails, the PID's torque is sent (through the same layer) and the tick is also
+//! counted as relaxed.
 //!
 //! The obstacles' velocities are estimated from their successive frames (matched by order, capped
 //! at `max_obstacle_speed`): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
@@ -45,8 +54,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::{DMatrix, DVector, Vector3};
 use telesync_core::control::{
-    add_point_force, ControlInput, ControllerParams, ParamError, SlaveController, StepError,
-    StepReport, TaskPid, Tracking,
+    add_point_force, ControlInput, ControllerParams, ParamError, SafetyParams, StepError, TaskPid,
+    TaskPidMethod, Tracking,
 };
 use telesync_core::dynamics::forward_dynamics_at_kinematics;
 use telesync_core::kinematics::forward_kinematics;
@@ -74,6 +83,9 @@ pub struct CbfParams {
     pub estimate_velocity: bool,
     /// Estimated speeds are capped at this (m/s), against a mismatched pair of frames.
     pub max_obstacle_speed: f64,
+    /// Keep each joint within its model's velocity limit v̄_i (where finite), by the
+    /// first-order barrier of the module doc.
+    pub velocity_limits: bool,
 }
 
 impl Default for CbfParams {
@@ -89,6 +101,7 @@ impl Default for CbfParams {
             slack_tolerance: 1e-4,
             estimate_velocity: true,
             max_obstacle_speed: 1.0,
+            velocity_limits: true,
         }
     }
 }
@@ -246,32 +259,42 @@ pub struct CbfFilter {
     gradient: DVector<f64>,
     conditions: Conditions,
     filtered: DVector<f64>,
-    report: StepReport,
     relaxed_ticks: u64,
     last_relaxed: bool,
     last_slack: f64,
 }
 
 impl CbfFilter {
-    /// The filter `cbf` on the PID of `params` for `slave`.
+    /// The filter `cbf` on the PID of `params` for `slave`, with the default safety layer.
     pub fn new(
         slave: RobotModel,
         params: ControllerParams,
         cbf: CbfParams,
+    ) -> Result<Self, ParamError> {
+        let safety = SafetyParams::for_model(&slave, &params);
+        Self::with_safety(slave, params, cbf, safety)
+    }
+
+    /// [`CbfFilter::new`] with the given safety layer (its joint-limit guard acts on the QP's
+    /// torque).
+    pub fn with_safety(
+        slave: RobotModel,
+        params: ControllerParams,
+        cbf: CbfParams,
+        safety: SafetyParams,
     ) -> Result<Self, ParamError> {
         cbf.validate()?;
         let n = slave.dof();
         Ok(Self {
             tracks: vec![None; telesync_core::control::MAX_OBSTACLES],
             data: RobotData::new(&slave),
-            pid: TaskPid::new(slave, params)?,
+            pid: TaskPid::with_safety(slave, params, safety)?,
             cbf,
             minv: DMatrix::zeros(n, n),
             minv_b: DVector::zeros(n),
             gradient: DVector::zeros(n),
             conditions: Conditions::default(),
             filtered: DVector::zeros(n),
-            report: StepReport::new(n),
             relaxed_ticks: 0,
             last_relaxed: false,
             last_slack: 0.0,
@@ -379,6 +402,19 @@ impl CbfFilter {
             for c in 0..n {
                 row[c] = self.minv[(i, c)];
             }
+            // The joint's velocity limit v̄ (first order): ḣ + λ h ≥ 0 on h = v̄ ∓ q̇_i.
+            let limit = model.joints[i].limits.velocity;
+            if self.cbf.velocity_limits && limit.is_finite() {
+                let lambda = self.cbf.lambda;
+                let row = self.conditions.push(n, -minv_b_i - lambda * (limit - v));
+                for c in 0..n {
+                    row[c] = -self.minv[(i, c)];
+                }
+                let row = self.conditions.push(n, minv_b_i - lambda * (limit + v));
+                for c in 0..n {
+                    row[c] = self.minv[(i, c)];
+                }
+            }
         }
         Ok(())
     }
@@ -387,13 +423,9 @@ impl CbfFilter {
     /// solution (the closest torque of the box, inside the other constraints too), and is taken
     /// into `filtered` without calling the solver.
     fn nominal_is_safe(&mut self) -> bool {
-        for (j, effort) in self.pid.model().effort_limits().enumerate() {
-            let t = self.pid.torque[j];
-            self.filtered[j] = if t.abs() > effort {
-                t.signum() * effort
-            } else {
-                t
-            };
+        for j in 0..self.filtered.len() {
+            let (lo, hi) = self.pid.command_range(j);
+            self.filtered[j] = self.pid.torque[j].clamp(lo, hi);
         }
         self.conditions.active().iter().all(|c| {
             c.a.iter()
@@ -409,7 +441,6 @@ impl CbfFilter {
     fn solve(&mut self) -> Option<f64> {
         let n = self.minv_b.len();
         let nominal = &self.pid.torque;
-        let efforts: Vec<f64> = self.pid.model().effort_limits().collect();
         // Rows: the conditions (−a τ − δ ≤ −bound), δ ≥ 0, then the finite effort limits.
         let mut dense: Vec<Vec<f64>> = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
         let mut rhs = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
@@ -423,13 +454,14 @@ impl CbfFilter {
         slack_row[n] = -1.0;
         dense.push(slack_row);
         rhs.push(0.0);
-        for (j, &effort) in efforts.iter().enumerate() {
-            if effort.is_finite() {
-                for sign in [1.0, -1.0] {
+        for j in 0..n {
+            let (lo, hi) = self.pid.command_range(j);
+            for (sign, limit) in [(1.0, hi), (-1.0, -lo)] {
+                if limit.is_finite() {
                     let mut row = vec![0.0; n + 1];
                     row[j] = sign;
                     dense.push(row);
-                    rhs.push(effort);
+                    rhs.push(limit);
                 }
             }
         }
@@ -468,9 +500,24 @@ impl CbfFilter {
             _ => None,
         }
     }
+}
 
-    fn try_step(&mut self, input: &ControlInput) -> Result<(Tracking, usize), StepError> {
-        let tracking = self.pid.track(input)?;
+impl TaskPidMethod for CbfFilter {
+    fn name(&self) -> &'static str {
+        "cbf"
+    }
+
+    fn pid(&self) -> &TaskPid {
+        &self.pid
+    }
+
+    fn pid_mut(&mut self) -> &mut TaskPid {
+        &mut self.pid
+    }
+
+    /// The QP's torque (τ_task, if it meets every condition; the PID's torque if the solver
+    /// fails, the tick then counted as relaxed).
+    fn command(&mut self, input: &ControlInput, _tracking: &Tracking) -> Result<(), StepError> {
         self.build_conditions(input)?;
         let solved = if self.nominal_is_safe() {
             Some(0.0)
@@ -484,50 +531,18 @@ impl CbfFilter {
                 (true, f64::NAN)
             }
         };
-        let saturated = self.pid.cut_to_effort(&self.filtered, &mut self.report)?;
+        self.pid.command.copy_from(&self.filtered);
         self.last_relaxed = relaxed;
         self.last_slack = slack;
-        Ok((tracking, saturated))
-    }
-}
-
-impl SlaveController for CbfFilter {
-    fn name(&self) -> &'static str {
-        "cbf"
+        Ok(())
     }
 
-    fn model(&self) -> &RobotModel {
-        self.pid.model()
+    fn committed(&mut self) {
+        self.pid.report_mut().constraints_relaxed = self.last_relaxed;
+        self.relaxed_ticks += self.last_relaxed as u64;
     }
 
-    fn params(&self) -> &ControllerParams {
-        self.pid.params()
-    }
-
-    /// The QP's torque, cut to the effort limits. On error the PID's integral is restored and
-    /// no torque is returned.
-    fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
-        match self.try_step(input) {
-            Ok((tracking, saturated)) => {
-                self.pid.commit(&tracking, input.time);
-                self.pid.fill_report(input, &tracking, &mut self.report);
-                for j in 0..self.report.tau.len() {
-                    self.report.tau_o[j] = self.report.tau[j] - self.pid.torque[j];
-                }
-                self.report.saturated_joints = saturated;
-                self.report.constraints_relaxed = self.last_relaxed;
-                self.relaxed_ticks += self.last_relaxed as u64;
-                Ok(&self.report)
-            }
-            Err(e) => {
-                self.pid.rollback();
-                Err(e)
-            }
-        }
-    }
-
-    fn reset(&mut self) {
-        self.pid.reset();
+    fn reset_method(&mut self) {
         self.tracks.fill(None);
         self.relaxed_ticks = 0;
     }

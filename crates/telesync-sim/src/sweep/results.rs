@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::distribution::DrawnScenario;
 use crate::methods::Method;
 use crate::stats::percentile;
 use crate::summary::RunSummary;
@@ -42,24 +43,46 @@ pub struct RunRecord {
     /// Controller step time (ns): measured, so it varies from run to run.
     pub step_p50_ns: f64,
     pub step_p99_ns: f64,
+    /// Wall time of the whole run on its worker thread (s): measured; on a loaded machine it
+    /// includes the time the thread waited for a core.
+    pub wall_s: f64,
 }
 
 impl RunRecord {
-    pub fn from_summary(
-        scenario: u64,
-        method: Method,
-        word: &str,
-        obstacles: usize,
-        latency: f64,
-        s: &RunSummary,
-    ) -> Self {
-        Self {
-            scenario,
+    /// The record of `method` on `drawn`: the numbers of its summary, or, for a run that could
+    /// not finish, why, with NaN or false everywhere else (never counted as a success).
+    pub fn new(drawn: &DrawnScenario, method: Method, outcome: Result<RunSummary, String>) -> Self {
+        let unfinished = Self {
+            scenario: drawn.index,
             method,
-            word: word.to_string(),
-            obstacles,
-            camera_latency_s: latency,
+            word: drawn.word.clone(),
+            obstacles: drawn.obstacles,
+            camera_latency_s: drawn.latency_s,
             failure: None,
+            collided: false,
+            first_collision_s: None,
+            min_clearance_m: f64::NAN,
+            max_error_m: f64::NAN,
+            rms_error_m: f64::NAN,
+            joint_limits_respected: false,
+            max_abs_tau_nm: f64::NAN,
+            saturated_ticks: 0,
+            rejected_steps: 0,
+            constraints_relaxed_ticks: 0,
+            step_p50_ns: f64::NAN,
+            step_p99_ns: f64::NAN,
+            wall_s: f64::NAN,
+        };
+        let s = match outcome {
+            Ok(s) => s,
+            Err(why) => {
+                return Self {
+                    failure: Some(why),
+                    ..unfinished
+                }
+            }
+        };
+        Self {
             collided: s.collided,
             first_collision_s: s.first_collision_s,
             min_clearance_m: s
@@ -76,36 +99,8 @@ impl RunRecord {
             constraints_relaxed_ticks: s.constraints_relaxed_ticks,
             step_p50_ns: s.controller_step_ns.p50,
             step_p99_ns: s.controller_step_ns.p99,
-        }
-    }
-
-    pub fn failed(
-        scenario: u64,
-        method: Method,
-        word: &str,
-        obstacles: usize,
-        latency: f64,
-        why: String,
-    ) -> Self {
-        Self {
-            scenario,
-            method,
-            word: word.to_string(),
-            obstacles,
-            camera_latency_s: latency,
-            failure: Some(why),
-            collided: false,
-            first_collision_s: None,
-            min_clearance_m: f64::NAN,
-            max_error_m: f64::NAN,
-            rms_error_m: f64::NAN,
-            joint_limits_respected: false,
-            max_abs_tau_nm: f64::NAN,
-            saturated_ticks: 0,
-            rejected_steps: 0,
-            constraints_relaxed_ticks: 0,
-            step_p50_ns: f64::NAN,
-            step_p99_ns: f64::NAN,
+            wall_s: s.wall_s,
+            ..unfinished
         }
     }
 
@@ -114,6 +109,7 @@ impl RunRecord {
         Self {
             step_p50_ns: 0.0,
             step_p99_ns: 0.0,
+            wall_s: 0.0,
             ..self.clone()
         }
     }
@@ -163,6 +159,8 @@ pub struct MethodStats {
     /// Median over the runs of each run's p50 and p99 step time (ns).
     pub step_p50_ns: f64,
     pub step_p99_ns: f64,
+    /// Median over the runs of simulated time / wall time of the run on its thread (measured).
+    pub real_time_factor_p50: f64,
     pub constraints_relaxed_ticks: u64,
     pub rejected_steps: u64,
 }
@@ -223,6 +221,7 @@ impl SweepResults {
                 let rate = |k: usize, of: usize| if of == 0 { 0.0 } else { k as f64 / of as f64 };
                 let mut p50: Vec<f64> = ok.iter().map(|r| r.step_p50_ns).collect();
                 let mut p99: Vec<f64> = ok.iter().map(|r| r.step_p99_ns).collect();
+                let mut speed: Vec<f64> = ok.iter().map(|r| config.duration_s / r.wall_s).collect();
                 MethodStats {
                     method,
                     scenarios: ok.len() as u64,
@@ -239,6 +238,7 @@ impl SweepResults {
                     max_abs_tau_nm: ok.iter().map(|r| r.max_abs_tau_nm).fold(0.0, f64::max),
                     step_p50_ns: percentile(&mut p50, 50.0),
                     step_p99_ns: percentile(&mut p99, 50.0),
+                    real_time_factor_p50: percentile(&mut speed, 50.0),
                     constraints_relaxed_ticks: ok.iter().map(|r| r.constraints_relaxed_ticks).sum(),
                     rejected_steps: ok.iter().map(|r| r.rejected_steps).sum(),
                 }
