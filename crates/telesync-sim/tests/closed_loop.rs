@@ -12,6 +12,14 @@ fn first_30_s(period: f64, substeps: usize) -> Vec<[f64; 6]> {
     setup.duration = 30.0;
     setup.params.period = period;
     setup.substeps = substeps;
+    // The discretization of the controller and the plant is what is compared here, not the
+    // limit guard's speed envelope: the paper's start spins joint 3 past the model's 10 rad/s in
+    // its first 30 ms, and the envelope, which brakes one control period ahead, would brake that
+    // transient at different instants at the two periods. The guard's own tests are in
+    // tests/safety.rs.
+    let mut safety = setup.safety_params();
+    safety.limit_guard.speed_limit.fill(f64::INFINITY);
+    setup.safety = Some(safety);
     let every = (0.002 / period).round() as usize;
     let mut samples = Vec::new();
     let mut tick = 0;
@@ -51,14 +59,11 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
             .zip(&fine)
             .map(|(a, b)| (a[column] - b[column]).abs())
             .fold(0.0, f64::max);
-        // Skip the initial transient, where the torques saturate and the limit guard holds the
-        // joints to their 10 rad/s (on 196 ticks of 2 ms, 1268 of 0.2 ms: its look-ahead is one
-        // period, so the two brake at different instants, and the tool then catches up over
-        // a few tenths of a second): its first second.
+        // Skip the first 0.1 s, where the initial transient saturates the torques.
         let settled = coarse
             .iter()
             .zip(&fine)
-            .filter(|(a, _)| a[0] > 1.0)
+            .filter(|(a, _)| a[0] > 0.1)
             .map(|(a, b)| (a[column] - b[column]).abs())
             .fold(0.0, f64::max);
         eprintln!(
@@ -66,12 +71,9 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
             100.0 * settled / range
         );
         assert!(range > 0.0);
-        // The README's claim: the tool within 0.3 % of each range; τ_O, the integral of its
-        // gradient, keeps what the two transients' different braking left in it: within 1 %
-        // (0.38, 0.18 and 0.65 % measured).
-        let share = if column <= 2 { 0.003 } else { 0.01 };
+        // The README's claim: within 0.3 % of each range.
         assert!(
-            settled < share * range,
+            settled < 0.003 * range,
             "column {column}: differs by {settled} of a range {range} (worst {worst})"
         );
     }
