@@ -6,7 +6,7 @@ use anyhow::{bail, Result};
 use clap::Args;
 use serde_json::json;
 use telesync_vision::{
-    detect as find, load_gray, Calibration, Detection, DetectorConfig, Threshold, VisionError,
+    detect as find, frame_files, load_gray, Calibration, Detection, DetectorConfig, Threshold,
 };
 
 #[derive(Args)]
@@ -26,29 +26,6 @@ pub struct DetectArgs {
     /// One JSON object per frame instead of text.
     #[arg(long)]
     json: bool,
-}
-
-fn frames(path: &Path) -> Result<Vec<PathBuf>, VisionError> {
-    if !path.is_dir() {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    let entries = std::fs::read_dir(path).map_err(|e| VisionError::Io {
-        path: path.into(),
-        message: e.to_string(),
-    })?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
-        })
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        return Err(VisionError::NoFrames { path: path.into() });
-    }
-    Ok(files)
 }
 
 fn print(file: &Path, detections: &[Detection], calibration: &Calibration, json: bool) {
@@ -85,7 +62,7 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
         threshold: args.threshold.map_or(Threshold::Otsu, Threshold::Fixed),
         min_area: args.min_area,
     };
-    let files = frames(&args.path)?;
+    let files = frame_files(&args.path)?;
     let mut skipped = 0;
     for file in &files {
         match load_gray(file).and_then(|frame| find(&frame, &config)) {

@@ -12,6 +12,7 @@ pub mod clock;
 pub mod codec;
 pub mod events;
 pub mod faults;
+pub mod figures;
 pub mod inbox;
 pub mod nodes;
 pub mod params;

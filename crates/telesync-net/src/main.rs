@@ -21,6 +21,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per process: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run one node.
@@ -62,6 +64,7 @@ fn bench_timing(a: &BenchTimingArgs) -> Result<()> {
         faults: Vec::new(),
         pid_only: false,
         duration: Some(a.duration),
+        no_figures: true,
         start_delay: 3.0,
     };
     let outcome = teleop::run(&args)?;
@@ -101,7 +104,7 @@ enum Role {
     /// The master's joint readings at the control rate.
     Master(MasterArgs),
     /// Obstacle observations at the camera rate.
-    Camera(NodeArgs),
+    Camera(nodes::camera::CameraArgs),
     /// The slave robot (the simulated plant).
     Robot(NodeArgs),
     /// The controller.

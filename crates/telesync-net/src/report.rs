@@ -16,11 +16,13 @@ use serde_json::json;
 use telesync_core::control::{segment_distance, StepReport};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
+use telesync_sim::methods::Method;
 use telesync_sim::scenario::ExperimentSetup;
 use telesync_sim::stats::percentile;
 use telesync_sim::summary::{SummaryAccumulator, TickSample};
 use telesync_sim::RunSummary;
 
+use crate::figures::{FigureRow, SeriesBuilder};
 use crate::nodes::robot::COMMAND_WAIT;
 
 /// A CSV of numbers with a header line.
@@ -127,11 +129,65 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
     std::fs::rename(&partial, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Which run of `telesync run` an on-line run is: the scenario's method, or its τ_O = 0
+/// comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunKind {
+    /// The scenario's method: keyed `optimal` in summary.json whatever the method, as
+    /// `telesync run` keys its main run.
+    Main(Method),
+    /// The PID-only comparison (`--pid-only`): keyed `pid_only`.
+    PidOnly,
+}
+
+impl RunKind {
+    /// The run's key in summary.json's `runs` and `paper_outcomes`.
+    pub fn key(self) -> &'static str {
+        match self {
+            RunKind::Main(_) => "optimal",
+            RunKind::PidOnly => "pid_only",
+        }
+    }
+
+    /// The method the controller ran.
+    pub fn method(self) -> Method {
+        match self {
+            RunKind::Main(m) => m,
+            RunKind::PidOnly => Method::PidOnly,
+        }
+    }
+}
+
+/// The paper's claims about one run, under the keys `telesync run` writes for it.
+fn paper_outcomes(kind: RunKind, s: &RunSummary) -> serde_json::Value {
+    let key = kind.key();
+    let mut outcomes = serde_json::Map::new();
+    outcomes.insert(
+        format!("{key}_error_below_10mm"),
+        json!(s.max_error_m_after_transient < 0.01),
+    );
+    match kind {
+        RunKind::Main(_) => outcomes.insert(format!("{key}_no_collision"), json!(!s.collided)),
+        RunKind::PidOnly => outcomes.insert(
+            format!("{key}_link2_collides"),
+            json!(s.collision_links.contains(&2)),
+        ),
+    };
+    outcomes.insert(
+        format!("{key}_joint_limits_respected"),
+        json!(s.joint_limits_respected),
+    );
+    serde_json::Value::Object(outcomes)
+}
+
 /// Joins `robot.csv` and `controller.csv` in `dir` into log.csv, summary.json and timing.json.
+/// `figures` draws the figures (after log.csv, before summary.json, which is written last).
+#[allow(clippy::too_many_arguments)]
 pub fn write_results(
     setup: &ExperimentSetup,
     dir: &Path,
-    optimal: bool,
+    kind: RunKind,
+    figures: bool,
     camera: &str,
     ticks: u64,
     wall_s: f64,
@@ -204,6 +260,13 @@ pub fn write_results(
     let mut held_older = 0;
     let zeros = vec![0.0; n.max(m)];
     let (tg, tl) = (ctrl.col("target0")?, ctrl.col("tool0")?);
+    let label = match kind {
+        RunKind::Main(Method::Paper | Method::ClosestPoint) => "optimal term on".to_string(),
+        RunKind::Main(other) => other.to_string(),
+        RunKind::PidOnly => "τ_O = 0".to_string(),
+    };
+    let mut series = SeriesBuilder::new(&label, n);
+    let nan = vec![f64::NAN; m];
     for r in &robot.rows {
         let t = r[0];
         let q = &r[rq..rq + n];
@@ -253,6 +316,21 @@ pub fn write_results(
             step: Ok(&report),
             step_ns: current.map_or(0.0, |c| c[cstep]),
         });
+        if figures {
+            let (target, tool) = match last {
+                Some(c) => (&c[tg..tg + m], &c[tl..tl + m]),
+                None => (&nan[..], &nan[..]),
+            };
+            let row = FigureRow {
+                t,
+                q,
+                target,
+                tool,
+                error: err,
+                clearance: &clearance,
+            };
+            series.push(&row, &data, setup);
+        }
         let mut row = vec![t];
         row.extend_from_slice(q);
         if let Some(c) = last {
@@ -279,8 +357,18 @@ pub fn write_results(
     drop(log);
     std::fs::rename(&partial, &log_path)
         .with_context(|| format!("cannot write {}", log_path.display()))?;
+    let mut written = vec![log_path];
+    if figures {
+        written.extend(crate::figures::draw(setup, dir, &series.finish())?);
+    }
     let duration = ticks as f64 * h;
-    let summary = summary.finish(optimal, camera, duration, &setup.params.joint_limit, wall_s);
+    let summary = summary.finish(
+        kind.method().has_optimal_term(),
+        camera,
+        duration,
+        &setup.params.joint_limit,
+        wall_s,
+    );
 
     let column = |i: usize| ctrl.rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
     let mut latency = column(clat);
@@ -298,21 +386,8 @@ pub fn write_results(
         robot_held_older_torque: held_older,
     };
     let mut runs = serde_json::Map::new();
-    runs.insert(
-        if optimal { "optimal" } else { "pid_only" }.into(),
-        serde_json::to_value(&summary)?,
-    );
-    let mut outcomes = serde_json::Map::new();
-    let prefix = if optimal { "optimal" } else { "pid_only" };
-    outcomes.insert(
-        format!("{prefix}_error_below_10mm"),
-        json!(summary.max_error_m_after_transient < 0.01),
-    );
-    outcomes.insert(format!("{prefix}_no_collision"), json!(!summary.collided));
-    outcomes.insert(
-        format!("{prefix}_joint_limits_respected"),
-        json!(summary.joint_limits_respected),
-    );
+    runs.insert(kind.key().into(), serde_json::to_value(&summary)?);
+    let outcomes = paper_outcomes(kind, &summary);
     let doc = json!({
         "scenario": setup.name,
         "runs": runs,
@@ -329,6 +404,41 @@ pub fn write_results(
     Ok(RunResults {
         summary,
         timing,
-        written: vec![log_path, timing_path, summary_path],
+        written: written
+            .into_iter()
+            .chain([timing_path, summary_path])
+            .collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use telesync_sim::methods;
+
+    /// The `optimal` flag of each method is what `telesync run` records for it: the built
+    /// controller runs the paper's optimal term (paper, closest_point) or it does not.
+    #[test]
+    fn the_optimal_flag_is_the_methods() {
+        let setup = crate::params::OnlineScenario::load(None).unwrap().setup;
+        for method in Method::available_all() {
+            let c = methods::build(
+                method,
+                setup.slave.clone(),
+                &setup.params,
+                &setup.safety_params(),
+            )
+            .unwrap();
+            let runs_optimal_term =
+                c.params().optimal_term && matches!(c.name(), "paper" | "closest_point");
+            assert_eq!(
+                RunKind::Main(method).method().has_optimal_term(),
+                runs_optimal_term,
+                "{method}"
+            );
+            assert_eq!(RunKind::Main(method).key(), "optimal");
+        }
+        assert!(!RunKind::PidOnly.method().has_optimal_term());
+        assert_eq!(RunKind::PidOnly.key(), "pid_only");
+    }
 }

@@ -21,7 +21,7 @@ use crate::events::read_events;
 use crate::faults::{Fault, FaultKind, Role};
 use crate::params::OnlineScenario;
 use crate::protocol::Topic;
-use crate::report::{write_results, RunResults};
+use crate::report::{write_results, RunKind, RunResults};
 use crate::transport::NetArgs;
 
 #[derive(Debug, Clone, Args)]
@@ -41,6 +41,9 @@ pub struct TeleopArgs {
     /// Run for this many seconds instead of the scenario's duration.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// Skip the figures.
+    #[arg(long)]
+    pub no_figures: bool,
     /// Seconds between starting the nodes and t = 0, for their sessions to connect.
     #[arg(long, default_value_t = 3.0, value_parser = parse_delay)]
     pub start_delay: f64,
@@ -251,6 +254,7 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let setup = &scenario.setup;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output folder {}", args.out.display()))?;
+    remove_stale_outputs(&args.out)?;
     let duration = args.duration.unwrap_or(setup.duration);
     let ticks = (duration / setup.params.period).round() as u64;
     let exe = std::env::current_exe().context("cannot find the telesync-net executable")?;
@@ -412,10 +416,16 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     } else {
         "true_position"
     };
+    let kind = if args.pid_only {
+        RunKind::PidOnly
+    } else {
+        RunKind::Main(setup.method)
+    };
     let results = write_results(
         setup,
         &args.out,
-        !args.pid_only,
+        kind,
+        !args.no_figures,
         camera,
         ticks,
         wall_s,
@@ -434,4 +444,29 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
 /// The path of a node's event log in a teleop output folder.
 pub fn events_path(out: &Path, role: Role) -> PathBuf {
     out.join(format!("{}.events.csv", role.name()))
+}
+
+/// Removes the results an earlier run wrote into `out` (only the files teleop writes), so that a
+/// run that fails leaves none that look like its own.
+fn remove_stale_outputs(out: &Path) -> Result<()> {
+    let figures = crate::figures::FIGURES
+        .iter()
+        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")]);
+    let results = [
+        "summary.json",
+        "timing.json",
+        "log.csv",
+        crate::figures::ANIMATION,
+    ];
+    for name in figures.chain(results.iter().map(|f| f.to_string())) {
+        let path = out.join(name);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(e).with_context(|| format!("cannot remove the old {}", path.display()))
+            }
+        }
+    }
+    Ok(())
 }

@@ -202,6 +202,32 @@ fn on_line_equals_off_line() {
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
     println!("timing: {timing}");
     assert_eq!(timing["ticks"].as_u64(), Some(10_000));
+    assert_figures_written(&out);
+}
+
+/// `telesync run`'s figures and animation, drawn from the on-line log, complete and renamed
+/// into place before summary.json.
+fn assert_figures_written(out: &Path) {
+    use telesync_net::figures::{ANIMATION, FIGURES};
+    let summary = std::fs::metadata(out.join("summary.json"))
+        .and_then(|m| m.modified())
+        .unwrap();
+    let files = FIGURES
+        .iter()
+        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")])
+        .chain([ANIMATION.to_string()]);
+    for name in files {
+        let meta = std::fs::metadata(out.join(&name))
+            .unwrap_or_else(|e| panic!("no {name} in {}: {e}", out.display()));
+        assert!(meta.len() > 1000, "{name}: {} bytes", meta.len());
+        assert!(
+            meta.modified().unwrap() <= summary,
+            "{name} after summary.json"
+        );
+    }
+    let png = std::fs::read(out.join("fig5_errors.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(!out.join(".figures.partial").exists());
 }
 
 #[test]
@@ -370,4 +396,91 @@ fn faults_hold_stop_and_brake() {
         v["runs"]["optimal"]
     );
     assert_torques_finite_and_bounded(&out);
+}
+
+/// The camera node on recorded frames: every readable frame's obstacles, published in name
+/// order, are those `telesync detect` finds in it (the vision crate's pipeline through the same
+/// calibration), and the corrupt frame is logged and skipped.
+#[test]
+fn camera_on_recorded_frames_publishes_what_detect_finds() {
+    use telesync_vision::{detect, load_gray, Calibration, DetectorConfig};
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = out_dir("camera-frames");
+    let _ = std::fs::remove_dir_all(&dir);
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    // Three 160 × 120 frames, a bright disc of radius 8 px moving right, and a corrupt one.
+    for (k, cu) in [40.0, 70.5, 101.25].into_iter().enumerate() {
+        let img = image::GrayImage::from_fn(160, 120, |u, v| {
+            let (du, dv) = (u as f64 + 0.5 - cu, v as f64 + 0.5 - 60.0);
+            image::Luma([if du * du + dv * dv <= 64.0 { 230 } else { 20 }])
+        });
+        img.save(frames.join(format!("frame{k}.png"))).unwrap();
+    }
+    std::fs::write(frames.join("frame1b.png"), b"not a png at all").unwrap();
+    let calibration = Calibration::for_view(160, 120, [0.1, -0.2], 400.0).unwrap();
+    let cal_path = dir.join("calibration.toml");
+    std::fs::write(&cal_path, calibration.to_toml()).unwrap();
+    let events = dir.join("camera.events.csv");
+    let port = telesync_net::teleop::free_port().unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_telesync-net"));
+    cmd.args(["node", "camera", "--frames"])
+        .arg(&frames)
+        .arg("--calibration")
+        .arg(&cal_path)
+        .args(["--rate", "20", "--duration", "1", "--rt-priority", "0"])
+        .arg("--listen")
+        .arg(format!("tcp/127.0.0.1:{port}"))
+        .arg("--events")
+        .arg(&events)
+        .stdin(Stdio::null())
+        .process_group(0);
+    let mut group = Group(cmd.spawn().expect("telesync-net starts"));
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = group.0.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the camera did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(
+        status.success(),
+        "the camera node failed: see {}",
+        events.display()
+    );
+    let log = read_events(&events).unwrap();
+    let published: Vec<(String, Vec<f64>)> = log
+        .iter()
+        .filter(|(_, e, _)| e == "frame")
+        .map(|(_, _, d)| {
+            let mut w = d.split_whitespace();
+            let name = w.next().unwrap().to_string();
+            (name, w.skip(1).map(|x| x.parse().unwrap()).collect())
+        })
+        .collect();
+    let names: Vec<&str> = published.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["frame0.png", "frame1.png", "frame2.png"], "{log:?}");
+    assert!(
+        log.iter()
+            .any(|(_, e, d)| e == "frame_skipped" && d.starts_with("frame1b.png")),
+        "{log:?}"
+    );
+    // What `telesync detect --calibration FILE` does with each frame (its defaults: Otsu, 20 px).
+    let calibration = Calibration::load(&cal_path).unwrap();
+    let config = DetectorConfig::default();
+    for (name, numbers) in &published {
+        let found = detect(&load_gray(&frames.join(name)).unwrap(), &config).unwrap();
+        assert_eq!(found.len(), 1, "{name}");
+        assert_eq!(numbers.len(), 4 * found.len(), "{name}: {numbers:?}");
+        for (d, o) in found.iter().zip(numbers.chunks(4)) {
+            let w = calibration.to_workspace(d.pixel);
+            assert_eq!([o[0], o[1]], w, "{name}");
+        }
+    }
+    // The disc's centre, through the view: u = 40 px is 0.1 + (40 − 80)/400 m.
+    assert!((published[0].1[0] - 0.0).abs() < 1e-3, "{:?}", published[0]);
 }

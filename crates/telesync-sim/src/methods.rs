@@ -71,6 +71,12 @@ impl Method {
             })
     }
 
+    /// Whether the method runs the paper's on-line optimal term τ_O (`paper`, `closest_point`);
+    /// the others avoid by other means (`potential_field`, `cbf`) or not at all (`pid_only`).
+    pub fn has_optimal_term(self) -> bool {
+        matches!(self, Method::Paper | Method::ClosestPoint)
+    }
+
     /// Whether this build can run the method (`cbf` needs the `cbf` feature).
     pub fn available(self) -> bool {
         self != Method::Cbf || cfg!(feature = "cbf")

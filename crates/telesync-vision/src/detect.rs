@@ -73,6 +73,31 @@ pub struct Detection {
     pub area: u32,
 }
 
+/// The frames at `path`: the file itself, or a folder's PNG/JPEG files (by extension, any case)
+/// in name order. A folder without any is an error.
+pub fn frame_files(path: &Path) -> Result<Vec<std::path::PathBuf>, VisionError> {
+    if !path.is_dir() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let entries = std::fs::read_dir(path).map_err(|e| VisionError::Io {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
+    let mut files: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(VisionError::NoFrames { path: path.into() });
+    }
+    Ok(files)
+}
+
 /// Reads an image file as 8-bit grayscale, its format (PNG or JPEG) taken from its content, not
 /// its name. An unreadable, empty or larger than [`MAX_IMAGE_SIDE_PX`]-a-side image is an error;
 /// the size is checked from the header, before anything is decoded.

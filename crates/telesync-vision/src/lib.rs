@@ -28,7 +28,7 @@ pub use calibration::{
 };
 pub use camera::VisionCamera;
 pub use config::{CameraConfig, CameraMode, LINK_LEVEL};
-pub use detect::{detect, load_gray, Detection, DetectorConfig, Threshold};
+pub use detect::{detect, frame_files, load_gray, Detection, DetectorConfig, Threshold};
 pub use error::VisionError;
 pub use limits::{ConfigError, MAX_BLUR_PX, MAX_IMAGE_SIDE_PX};
 pub use render::{render_scene, RenderConfig};

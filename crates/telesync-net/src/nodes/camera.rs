@@ -3,19 +3,65 @@
 //! through the detection pipeline, or the true positions with noise, as the scenario says) sees
 //! the scenario's scripted obstacles and the slave's links at their last published joint state.
 
+use std::path::PathBuf;
+
 use anyhow::{anyhow, Result};
+use clap::Args;
 use nalgebra::Vector3;
 use telesync_core::control::ObstacleObservation;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
 use telesync_sim::sensors::SceneView;
 
-use super::{NodeArgs, NodeContext};
+use super::{frames, NodeArgs, NodeContext};
 use crate::protocol::{Body, Obstacle, Topic};
 use crate::transport::{Outbox, Receiver};
 
-pub fn run(args: &NodeArgs) -> Result<()> {
+/// The camera node: the simulated camera, or recorded frames with `--frames`.
+#[derive(Debug, Clone, Args)]
+pub struct CameraArgs {
+    #[command(flatten)]
+    pub node: NodeArgs,
+    /// A folder of PNG/JPEG frames, published in name order instead of the simulated camera.
+    #[arg(long, value_name = "DIR", requires_all = ["calibration", "rate"])]
+    pub frames: Option<PathBuf>,
+    /// Calibration TOML of the frames (see `telesync calibrate`).
+    #[arg(long, value_name = "FILE", requires = "frames")]
+    pub calibration: Option<PathBuf>,
+    /// Frames per second, 0 < HZ ≤ 1000.
+    #[arg(long, value_name = "HZ", requires = "frames", value_parser = frames::parse_rate)]
+    pub rate: Option<f64>,
+    /// Fixed threshold 0-255 of the frames; Otsu's if omitted (as `telesync detect`).
+    #[arg(long, requires = "frames")]
+    pub threshold: Option<u8>,
+    /// Smallest blob kept (pixels), as `telesync detect`.
+    #[arg(long, default_value_t = 20)]
+    pub min_area: u32,
+}
+
+pub fn run(a: &CameraArgs) -> Result<()> {
+    let args = &a.node;
     let mut ctx = NodeContext::start("camera", args)?;
+    if let (Some(dir), Some(calibration), Some(rate)) = (&a.frames, &a.calibration, a.rate) {
+        let detector = telesync_vision::DetectorConfig {
+            threshold: a.threshold.map_or(
+                telesync_vision::Threshold::Otsu,
+                telesync_vision::Threshold::Fixed,
+            ),
+            min_area: a.min_area,
+        };
+        frames::publish(
+            &mut ctx,
+            &args.net,
+            &args.mute,
+            dir,
+            calibration,
+            rate,
+            &detector,
+        )?;
+        ctx.events.event(ctx.clock.time(), "end", "");
+        return Ok(());
+    }
     let setup = ctx.scenario.setup.clone();
     let n = setup.slave.dof();
     let rate = setup.camera.rate_hz;

@@ -6,6 +6,7 @@
 
 pub mod camera;
 pub mod controller;
+pub mod frames;
 pub mod master;
 pub mod robot;
 
