@@ -266,7 +266,6 @@ pub fn write_results(
         RunKind::PidOnly => "τ_O = 0".to_string(),
     };
     let mut series = SeriesBuilder::new(&label, n);
-    let nan = vec![f64::NAN; m];
     for r in &robot.rows {
         let t = r[0];
         let q = &r[rq..rq + n];
@@ -316,16 +315,13 @@ pub fn write_results(
             step: Ok(&report),
             step_ns: current.map_or(0.0, |c| c[cstep]),
         });
-        if figures {
-            let (target, tool) = match last {
-                Some(c) => (&c[tg..tg + m], &c[tl..tl + m]),
-                None => (&nan[..], &nan[..]),
-            };
+        // The figures start at the controller's first tick (before it, no target is known).
+        if let (true, Some(c)) = (figures, last) {
             let row = FigureRow {
                 t,
                 q,
-                target,
-                tool,
+                target: &c[tg..tg + m],
+                tool: &c[tl..tl + m],
                 error: err,
                 clearance: &clearance,
             };
