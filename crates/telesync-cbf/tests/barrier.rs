@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use telesync_cbf::{distance_barrier, point_motion, CbfFilter, CbfParams};
 use telesync_core::control::{
-    segment_distance, ControlInput, ControllerParams, ObstacleObservation, PidOnly,
+    segment_distance, ControlInput, ControllerParams, ObstacleObservation, PidOnly, SafetyParams,
     SlaveController, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
@@ -123,6 +123,16 @@ fn advance(
     }
 }
 
+/// The PID alone as the reference the filter is judged against: with the joint-limit guard's
+/// speed envelope off, so that what the reference does wrong is the PID's, and the filter's
+/// barriers, not the guard, are what keeps the filtered arm safe.
+fn pid_reference(params: &ControllerParams) -> PidOnly {
+    let model = paper_slave();
+    let mut safety = SafetyParams::for_model(&model, params);
+    safety.limit_guard.speed_limit.fill(f64::INFINITY);
+    PidOnly::with_safety(model, params.clone(), safety).unwrap()
+}
+
 /// Drives `controller` for 3 s from the hanging pose to a target right of the arm, past a static
 /// obstacle; returns the smallest link clearance and the smallest joint-limit distance (to the
 /// limits q* of the parameters), both true values from the plant's state.
@@ -163,7 +173,7 @@ fn drive(controller: &mut dyn SlaveController) -> (f64, f64, usize) {
 #[test]
 fn the_filter_keeps_every_barrier_non_negative_with_an_obstacle_in_the_way() {
     let params = ControllerParams::paper(3);
-    let mut pid = PidOnly::new(paper_slave(), params.clone()).unwrap();
+    let mut pid = pid_reference(&params);
     let (pid_clearance, _, _) = drive(&mut pid);
     let mut cbf = CbfFilter::new(paper_slave(), params, CbfParams::default()).unwrap();
     let (clearance, limit_distance, relaxed) = drive(&mut cbf);
@@ -205,7 +215,7 @@ fn fastest_joint(controller: &mut dyn SlaveController) -> f64 {
 fn the_filter_keeps_every_joint_within_its_velocity_limit() {
     let params = ControllerParams::paper(3);
     let limit = paper_slave().joints[0].limits.velocity;
-    let mut pid = PidOnly::new(paper_slave(), params.clone()).unwrap();
+    let mut pid = pid_reference(&params);
     let free = fastest_joint(&mut pid);
     let mut cbf = CbfFilter::new(paper_slave(), params, CbfParams::default()).unwrap();
     let filtered = fastest_joint(&mut cbf);
