@@ -160,7 +160,15 @@ impl Experiment {
                 break;
             }
             let next = loop_.tick_time(k + 1);
-            loop_.tick(t, next - t, camera, on_tick)?;
+            // On time, the plant advances by the period itself: (k+1)·T − k·T differs from T in
+            // its last bits, and a loop that steps by T (an embedder's, the Python package's)
+            // must see the same plant.
+            let interval = if s.period_jitter > 0.0 {
+                next - t
+            } else {
+                loop_.period
+            };
+            loop_.tick(t, interval, camera, on_tick)?;
             t = next;
             if k * 100 >= next_progress * ticks {
                 progress(k as f64 / ticks as f64);
