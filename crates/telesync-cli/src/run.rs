@@ -15,29 +15,19 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
-use telesync_plot::{Configuration, RunSeries};
+use telesync_plot::{
+    Configuration, RunSeries, ANIMATION, ANIMATION_INTERVAL, FIGURES, FIGURE_DECIMATION,
+};
 use telesync_sim::methods::Method;
 use telesync_sim::{Experiment, RunSummary, Scenario};
 
 use crate::log::CsvLog;
 
-/// Ticks between the points kept for the figures (every 10 ms at the default period).
-const FIGURE_DECIMATION: usize = 5;
-/// Interval of the animation's snapshots (s).
-const ANIMATION_INTERVAL: f64 = 0.1;
-
-/// The stems of the figures `run` draws (each as .png and .svg).
-const FIGURES: [&str; 4] = [
-    "fig4_trajectories",
-    "fig5_errors",
-    "fig6_configurations",
-    "fig7_joints",
-];
 /// The other files `run` writes.
 const FILES: [&str; 5] = [
     "log.csv",
     "log_pid_only.csv",
-    "animation.svg",
+    ANIMATION,
     "summary.json",
     "summary.json.tmp",
 ];

@@ -10,19 +10,8 @@ use telesync_core::RobotData;
 use telesync_plot::{Configuration, RunSeries};
 use telesync_sim::scenario::ExperimentSetup;
 
-/// Ticks between the points kept (every 10 ms at the default period), as `telesync run`.
-const DECIMATION: usize = 5;
-/// Interval of the animation's snapshots (s), as `telesync run`.
-const ANIMATION_INTERVAL: f64 = 0.1;
-
-/// The figure files (stems, each as .png and .svg) and the animation.
-pub const FIGURES: [&str; 4] = [
-    "fig4_trajectories",
-    "fig5_errors",
-    "fig6_configurations",
-    "fig7_joints",
-];
-pub const ANIMATION: &str = "animation.svg";
+pub use telesync_plot::{ANIMATION, FIGURES};
+use telesync_plot::{ANIMATION_INTERVAL, FIGURE_DECIMATION};
 
 /// One log row as the figures read it: task x-y of the target, tool and error (m), joints (rad),
 /// clearance of each link (m).
@@ -65,7 +54,7 @@ impl SeriesBuilder {
     /// Adds a row; `data` holds the forward kinematics at `row.q`, `setup` the true obstacles.
     pub fn push(&mut self, row: &FigureRow, data: &RobotData<f64>, setup: &ExperimentSetup) {
         let s = &mut self.series;
-        if self.tick.is_multiple_of(DECIMATION) {
+        if self.tick.is_multiple_of(FIGURE_DECIMATION) {
             s.t.push(row.t);
             s.target.push(xy(row.target));
             s.tool.push(xy(row.tool));

@@ -22,6 +22,21 @@ mod fig7;
 mod series;
 pub mod sweep_figures;
 
+/// The stems of the paper's figures as every run writes them (each as .png and .svg), in the order
+/// of [`fig4_trajectories`], [`fig5_errors`], [`fig6_configurations`], [`fig7_joints`].
+pub const FIGURES: [&str; 4] = [
+    "fig4_trajectories",
+    "fig5_errors",
+    "fig6_configurations",
+    "fig7_joints",
+];
+/// The file [`animation_svg`] writes for a run.
+pub const ANIMATION: &str = "animation.svg";
+/// Ticks of a run's log between the points its figures keep (every 10 ms at the paper's period).
+pub const FIGURE_DECIMATION: usize = 5;
+/// Interval of the animation's snapshots (s).
+pub const ANIMATION_INTERVAL: f64 = 0.1;
+
 pub use animation::animation_svg;
 pub use fig4::fig4_trajectories;
 pub use fig5::fig5_errors;
