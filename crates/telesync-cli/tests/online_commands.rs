@@ -4,6 +4,15 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::{Mutex, MutexGuard};
+
+/// The tests take turns: an executable one test writes can be held open for writing by a child
+/// the other test forks at that moment, and executing it then fails with "Text file busy".
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn turn() -> MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn lone_telesync(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -16,6 +25,7 @@ fn lone_telesync(name: &str) -> PathBuf {
 
 #[test]
 fn without_telesync_net_beside_it_the_error_names_the_build_command() {
+    let _turn = turn();
     let exe = lone_telesync("online-absent");
     for sub in [&["teleop"][..], &["node", "robot", "--help"][..]] {
         let out = Command::new(&exe).args(sub).output().unwrap();
@@ -33,6 +43,7 @@ fn without_telesync_net_beside_it_the_error_names_the_build_command() {
 #[test]
 fn the_arguments_and_the_exit_status_pass_through() {
     use std::os::unix::fs::PermissionsExt;
+    let _turn = turn();
     let exe = lone_telesync("online-present");
     // A stand-in for telesync-net: prints its arguments, exits with 3.
     let net = exe.with_file_name("telesync-net");
