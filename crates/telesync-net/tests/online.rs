@@ -358,14 +358,26 @@ fn faults_hold_stop_and_brake() {
         1e3 * largest_step
     );
     assert!(largest_step < 5e-3, "target jumped {largest_step} m");
-    // The camera: its last frame was captured at 9.9 s.
+    // The camera, killed at 10 s: its last frame is the one captured at 9.9 s or, when the kill
+    // lands a moment late on a loaded machine, the one at 10.0 s. The stop comes on the first
+    // tick past 1.5 s after that frame, whose age the event gives ("obstacles 1.502 s old").
     let camera_stop = within(10.0, 16.0)
         .find(|(_, e, c)| e.ends_with("->stopped") && c.contains("obstacles"))
         .unwrap_or_else(|| panic!("no stop after the camera died: {tr:?}"));
-    assert!(camera_stop.0 <= 9.9 + 1.6, "stopped at {}", camera_stop.0);
+    let age: f64 = camera_stop
+        .2
+        .trim_start_matches("obstacles ")
+        .trim_end_matches(" s old")
+        .parse()
+        .unwrap_or_else(|e| panic!("no age in {:?}: {e}", camera_stop.2));
+    let last_frame = camera_stop.0 - age;
     assert!(
-        camera_stop.0 >= 9.9 + 1.5,
-        "stopped early at {}",
+        (9.9 - 1e-6..=10.0 + 1e-6).contains(&last_frame),
+        "last frame at {last_frame} s, the camera was killed at 10 s"
+    );
+    assert!(
+        (1.5..=1.5 + 0.002 + 1e-6).contains(&age),
+        "stopped {age} s after the last frame (at {} s)",
         camera_stop.0
     );
     // The controller: the robot's brake, within 10 ms of the last torque.
