@@ -15,19 +15,16 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
-use telesync_plot::{
-    Configuration, RunSeries, ANIMATION, ANIMATION_INTERVAL, FIGURES, FIGURE_DECIMATION,
-};
+use telesync_plot::{RunSeries, SeriesFolder, TickRow, FIGURES};
 use telesync_sim::methods::Method;
 use telesync_sim::{Experiment, RunSummary, Scenario};
 
 use crate::log::CsvLog;
 
-/// The other files `run` writes.
-const FILES: [&str; 5] = [
+/// The files `run` writes besides its figures.
+const FILES: [&str; 4] = [
     "log.csv",
     "log_pid_only.csv",
-    ANIMATION,
     "summary.json",
     "summary.json.tmp",
 ];
@@ -37,19 +34,10 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Removes what an earlier run wrote into `out` (only the files `run` itself writes).
 fn remove_stale_outputs(out: &Path) -> Result<()> {
-    let figures = FIGURES
-        .iter()
-        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")]);
-    for name in figures.chain(FILES.iter().map(|f| f.to_string())) {
-        let path = out.join(name);
-        match std::fs::remove_file(&path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => {
-                return Err(e).with_context(|| format!("cannot remove the old {}", path.display()))
-            }
-        }
-    }
+    telesync_plot::remove_stale_outputs(
+        out,
+        telesync_plot::figure_files().chain(FILES.map(String::from)),
+    )?;
     Ok(())
 }
 
@@ -81,14 +69,8 @@ fn run_once(
     let setup = &experiment.setup;
     let n = setup.slave.dof();
     let mut log = CsvLog::create(log_path, n, &setup.params.task_axes, setup.obstacles.len())?;
-    let mut series = RunSeries {
-        label: label.to_string(),
-        q: vec![Vec::new(); n],
-        ..Default::default()
-    };
+    let mut series = SeriesFolder::new(label, n);
     let mut data = RobotData::<f64>::new(&setup.slave);
-    let mut best = f64::INFINITY;
-    let mut tick = 0usize;
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -115,54 +97,27 @@ fn run_once(
             camera.as_mut(),
             &mut |r| {
                 log.row(r).map_err(|e| format!("{e:#}"))?;
-                if tick.is_multiple_of(FIGURE_DECIMATION) {
-                    series.t.push(r.t);
-                    series
-                        .target
-                        .push([r.target[0], r.target.get(1).copied().unwrap_or(0.0)]);
-                    series
-                        .tool
-                        .push([r.tool[0], r.tool.get(1).copied().unwrap_or(0.0)]);
-                    series
-                        .error
-                        .push([r.error[0], r.error.get(1).copied().unwrap_or(0.0)]);
-                    for (i, q) in r.q.iter().enumerate() {
-                        series.q[i].push(*q);
-                    }
-                }
-                tick += 1;
-                let (link, clearance) =
-                    r.clearance
-                        .iter()
-                        .enumerate()
-                        .fold(
-                            (0, f64::INFINITY),
-                            |b, (i, &c)| if c < b.1 { (i, c) } else { b },
-                        );
-                let snapshot = r.t + 1e-9 >= series.frames.len() as f64 * ANIMATION_INTERVAL;
-                if clearance < best || snapshot {
-                    forward_kinematics(&setup.slave, &mut data, r.q);
-                    let mut chain = vec![[data.link_start[0].x, data.link_start[0].y]];
-                    chain.extend(data.link_end.iter().map(|p| [p.x, p.y]));
-                    let configuration = Configuration {
+                series.push(
+                    &TickRow {
                         t: r.t,
-                        chain,
-                        obstacles: r
+                        q: r.q,
+                        target: r.target,
+                        tool: r.tool,
+                        error: r.error,
+                        clearance: r.clearance,
+                    },
+                    || {
+                        forward_kinematics(&setup.slave, &mut data, r.q);
+                        let mut chain = vec![[data.link_start[0].x, data.link_start[0].y]];
+                        chain.extend(data.link_end.iter().map(|p| [p.x, p.y]));
+                        let obstacles = r
                             .truth
                             .iter()
                             .map(|(p, radius)| ([p.x, p.y], *radius))
-                            .collect(),
-                        clearance,
-                        link: link + 1,
-                    };
-                    if snapshot {
-                        series.frames.push(configuration.clone());
-                    }
-                    if clearance < best {
-                        best = clearance;
-                        series.closest = Some(configuration);
-                    }
-                }
+                            .collect();
+                        (chain, obstacles)
+                    },
+                );
                 Ok(())
             },
             &mut |fraction| bar.set_position((fraction * 1000.0) as u64),
@@ -171,7 +126,7 @@ fn run_once(
         .with_context(|| format!("the {label} run failed"))?;
     bar.finish_and_clear();
     log.finish()?;
-    Ok((summary, series))
+    Ok((summary, series.finish()))
 }
 
 fn print_summary(name: &str, label: &str, s: &RunSummary) {

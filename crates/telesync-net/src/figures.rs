@@ -1,109 +1,15 @@
 //! The figures of an on-line run, drawn by `telesync-plot` as `telesync run` draws them: the
-//! run's log rows are mapped onto a [`RunSeries`] (every `DECIMATION`-th tick, a snapshot of the
-//! arm every `ANIMATION_INTERVAL` and at the closest approach), then figures 4-7 and the
-//! animation are drawn into a temporary folder and renamed into the output folder.
+//! run's log rows are folded into a [`RunSeries`] by [`telesync_plot::SeriesFolder`] (as
+//! `telesync run` folds its ticks), then figures 4-7 and the animation are drawn into a
+//! temporary folder and renamed into the output folder.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
-use telesync_core::RobotData;
-use telesync_plot::{Configuration, RunSeries};
+use telesync_plot::RunSeries;
 use telesync_sim::scenario::ExperimentSetup;
 
 pub use telesync_plot::{ANIMATION, FIGURES};
-use telesync_plot::{ANIMATION_INTERVAL, FIGURE_DECIMATION};
-
-/// One log row as the figures read it: task x-y of the target, tool and error (m), joints (rad),
-/// clearance of each link (m).
-pub struct FigureRow<'a> {
-    pub t: f64,
-    pub q: &'a [f64],
-    pub target: &'a [f64],
-    pub tool: &'a [f64],
-    pub error: &'a [f64],
-    pub clearance: &'a [f64],
-}
-
-/// Collects a [`RunSeries`] from the rows of a run, in time order.
-pub struct SeriesBuilder {
-    series: RunSeries,
-    tick: usize,
-    best: f64,
-}
-
-fn xy(v: &[f64]) -> [f64; 2] {
-    [
-        v.first().copied().unwrap_or(f64::NAN),
-        v.get(1).copied().unwrap_or(0.0),
-    ]
-}
-
-impl SeriesBuilder {
-    pub fn new(label: &str, dof: usize) -> Self {
-        Self {
-            series: RunSeries {
-                label: label.to_string(),
-                q: vec![Vec::new(); dof],
-                ..Default::default()
-            },
-            tick: 0,
-            best: f64::INFINITY,
-        }
-    }
-
-    /// Adds a row; `data` holds the forward kinematics at `row.q`, `setup` the true obstacles.
-    pub fn push(&mut self, row: &FigureRow, data: &RobotData<f64>, setup: &ExperimentSetup) {
-        let s = &mut self.series;
-        if self.tick.is_multiple_of(FIGURE_DECIMATION) {
-            s.t.push(row.t);
-            s.target.push(xy(row.target));
-            s.tool.push(xy(row.tool));
-            s.error.push(xy(row.error));
-            for (i, q) in row.q.iter().enumerate() {
-                s.q[i].push(*q);
-            }
-        }
-        self.tick += 1;
-        let (link, clearance) =
-            row.clearance
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, f64::INFINITY),
-                    |b, (i, &c)| if c < b.1 { (i, c) } else { b },
-                );
-        let snapshot = row.t + 1e-9 >= s.frames.len() as f64 * ANIMATION_INTERVAL;
-        if clearance < self.best || snapshot {
-            let mut chain = vec![[data.link_start[0].x, data.link_start[0].y]];
-            chain.extend(data.link_end.iter().map(|p| [p.x, p.y]));
-            let configuration = Configuration {
-                t: row.t,
-                chain,
-                obstacles: setup
-                    .obstacles
-                    .iter()
-                    .map(|o| {
-                        let p = o.position(row.t);
-                        ([p.x, p.y], o.radius)
-                    })
-                    .collect(),
-                clearance,
-                link: link + 1,
-            };
-            if snapshot {
-                s.frames.push(configuration.clone());
-            }
-            if clearance < self.best {
-                self.best = clearance;
-                s.closest = Some(configuration);
-            }
-        }
-    }
-
-    pub fn finish(self) -> RunSeries {
-        self.series
-    }
-}
 
 /// Draws figures 4-7 and the animation of `series` into `dir`: into a temporary folder first,
 /// then each file renamed into place, so that a failure leaves no complete-looking figure.

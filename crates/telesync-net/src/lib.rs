@@ -7,6 +7,8 @@
 //!   stop, rate-limited rejoin); the robot's brake on stale torques is in [`nodes::robot`].
 //! - [`teleop`]: starts the four on loopback, injects faults, and writes the run's results.
 //! - [`params`]: the watchdog thresholds, from the scenario's `[online]` table.
+//! - [`transport`]: Zenoh sessions, publishers and subscribers; [`tls`]: TLS with mutual
+//!   authentication, who may talk to the nodes.
 
 pub mod clock;
 pub mod codec;
@@ -20,4 +22,5 @@ pub mod protocol;
 pub mod report;
 pub mod supervisor;
 pub mod teleop;
+pub mod tls;
 pub mod transport;

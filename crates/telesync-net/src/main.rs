@@ -47,6 +47,12 @@ struct BenchTimingArgs {
     /// Output folder.
     #[arg(long, default_value = "out-bench-timing")]
     out: std::path::PathBuf,
+    /// A Zenoh configuration file (JSON5) for every node's session.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<std::path::PathBuf>,
+    /// The nodes on TLS with mutual authentication (one identity for the four).
+    #[command(flatten)]
+    tls: telesync_net::tls::TlsArgs,
 }
 
 /// The 1, 5 and 15 minute load averages (Linux), or an empty string.
@@ -66,6 +72,9 @@ fn bench_timing(a: &BenchTimingArgs) -> Result<()> {
         duration: Some(a.duration),
         no_figures: true,
         start_delay: 3.0,
+        token: None,
+        zenoh_config: a.zenoh_config.clone(),
+        tls: a.tls.clone(),
     };
     let outcome = teleop::run(&args)?;
     let t = &outcome.results.timing;

@@ -16,13 +16,13 @@ use serde_json::json;
 use telesync_core::control::{segment_distance, StepReport};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
+use telesync_plot::{SeriesFolder, TickRow};
 use telesync_sim::methods::Method;
 use telesync_sim::scenario::ExperimentSetup;
 use telesync_sim::stats::percentile;
 use telesync_sim::summary::{SummaryAccumulator, TickSample};
 use telesync_sim::RunSummary;
 
-use crate::figures::{FigureRow, SeriesBuilder};
 use crate::nodes::robot::COMMAND_WAIT;
 
 /// A CSV of numbers with a header line.
@@ -118,6 +118,35 @@ pub struct RunResults {
     pub summary: RunSummary,
     pub timing: Timing,
     pub written: Vec<PathBuf>,
+    /// Why the results do not describe the run asked for (summary.json's `incomplete`); empty
+    /// for a complete run.
+    pub problems: Vec<String>,
+}
+
+/// What the supervisor of a run knows about how it went, beyond the nodes' logs.
+#[derive(Debug, Clone, Default)]
+pub struct RunStatus {
+    /// Stopped (Ctrl-C) before its end.
+    pub interrupted: bool,
+    /// Why the run did not do what it was asked (a brake on a late torque without a fault, a
+    /// controller step that failed).
+    pub problems: Vec<String>,
+}
+
+/// Why `s` does not describe the whole run asked for, as `telesync run` words it.
+fn incomplete(label: &str, s: &RunSummary) -> Option<String> {
+    if s.interrupted {
+        return Some(format!(
+            "the {label} run was interrupted after {} of {} ticks",
+            s.ticks, s.ticks_planned
+        ));
+    }
+    (!s.completed).then(|| {
+        format!(
+            "the {label} run did not complete: the robot ran {} of {} ticks",
+            s.ticks, s.ticks_planned
+        )
+    })
 }
 
 /// Writes `text` to `path` through a temporary name, so a failure leaves no complete-looking
@@ -182,6 +211,8 @@ fn paper_outcomes(kind: RunKind, s: &RunSummary) -> serde_json::Value {
 
 /// Joins `robot.csv` and `controller.csv` in `dir` into log.csv, summary.json and timing.json.
 /// `figures` draws the figures (after log.csv, before summary.json, which is written last).
+/// summary.json has `telesync run`'s keys: `completed`, `interrupted`, and the paper's outcomes
+/// only for a complete run, else `incomplete` (why not).
 #[allow(clippy::too_many_arguments)]
 pub fn write_results(
     setup: &ExperimentSetup,
@@ -192,6 +223,7 @@ pub fn write_results(
     ticks: u64,
     wall_s: f64,
     online: serde_json::Value,
+    status: RunStatus,
 ) -> Result<RunResults> {
     let robot = Table::read(&dir.join("robot.csv"))?;
     let ctrl = Table::read(&dir.join("controller.csv"))?;
@@ -230,10 +262,13 @@ pub fn write_results(
     let by_tick: HashMap<u64, &Vec<f64>> = ctrl.rows.iter().map(|r| (r[ct] as u64, r)).collect();
     let mut summary = SummaryAccumulator::new(
         n,
-        robot.rows.len(),
+        ticks as usize,
         setup.transient,
         &setup.params.joint_center,
     );
+    if status.interrupted {
+        summary.interrupt();
+    }
     let mut data = RobotData::<f64>::new(&setup.slave);
     let mut clearance = vec![f64::INFINITY; n];
     let mut last: Option<&Vec<f64>> = None;
@@ -265,7 +300,7 @@ pub fn write_results(
         RunKind::Main(other) => other.to_string(),
         RunKind::PidOnly => "τ_O = 0".to_string(),
     };
-    let mut series = SeriesBuilder::new(&label, n);
+    let mut series = SeriesFolder::new(&label, n);
     for r in &robot.rows {
         let t = r[0];
         let q = &r[rq..rq + n];
@@ -317,7 +352,7 @@ pub fn write_results(
         });
         // The figures start at the controller's first tick (before it, no target is known).
         if let (true, Some(c)) = (figures, last) {
-            let row = FigureRow {
+            let row = TickRow {
                 t,
                 q,
                 target: &c[tg..tg + m],
@@ -325,7 +360,19 @@ pub fn write_results(
                 error: err,
                 clearance: &clearance,
             };
-            series.push(&row, &data, setup);
+            series.push(&row, || {
+                let mut chain = vec![[data.link_start[0].x, data.link_start[0].y]];
+                chain.extend(data.link_end.iter().map(|p| [p.x, p.y]));
+                let obstacles = setup
+                    .obstacles
+                    .iter()
+                    .map(|o| {
+                        let p = o.position(t);
+                        ([p.x, p.y], o.radius)
+                    })
+                    .collect();
+                (chain, obstacles)
+            });
         }
         let mut row = vec![t];
         row.extend_from_slice(q);
@@ -383,13 +430,25 @@ pub fn write_results(
     };
     let mut runs = serde_json::Map::new();
     runs.insert(kind.key().into(), serde_json::to_value(&summary)?);
-    let outcomes = paper_outcomes(kind, &summary);
-    let doc = json!({
+    let label = match kind {
+        RunKind::Main(_) => "on-line",
+        RunKind::PidOnly => "on-line τ_O = 0",
+    };
+    let mut problems: Vec<String> = incomplete(label, &summary).into_iter().collect();
+    problems.extend(status.problems);
+    let completed = problems.is_empty();
+    let mut doc = json!({
         "scenario": setup.name,
+        "completed": completed,
+        "interrupted": status.interrupted,
         "runs": runs,
-        "paper_outcomes": outcomes,
         "online": online,
     });
+    if completed {
+        doc["paper_outcomes"] = paper_outcomes(kind, &summary);
+    } else {
+        doc["incomplete"] = json!(problems);
+    }
     let summary_path = dir.join("summary.json");
     let timing_path = dir.join("timing.json");
     write_atomic(
@@ -404,6 +463,7 @@ pub fn write_results(
             .into_iter()
             .chain([timing_path, summary_path])
             .collect(),
+        problems,
     })
 }
 

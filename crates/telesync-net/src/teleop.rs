@@ -1,13 +1,15 @@
 //! `telesync-net teleop`: the four nodes as child processes on loopback, the scenario in real
 //! time, the faults injected on schedule, and the run's results.
 //!
-//! The nodes form a full mesh of explicit `tcp/127.0.0.1:PORT` links (each listens on a free
-//! port and connects to those started before it), with scouting off, and share one start time
+//! The nodes form a full mesh of explicit `tcp/127.0.0.1:PORT` links (`tls/127.0.0.1:PORT` with
+//! `--tls-cert/--tls-key/--tls-ca`; each listens on a free port and connects to those started
+//! before it), with scouting off, and share one start time
 //! a few seconds ahead so that every session is connected before t = 0. Every child is killed
 //! when teleop returns, on success, error or panic alike.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
@@ -21,7 +23,8 @@ use crate::events::read_events;
 use crate::faults::{Fault, FaultKind, Role};
 use crate::params::OnlineScenario;
 use crate::protocol::Topic;
-use crate::report::{write_results, RunKind, RunResults};
+use crate::report::{write_results, RunKind, RunResults, RunStatus};
+use crate::tls::{self, TlsArgs};
 use crate::transport::NetArgs;
 
 #[derive(Debug, Clone, Args)]
@@ -47,6 +50,23 @@ pub struct TeleopArgs {
     /// Seconds between starting the nodes and t = 0, for their sessions to connect.
     #[arg(long, default_value_t = 3.0, value_parser = parse_delay)]
     pub start_delay: f64,
+    /// The run's session token (hex, not 0); default: 64 random bits drawn for this run.
+    #[arg(long, value_parser = parse_run_token)]
+    pub token: Option<u64>,
+    /// A Zenoh configuration file (JSON5) for every node's session (as `node --zenoh-config`).
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// One TLS identity for the four nodes: with it they listen and connect on
+    /// tls/127.0.0.1:PORT with mutual authentication (the certificate must name IP:127.0.0.1).
+    #[command(flatten)]
+    pub tls: TlsArgs,
+}
+
+fn parse_run_token(s: &str) -> Result<u64, String> {
+    match crate::transport::parse_token(s)? {
+        0 => Err("0 is the token of a node started without one: expected another".to_string()),
+        t => Ok(t),
+    }
 }
 
 fn parse_delay(s: &str) -> Result<f64, String> {
@@ -56,6 +76,9 @@ fn parse_delay(s: &str) -> Result<f64, String> {
     }
     Ok(x)
 }
+
+/// Set by Ctrl-C: teleop stops the nodes and writes what they logged, marked interrupted.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// SCHED_FIFO priority of the camera node (the others take the default, 40).
 pub const CAMERA_RT_PRIORITY: i32 = 10;
@@ -96,6 +119,13 @@ pub struct Nodes(pub Vec<Node>);
 
 impl Drop for Nodes {
     fn drop(&mut self) {
+        self.stop_all();
+    }
+}
+
+impl Nodes {
+    /// Continues, kills and reaps every child still running.
+    fn stop_all(&mut self) {
         for n in &mut self.0 {
             if n.status.is_none() {
                 signal(&n.child, libc::SIGCONT);
@@ -104,9 +134,7 @@ impl Drop for Nodes {
             }
         }
     }
-}
 
-impl Nodes {
     fn get(&mut self, role: Role) -> &mut Node {
         self.0
             .iter_mut()
@@ -146,14 +174,26 @@ struct Injector {
 }
 
 impl Injector {
-    fn new(ports: &[u16], prefix: &str, topics: &[Topic], seed: u64) -> Result<Self> {
+    fn new(
+        ports: &[u16],
+        prefix: &str,
+        topics: &[Topic],
+        seed: u64,
+        tls_args: &TlsArgs,
+        zenoh_config: Option<&Path>,
+    ) -> Result<Self> {
+        let scheme = tls::scheme(tls_args.enabled());
         let net = NetArgs {
-            connect: ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect(),
+            connect: ports
+                .iter()
+                .map(|p| format!("{scheme}/127.0.0.1:{p}"))
+                .collect(),
             listen: vec![],
             prefix: prefix.to_string(),
             scouting: false,
             token: 0,
-            zenoh_config: None,
+            zenoh_config: zenoh_config.map(Path::to_path_buf),
+            tls: tls_args.clone(),
         };
         let session = net.open()?;
         let mut taps = Vec::new();
@@ -259,9 +299,16 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let ticks = (duration / setup.params.period).round() as u64;
     let exe = std::env::current_exe().context("cannot find the telesync-net executable")?;
     let ports: Vec<u16> = (0..4).map(|_| free_port()).collect::<Result<_>>()?;
-    let token = run_token()?;
+    let token = match args.token {
+        Some(t) => t,
+        None => run_token()?,
+    };
+    let scheme = tls::scheme(args.tls.enabled());
     let start_ns = unix_ns() + (args.start_delay * 1e9) as i64;
     let prefix = crate::protocol::DEFAULT_PREFIX;
+    if let Err(e) = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed)) {
+        eprintln!("telesync-net: Ctrl-C will not stop the run cleanly: {e}");
+    }
     let mut nodes = Nodes(Vec::new());
     for (i, role) in Role::ALL.into_iter().enumerate() {
         let mut cmd = Command::new(&exe);
@@ -270,9 +317,13 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
             cmd.arg(s);
         }
         cmd.arg("--listen")
-            .arg(format!("tcp/127.0.0.1:{}", ports[i]));
+            .arg(format!("{scheme}/127.0.0.1:{}", ports[i]));
         for p in &ports[..i] {
-            cmd.arg("--connect").arg(format!("tcp/127.0.0.1:{p}"));
+            cmd.arg("--connect").arg(format!("{scheme}/127.0.0.1:{p}"));
+        }
+        cmd.args(args.tls.to_args());
+        if let Some(c) = &args.zenoh_config {
+            cmd.arg("--zenoh-config").arg(c);
         }
         cmd.arg("--token").arg(format!("{token:x}"));
         cmd.arg("--start-unix-ns").arg(start_ns.to_string());
@@ -320,7 +371,14 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let mut injector = if garbage_topics.is_empty() {
         None
     } else {
-        Some(Injector::new(&ports, prefix, &garbage_topics, token)?)
+        Some(Injector::new(
+            &ports,
+            prefix,
+            &garbage_topics,
+            token,
+            &args.tls,
+            args.zenoh_config.as_deref(),
+        )?)
     };
     let clock = RunClock::starting_at(start_ns);
     let wall = Instant::now();
@@ -332,7 +390,12 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let mut injected = Vec::new();
     // The nodes stop by themselves after the duration; past this they are killed.
     let limit = clock.instant(duration + 10.0);
+    let mut interrupted = false;
     while !nodes.all_exited() {
+        if INTERRUPTED.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
         if Instant::now() > limit {
             bail!("the nodes did not stop within 10 s of the run's end; they were killed");
         }
@@ -371,6 +434,12 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
         std::thread::sleep(Duration::from_micros(500));
     }
     drop(injector);
+    // Ctrl-C in a terminal stops the nodes too (the same process group), maybe first.
+    interrupted |= INTERRUPTED.load(Ordering::Relaxed);
+    if interrupted {
+        // The nodes' logs end on whole rows: a partial last one is not read.
+        nodes.stop_all();
+    }
     let wall_s = wall.elapsed().as_secs_f64();
     let exit: Vec<(Role, Option<i32>, bool)> = nodes
         .0
@@ -378,7 +447,7 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
         .map(|n| (n.role, n.status.and_then(|s| s.code()), n.killed_by_fault))
         .collect();
     for (role, code, killed) in &exit {
-        if !killed && *code != Some(0) {
+        if !interrupted && !killed && *code != Some(0) {
             bail!(
                 "the {} node failed (exit {:?}); see {}",
                 role.name(),
@@ -421,20 +490,45 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     } else {
         RunKind::Main(setup.method)
     };
+    let mut status = RunStatus {
+        interrupted,
+        problems: Vec::new(),
+    };
+    if let (Some(t), true) = (braked_at, args.faults.is_empty()) {
+        status.problems.push(format!(
+            "the run did not keep real time: the robot braked at {t:.3} s on a late torque (see {})",
+            events_path(&args.out, Role::Robot).display()
+        ));
+    }
+    let controller_events =
+        read_events(&events_path(&args.out, Role::Controller)).unwrap_or_default();
+    let failed_steps: Vec<f64> = controller_events
+        .iter()
+        .filter(|(_, e, _)| e == "step_failed")
+        .map(|(t, _, _)| *t)
+        .collect();
+    if let Some(first) = failed_steps.first() {
+        status.problems.push(format!(
+            "the controller's step failed on {} ticks, the first at t = {first:.3} s (see {})",
+            failed_steps.len(),
+            events_path(&args.out, Role::Controller).display()
+        ));
+    }
     let results = write_results(
         setup,
         &args.out,
         kind,
-        !args.no_figures,
+        !args.no_figures && !interrupted,
         camera,
         ticks,
         wall_s,
         online,
+        status,
     )?;
-    if let (Some(t), true) = (braked_at, args.faults.is_empty()) {
+    if !results.problems.is_empty() {
         bail!(
-            "the run did not keep real time: the robot braked at {t:.3} s on a late torque (see {}); results in {}",
-            events_path(&args.out, Role::Robot).display(),
+            "the run did not complete: {}; results in {}",
+            results.problems.join("; "),
             args.out.display()
         );
     }
@@ -449,24 +543,17 @@ pub fn events_path(out: &Path, role: Role) -> PathBuf {
 /// Removes the results an earlier run wrote into `out` (only the files teleop writes), so that a
 /// run that fails leaves none that look like its own.
 fn remove_stale_outputs(out: &Path) -> Result<()> {
-    let figures = crate::figures::FIGURES
-        .iter()
-        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")]);
     let results = [
         "summary.json",
+        "summary.partial",
         "timing.json",
+        "timing.partial",
         "log.csv",
-        crate::figures::ANIMATION,
+        "log.partial",
     ];
-    for name in figures.chain(results.iter().map(|f| f.to_string())) {
-        let path = out.join(name);
-        match std::fs::remove_file(&path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => {
-                return Err(e).with_context(|| format!("cannot remove the old {}", path.display()))
-            }
-        }
-    }
+    telesync_plot::remove_stale_outputs(
+        out,
+        telesync_plot::figure_files().chain(results.map(String::from)),
+    )?;
     Ok(())
 }

@@ -3,8 +3,10 @@
 //! Defaults are loopback only: a node listens on `tcp/127.0.0.1:0` unless told otherwise,
 //! connects only to the endpoints it is given, and has Zenoh's multicast and gossip scouting off
 //! (multicast scouting sends to a multicast group; gossip passes locators on to peers). On a LAN
-//! `--scouting` turns both on. Only Zenoh's TCP transport is compiled in (no TLS yet: see
-//! docs/protocol.md); `--zenoh-config` starts from a Zenoh configuration file.
+//! `--scouting` turns both on. Zenoh's TCP and TLS transports are compiled in; with
+//! `--tls-cert/--tls-key/--tls-ca` a node speaks only TLS with mutual authentication (see
+//! [`crate::tls`]) and listens on `tls/127.0.0.1:0` by default. `--zenoh-config` starts from a
+//! Zenoh configuration file.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -21,6 +23,7 @@ use crate::clock::unix_ns;
 use crate::codec::encode;
 use crate::inbox::Inbox;
 use crate::protocol::{Body, Header, Message, Topic, DEFAULT_PREFIX};
+use crate::tls::{self, TlsArgs};
 
 /// How a node reaches its peers.
 #[derive(Debug, Clone, Args)]
@@ -28,7 +31,8 @@ pub struct NetArgs {
     /// Endpoint to connect to (e.g. tcp/127.0.0.1:7447); repeatable.
     #[arg(long = "connect", value_name = "ENDPOINT")]
     pub connect: Vec<String>,
-    /// Endpoint to listen on; repeatable. Default: tcp/127.0.0.1:0 (loopback, any free port).
+    /// Endpoint to listen on; repeatable. Default: tcp/127.0.0.1:0 (loopback, any free port),
+    /// tls/127.0.0.1:0 with TLS on.
     #[arg(long = "listen", value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// Key prefix of every topic.
@@ -43,6 +47,8 @@ pub struct NetArgs {
     /// A Zenoh configuration file (JSON5) to start from; the flags above override it.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    #[command(flatten)]
+    pub tls: TlsArgs,
 }
 
 /// A token from hexadecimal.
@@ -56,6 +62,15 @@ fn json_list(items: &[String]) -> String {
 }
 
 impl NetArgs {
+    /// The endpoints the node listens on: `--listen`, or loopback on any free port.
+    pub fn listen_endpoints(&self) -> Vec<String> {
+        if self.listen.is_empty() {
+            vec![format!("{}/127.0.0.1:0", tls::scheme(self.tls.enabled()))]
+        } else {
+            self.listen.clone()
+        }
+    }
+
     /// The Zenoh configuration these flags describe.
     pub fn config(&self) -> Result<Config> {
         let mut c = match &self.zenoh_config {
@@ -63,11 +78,9 @@ impl NetArgs {
                 .map_err(|e| anyhow!("cannot read the Zenoh config {}: {e}", p.display()))?,
             None => Config::default(),
         };
-        let listen = if self.listen.is_empty() {
-            vec!["tcp/127.0.0.1:0".to_string()]
-        } else {
-            self.listen.clone()
-        };
+        let listen = self.listen_endpoints();
+        let endpoints: Vec<String> = listen.iter().chain(&self.connect).cloned().collect();
+        self.tls.apply(&mut c, &endpoints)?;
         let scouting = if self.scouting { "true" } else { "false" };
         let mut set = |key: &str, value: String| {
             c.insert_json5(key, &value)

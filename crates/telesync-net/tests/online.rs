@@ -33,9 +33,8 @@ impl Drop for Group {
     }
 }
 
-/// Runs `telesync-net teleop` into `out` with `extra` flags; fails after `limit`. Returns
-/// whether it succeeded.
-fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
+/// Starts `telesync-net teleop` into `out` with `extra` flags, in a process group of its own.
+fn start_teleop(out: &Path, extra: &[&str]) -> Group {
     let _ = std::fs::remove_dir_all(out);
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_telesync-net"));
     cmd.arg("teleop")
@@ -45,8 +44,12 @@ fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
         .args(extra)
         .stdin(Stdio::null())
         .process_group(0);
-    let mut group = Group(cmd.spawn().expect("telesync-net starts"));
-    let start = Instant::now();
+    Group(cmd.spawn().expect("telesync-net starts"))
+}
+
+/// Waits for a teleop run to end; fails after `limit` from `start`. Returns whether it
+/// succeeded.
+fn wait_teleop(mut group: Group, start: Instant, limit: Duration) -> bool {
     loop {
         if let Some(status) = group.0.try_wait().unwrap() {
             return status.success();
@@ -57,6 +60,13 @@ fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// Runs `telesync-net teleop` into `out` with `extra` flags; fails after `limit`. Returns
+/// whether it succeeded.
+fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
+    let start = Instant::now();
+    wait_teleop(start_teleop(out, extra), start, limit)
 }
 
 /// What the two runs are compared on.
@@ -203,6 +213,63 @@ fn on_line_equals_off_line() {
     println!("timing: {timing}");
     assert_eq!(timing["ticks"].as_u64(), Some(10_000));
     assert_figures_written(&out);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(v["interrupted"], false, "{v}");
+    assert!(
+        v["paper_outcomes"].is_object() && v.get("incomplete").is_none(),
+        "{v}"
+    );
+}
+
+/// summary.json of a run that did not do what it was asked, with `telesync run`'s keys: not
+/// completed, why (`incomplete`), no paper outcomes, and teleop fails. First the robot killed
+/// at 2 s of 4 (its log ends there), then teleop stopped by Ctrl-C at 2 s (SIGINT to its
+/// process group, as a terminal sends it).
+#[test]
+fn an_incomplete_run_says_so() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let summary = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let out = out_dir("online-robot-killed");
+    let flags = ["--duration", "4", "--no-figures", "--fault", "kill:robot@2"];
+    assert!(
+        !teleop(&out, &flags, Duration::from_secs(60)),
+        "teleop succeeded without its robot"
+    );
+    let v = summary(&out);
+    println!("{}", v["incomplete"]);
+    assert_eq!(v["completed"], false, "{v}");
+    assert_eq!(v["interrupted"], false, "{v}");
+    assert!(v.get("paper_outcomes").is_none(), "{v}");
+    let why = v["incomplete"][0].as_str().unwrap();
+    assert!(why.contains("of 2000 ticks"), "{why}");
+    assert_eq!(v["runs"]["optimal"]["completed"], false, "{v}");
+
+    let out = out_dir("online-interrupted");
+    let start = Instant::now();
+    let group = start_teleop(&out, &["--duration", "6", "--no-figures"]);
+    // The nodes start their run 3 s after teleop; interrupted 2 s into it.
+    std::thread::sleep(Duration::from_secs(5));
+    // SAFETY: kill(2) on the process group this test created and has not reaped.
+    unsafe {
+        libc::kill(-(group.0.id() as libc::pid_t), libc::SIGINT);
+    }
+    assert!(
+        !wait_teleop(group, start, Duration::from_secs(60)),
+        "an interrupted teleop succeeded"
+    );
+    let v = summary(&out);
+    println!("{}", v["incomplete"]);
+    assert_eq!(v["completed"], false, "{v}");
+    assert_eq!(v["interrupted"], true, "{v}");
+    assert!(v.get("paper_outcomes").is_none(), "{v}");
+    assert!(
+        v["incomplete"][0].as_str().unwrap().contains("interrupted"),
+        "{v}"
+    );
 }
 
 /// `telesync run`'s figures and animation, drawn from the on-line log, complete and renamed
@@ -495,4 +562,227 @@ fn camera_on_recorded_frames_publishes_what_detect_finds() {
     }
     // The disc's centre, through the view: u = 40 px is 0.1 + (40 − 80)/400 m.
     assert!((published[0].1[0] - 0.0).abs() < 1e-3, "{:?}", published[0]);
+}
+
+/// The test-only certificates (tests/tls/make-certs.sh made them; valid to 2126).
+fn tls_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/tls")
+        .join(name)
+}
+
+/// The ports the nodes of a run listen on, from the `listen` lines of their event logs (waited
+/// for up to 20 s).
+fn listen_ports(out: &Path) -> Vec<u16> {
+    let start = Instant::now();
+    let mut ports = Vec::new();
+    for role in ["master", "camera", "robot", "controller"] {
+        let path = out.join(format!("{role}.events.csv"));
+        let line = loop {
+            let rows = read_events(&path).unwrap_or_default();
+            if let Some((_, _, d)) = rows.into_iter().find(|(_, e, _)| e == "listen") {
+                break d;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "no listen line in {}",
+                path.display()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let endpoint = line.split_whitespace().next().unwrap();
+        assert!(endpoint.starts_with("tls/127.0.0.1:"), "{line}");
+        ports.push(endpoint.rsplit(':').next().unwrap().parse().unwrap());
+    }
+    ports
+}
+
+/// A Zenoh session connecting to every port with `scheme`, `tls` and the `extra` Zenoh settings
+/// (a peer, scouting off, as a node).
+fn session_to(
+    ports: &[u16],
+    scheme: &str,
+    tls: telesync_net::tls::TlsArgs,
+    extra: &[(&str, String)],
+) -> zenoh::Session {
+    use zenoh::Wait;
+    let net = telesync_net::transport::NetArgs {
+        connect: ports
+            .iter()
+            .map(|p| format!("{scheme}/127.0.0.1:{p}"))
+            .collect(),
+        listen: vec![],
+        prefix: telesync_net::protocol::DEFAULT_PREFIX.to_string(),
+        scouting: false,
+        token: 0,
+        zenoh_config: None,
+        tls,
+    };
+    let mut config = net.config().unwrap();
+    for (k, v) in extra {
+        config.insert_json5(k, v).unwrap();
+    }
+    zenoh::open(config).wait().unwrap()
+}
+
+/// The nodes a session is connected to.
+fn peers(session: &zenoh::Session) -> usize {
+    use zenoh::Wait;
+    session.info().peers_zid().wait().count()
+}
+
+/// For 1.5 s, publishes torques of 90 % of the effort limits and master readings far from the
+/// operator's, with `token` and sequence numbers above any genuine one, on the run's keys;
+/// returns how many of each it sent.
+fn attack(session: &zenoh::Session, token: u64) -> u64 {
+    use telesync_net::codec::encode;
+    use telesync_net::protocol::{Body, Header, Joints, Message, Topic, DEFAULT_PREFIX};
+    use zenoh::Wait;
+    let s = OnlineScenario::load(Some(&scenario())).unwrap();
+    let tau: Vec<f64> = s.setup.slave.effort_limits().map(|e| 0.9 * e).collect();
+    let torque = session
+        .declare_publisher(Topic::Torque.key(DEFAULT_PREFIX))
+        .wait()
+        .unwrap();
+    let master = session
+        .declare_publisher(Topic::MasterJoints.key(DEFAULT_PREFIX))
+        .wait()
+        .unwrap();
+    let start = Instant::now();
+    let mut sent = 0u64;
+    let mut bytes = Vec::new();
+    while start.elapsed() < Duration::from_millis(1500) {
+        sent += 1;
+        let header = Header {
+            token,
+            seq: u64::MAX / 2 + sent,
+            stamp_ns: telesync_net::clock::unix_ns(),
+            time: 0.0,
+        };
+        for (publisher, body) in [
+            (
+                &torque,
+                Body::Torque {
+                    tick: u64::MAX / 2,
+                    tau: Joints::from_slice(&tau),
+                },
+            ),
+            (
+                &master,
+                Body::MasterJoints {
+                    q: Joints::from_slice(&[0.5, -0.5, 0.5]),
+                },
+            ),
+        ] {
+            encode(&Message { header, body }, &mut bytes).unwrap();
+            publisher.put(bytes.as_slice()).wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    sent
+}
+
+/// Who may command the robot: the four nodes on TLS with mutual authentication; peers that
+/// know the run's token but lack a certificate the run's CA signed (plain TCP, TLS without a
+/// certificate, TLS with one from another CA) try to join and publish torques and master
+/// readings: none reaches a node, the robot applies the controller's torques only, and the run
+/// is the off-line one within 1 mm. A peer with the run's certificate and another token (the
+/// control: the same endpoints, reached) joins, and its messages are counted as foreign.
+#[test]
+fn without_the_run_s_certificate_a_peer_cannot_join_or_command() {
+    use telesync_net::tls::TlsArgs;
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir("online-tls");
+    let token = 0x7e1e_5a9c_0ffe_e001_u64;
+    let (cert, key, ca) = (
+        tls_file("node.pem"),
+        tls_file("node.key"),
+        tls_file("ca.pem"),
+    );
+    let token_hex = format!("{token:x}");
+    let flags = [
+        "--tls-cert",
+        cert.to_str().unwrap(),
+        "--tls-key",
+        key.to_str().unwrap(),
+        "--tls-ca",
+        ca.to_str().unwrap(),
+        "--token",
+        &token_hex,
+        "--no-figures",
+    ];
+    let start = Instant::now();
+    let group = start_teleop(&out, &flags);
+    let ports = listen_ports(&out);
+    let ca_value = serde_json::to_string(ca.to_str().unwrap()).unwrap();
+    let rogues = [
+        ("plain TCP", "tcp", TlsArgs::default(), vec![]),
+        (
+            "TLS without a certificate",
+            "tls",
+            TlsArgs::default(),
+            vec![("transport/link/tls/root_ca_certificate", ca_value)],
+        ),
+        (
+            "TLS with another CA's certificate",
+            "tls",
+            TlsArgs {
+                tls_cert: Some(tls_file("rogue.pem")),
+                tls_key: Some(tls_file("rogue.key")),
+                tls_ca: Some(ca.clone()),
+            },
+            vec![],
+        ),
+    ];
+    for (what, scheme, tls, extra) in rogues {
+        let session = session_to(&ports, scheme, tls, &extra);
+        let sent = attack(&session, token);
+        let joined = peers(&session);
+        println!("{what}: {joined} peers, {sent} torques and master readings sent");
+        assert_eq!(joined, 0, "{what}: joined {joined} nodes");
+        drop(session);
+    }
+    let insider = session_to(
+        &ports,
+        "tls",
+        TlsArgs {
+            tls_cert: Some(cert.clone()),
+            tls_key: Some(key.clone()),
+            tls_ca: Some(ca.clone()),
+        },
+        &[],
+    );
+    let insider_sent = attack(&insider, token ^ 0xff);
+    let waited = Instant::now();
+    while peers(&insider) < 4 && waited.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let joined = peers(&insider);
+    println!("the run's certificate, another token: {joined} peers, {insider_sent} sent");
+    assert_eq!(joined, 4, "the control did not reach the four nodes");
+    drop(insider);
+    assert!(
+        wait_teleop(group, start, Duration::from_secs(90)),
+        "teleop failed: see {}",
+        out.display()
+    );
+    // What the robot applied: the controller's torques only (one rogue torque accepted, with its
+    // sequence number, would have put every genuine one after it out of order and braked the
+    // robot), and the outcome of the run without any rogue.
+    let robot = counts(&out, "robot");
+    println!("robot: {robot:?}");
+    assert_eq!(count(&robot, "torque", "out_of_order"), 0, "{robot:?}");
+    let foreign = count(&robot, "torque", "foreign");
+    assert!(foreign > 0 && foreign <= insider_sent, "{robot:?}");
+    let ctrl = counts(&out, "controller");
+    assert_eq!(count(&ctrl, "master/joints", "out_of_order"), 0, "{ctrl:?}");
+    let foreign = count(&ctrl, "master/joints", "foreign");
+    assert!(foreign > 0 && foreign <= insider_sent, "{ctrl:?}");
+    let braked = read_events(&out.join("robot.events.csv"))
+        .unwrap()
+        .into_iter()
+        .any(|(_, e, _)| e == "brake");
+    assert!(!braked, "the robot braked");
+    assert_torques_finite_and_bounded(&out);
+    assert_matches_offline(&out);
 }

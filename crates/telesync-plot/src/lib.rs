@@ -37,9 +37,40 @@ pub const FIGURE_DECIMATION: usize = 5;
 /// Interval of the animation's snapshots (s).
 pub const ANIMATION_INTERVAL: f64 = 0.1;
 
+/// The files a run's figures take in its output folder: each of [`FIGURES`] as PNG and SVG, and
+/// the [`ANIMATION`].
+pub fn figure_files() -> impl Iterator<Item = String> {
+    FIGURES
+        .iter()
+        .flat_map(|stem| [format!("{stem}.png"), format!("{stem}.svg")])
+        .chain([ANIMATION.to_string()])
+}
+
+/// Removes from `dir` the files `names` that an earlier run wrote there (a missing one is
+/// fine), so that a run that fails leaves none that look like its own. The error names the file.
+pub fn remove_stale_outputs<S: AsRef<str>>(
+    dir: &std::path::Path,
+    names: impl IntoIterator<Item = S>,
+) -> std::io::Result<()> {
+    for name in names {
+        let path = dir.join(name.as_ref());
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(std::io::Error::new(
+                    e.kind(),
+                    format!("cannot remove the old {}: {e}", path.display()),
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
 pub use animation::animation_svg;
 pub use fig4::fig4_trajectories;
 pub use fig5::fig5_errors;
 pub use fig6::fig6_configurations;
 pub use fig7::fig7_joints;
-pub use series::{Configuration, RunSeries};
+pub use series::{Configuration, RunSeries, SeriesFolder, TickRow};

@@ -5,7 +5,25 @@ use nalgebra::Vector3;
 use telesync_core::control::ObstacleObservation;
 use telesync_core::sensing::{Gaussian, ObstacleCamera, SceneView};
 
-use crate::{detect, Calibration, CameraConfig, ConfigError, DetectorConfig, RenderConfig};
+use crate::{
+    detect, Calibration, CameraConfig, ConfigError, Detection, DetectorConfig, RenderConfig,
+};
+
+/// The obstacles `detections` show, in the workspace: each centroid through `calibration` (m,
+/// x-y) and the radius of the disc of the blob's area, r = √(A/π) pixels times the
+/// calibration's metres per pixel along u (m).
+pub fn workspace_discs<'a>(
+    calibration: &'a Calibration,
+    detections: &'a [Detection],
+) -> impl Iterator<Item = ([f64; 2], f64)> + 'a {
+    let p0 = calibration.to_workspace([0.0, 0.0]);
+    let p1 = calibration.to_workspace([1.0, 0.0]);
+    let metres_per_pixel = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+    detections.iter().map(move |d| {
+        let radius = (d.area as f64 / std::f64::consts::PI).sqrt() * metres_per_pixel;
+        (calibration.to_workspace(d.pixel), radius)
+    })
+}
 
 /// Renders each frame of the true scene and finds the obstacles in it, so that the controller
 /// sees them only through binarized images, as in the paper.
@@ -66,12 +84,8 @@ impl ObstacleCamera for VisionCamera {
             .map_err(|e| e.to_string())?;
         self.frames += 1;
         out.clear();
-        let p0 = self.calibration.to_workspace([0.0, 0.0]);
-        let p1 = self.calibration.to_workspace([1.0, 0.0]);
-        let metres_per_pixel = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
-        for d in detect(&self.frame, &self.detector).map_err(|e| e.to_string())? {
-            let [x, y] = self.calibration.to_workspace(d.pixel);
-            let radius = (d.area as f64 / std::f64::consts::PI).sqrt() * metres_per_pixel;
+        let found = detect(&self.frame, &self.detector).map_err(|e| e.to_string())?;
+        for ([x, y], radius) in workspace_discs(&self.calibration, &found) {
             out.push(ObstacleObservation {
                 position: Vector3::new(x, y, 0.0),
                 radius,

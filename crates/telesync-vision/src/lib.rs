@@ -26,7 +26,7 @@ mod render;
 pub use calibration::{
     Calibration, CalibrationError, PointPair, MAX_COORDINATE, MAX_FILE_BYTES, MAX_POINT_PAIRS,
 };
-pub use camera::VisionCamera;
+pub use camera::{workspace_discs, VisionCamera};
 pub use config::{CameraConfig, CameraMode, LINK_LEVEL};
 pub use detect::{detect, frame_files, load_gray, Detection, DetectorConfig, Threshold};
 pub use error::VisionError;

@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use telesync_vision::{detect, frame_files, load_gray, Calibration, DetectorConfig};
+use telesync_vision::{
+    detect, frame_files, load_gray, workspace_discs, Calibration, DetectorConfig,
+};
 
 use super::NodeContext;
 use crate::protocol::{Body, Obstacle, Topic};
@@ -25,24 +27,18 @@ pub fn parse_rate(s: &str) -> Result<f64, String> {
 }
 
 /// The obstacles in one frame: centroids mapped to the workspace (z = 0), radius from the blob's
-/// area at the calibration's scale, as the simulated vision camera reports them.
+/// area at the calibration's scale, by the simulated vision camera's own
+/// [`workspace_discs`].
 pub fn observe(
     file: &Path,
     detector: &DetectorConfig,
     calibration: &Calibration,
 ) -> Result<Vec<Obstacle>, telesync_vision::VisionError> {
-    let frame = load_gray(file)?;
-    let p0 = calibration.to_workspace([0.0, 0.0]);
-    let p1 = calibration.to_workspace([1.0, 0.0]);
-    let metres_per_pixel = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
-    Ok(detect(&frame, detector)?
-        .iter()
-        .map(|d| {
-            let [x, y] = calibration.to_workspace(d.pixel);
-            Obstacle {
-                position: [x, y, 0.0],
-                radius: (d.area as f64 / std::f64::consts::PI).sqrt() * metres_per_pixel,
-            }
+    let found = detect(&load_gray(file)?, detector)?;
+    Ok(workspace_discs(calibration, &found)
+        .map(|([x, y], radius)| Obstacle {
+            position: [x, y, 0.0],
+            radius,
         })
         .collect())
 }

@@ -92,6 +92,16 @@ impl NodeContext {
         };
         let mut events = EventLog::create(role, args.events.as_deref())?;
         events.event(clock.time(), "start", &format!("{ticks} ticks"));
+        let tls = if args.net.tls.enabled() {
+            "mutual"
+        } else {
+            "off"
+        };
+        events.event(
+            clock.time(),
+            "listen",
+            &format!("{} tls {tls}", args.net.listen_endpoints().join(" ")),
+        );
         // Before the Zenoh session starts its threads, so that they inherit it.
         if args.rt_priority > 0 {
             match crate::clock::request_realtime(args.rt_priority) {
