@@ -80,6 +80,22 @@ fn parse_delay(s: &str) -> Result<f64, String> {
 /// Set by Ctrl-C: teleop stops the nodes and writes what they logged, marked interrupted.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
+extern "C" fn on_ctrl_c(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::Relaxed);
+}
+
+/// Ctrl-C (SIGINT) sets [`INTERRUPTED`] instead of ending teleop at once. By hand with libc
+/// (already a dependency for the nodes' signals): the `ctrlc` crate would change the features
+/// of `nix` that Zenoh shares and rebuild Zenoh.
+fn catch_ctrl_c() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    let previous =
+        unsafe { libc::signal(libc::SIGINT, on_ctrl_c as *const () as libc::sighandler_t) };
+    if previous == libc::SIG_ERR {
+        eprintln!("telesync-net: Ctrl-C will not stop the run cleanly");
+    }
+}
+
 /// SCHED_FIFO priority of the camera node (the others take the default, 40).
 pub const CAMERA_RT_PRIORITY: i32 = 10;
 
@@ -306,9 +322,7 @@ pub fn run(args: &TeleopArgs) -> Result<TeleopOutcome> {
     let scheme = tls::scheme(args.tls.enabled());
     let start_ns = unix_ns() + (args.start_delay * 1e9) as i64;
     let prefix = crate::protocol::DEFAULT_PREFIX;
-    if let Err(e) = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed)) {
-        eprintln!("telesync-net: Ctrl-C will not stop the run cleanly: {e}");
-    }
+    catch_ctrl_c();
     let mut nodes = Nodes(Vec::new());
     for (i, role) in Role::ALL.into_iter().enumerate() {
         let mut cmd = Command::new(&exe);
