@@ -11,7 +11,7 @@ use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
     TaskTarget,
 };
-use telesync_core::dynamics::forward_dynamics;
+use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
 use telesync_core::{RobotData, RobotModel};
@@ -107,14 +107,26 @@ fn median_ns(batches: usize, batch: usize, mut f: impl FnMut()) -> f64 {
     percentiles(samples).0
 }
 
-fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f64, f64) {
+/// Forward-dynamics times (ns): (mass matrix + Cholesky, articulated-body algorithm), each in
+/// f64 and with N dual directions (q, v and τ seeded along rotating unit directions).
+struct DynamicsTimes {
+    crba_f64: f64,
+    crba_dual: f64,
+    aba_f64: f64,
+    aba_dual: f64,
+}
+
+fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> DynamicsTimes {
     let n = model.dof();
     let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
     let v: Vec<f64> = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
     let tau: Vec<f64> = (0..n).map(|i| 0.5 - 0.1 * i as f64).collect();
     let mut data = RobotData::<f64>::new(model);
-    let f64_ns = median_ns(batches, 1000, || {
+    let crba_f64 = median_ns(batches, 1000, || {
         forward_dynamics(model, &mut data, black_box(&q), &v, &tau).unwrap()
+    });
+    let aba_f64 = median_ns(batches, 1000, || {
+        articulated_body_forward_dynamics(model, &mut data, black_box(&q), &v, &tau).unwrap()
     });
     let dual = |x: &[f64], offset: usize| -> Vec<Dual<N>> {
         x.iter()
@@ -128,10 +140,18 @@ fn forward_dynamics_ns<const N: usize>(model: &RobotModel, batches: usize) -> (f
     };
     let (qd, vd, td) = (dual(&q, 0), dual(&v, 1), dual(&tau, 2));
     let mut dual_data = RobotData::<Dual<N>>::new(model);
-    let dual_ns = median_ns(batches, 200, || {
+    let crba_dual = median_ns(batches, 200, || {
         forward_dynamics(model, &mut dual_data, black_box(&qd), &vd, &td).unwrap()
     });
-    (f64_ns, dual_ns)
+    let aba_dual = median_ns(batches, 200, || {
+        articulated_body_forward_dynamics(model, &mut dual_data, black_box(&qd), &vd, &td).unwrap()
+    });
+    DynamicsTimes {
+        crba_f64,
+        crba_dual,
+        aba_f64,
+        aba_dual,
+    }
 }
 
 /// CPU time this thread has run (s), from Linux's /proc/thread-self/schedstat (nanoseconds);
@@ -210,8 +230,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let (arm, arm_params, ready) = arm7();
     let arm7_step = step_times(arm.clone(), arm_params, ready, steps / 5);
     say("measuring forward dynamics…".into());
-    let (p3_f64, p3_dual) = forward_dynamics_ns::<3>(&slave, batches);
-    let (a7_f64, a7_dual) = forward_dynamics_ns::<7>(&arm, batches);
+    let p3 = forward_dynamics_ns::<3>(&slave, batches);
+    let a7 = forward_dynamics_ns::<7>(&arm, batches);
     say("running the paper's experiment twice, with each camera…".into());
     let (wall, simulated, cpu) = paper_runs(false)?;
     let (wall_camera, _, cpu_camera) = paper_runs(true)?;
@@ -240,7 +260,10 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             "arm7": { "p50": arm7_step.0, "p99": arm7_step.1 },
         },
         "forward_dynamics_ns": {
-            "planar3_f64": p3_f64, "planar3_dual": p3_dual, "arm7_f64": a7_f64, "arm7_dual": a7_dual,
+            "planar3_f64": p3.crba_f64, "planar3_dual": p3.crba_dual,
+            "arm7_f64": a7.crba_f64, "arm7_dual": a7.crba_dual,
+            "planar3_aba_f64": p3.aba_f64, "planar3_aba_dual": p3.aba_dual,
+            "arm7_aba_f64": a7.aba_f64, "arm7_aba_dual": a7.aba_dual,
         },
         "paper_run": {
             "wall_s": wall, "realtime_factor": realtime,
@@ -259,8 +282,18 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     }
     crate::outln!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs)", planar3.0, planar3.1);
     crate::outln!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs)", arm7_step.0, arm7_step.1);
-    crate::outln!("forward dynamics, planar3: f64 {p3_f64:.0} ns, 3 dual directions {p3_dual:.0} ns   (goals 200 ns, 1 µs)");
-    crate::outln!("forward dynamics, arm7:    f64 {a7_f64:.0} ns, 7 dual directions {a7_dual:.0} ns   (goals 1 µs, 5 µs)");
+    crate::outln!("forward dynamics, planar3 (M + Cholesky): f64 {:.0} ns, 3 dual directions {:.0} ns   (goals 200 ns, 1 µs)", p3.crba_f64, p3.crba_dual);
+    crate::outln!(
+        "forward dynamics, planar3 (articulated body): f64 {:.0} ns, 3 dual directions {:.0} ns",
+        p3.aba_f64,
+        p3.aba_dual
+    );
+    crate::outln!("forward dynamics, arm7 (M + Cholesky):    f64 {:.0} ns, 7 dual directions {:.0} ns   (goals 1 µs, 5 µs)", a7.crba_f64, a7.crba_dual);
+    crate::outln!(
+        "forward dynamics, arm7 (articulated body):    f64 {:.0} ns, 7 dual directions {:.0} ns",
+        a7.aba_f64,
+        a7.aba_dual
+    );
     crate::outln!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
     if let Some(cpu) = cpu {
         crate::outln!(

@@ -312,7 +312,16 @@ fn the_benchmark_reports_every_measure() {
             assert!(json["controller_step_ns"][robot][p].as_f64().unwrap() > 0.0);
         }
     }
-    for key in ["planar3_f64", "planar3_dual", "arm7_f64", "arm7_dual"] {
+    for key in [
+        "planar3_f64",
+        "planar3_dual",
+        "arm7_f64",
+        "arm7_dual",
+        "planar3_aba_f64",
+        "planar3_aba_dual",
+        "arm7_aba_f64",
+        "arm7_aba_dual",
+    ] {
         assert!(json["forward_dynamics_ns"][key].as_f64().unwrap() > 0.0);
     }
     for key in ["wall_s", "realtime_factor", "wall_s_with_camera"] {

@@ -411,3 +411,78 @@ fn body_frame_and_world_frame_newton_euler_agree() {
         }
     }
 }
+
+/// The articulated-body algorithm solves the same equation of motion as the mass matrix, the
+/// bias and the Cholesky solve: M(q) q̈ + C q̇ + B q̇ + G = τ gives one q̈, and its derivatives
+/// along q, q̇ and τ (dual numbers through both) agree too.
+#[test]
+fn the_articulated_body_algorithm_gives_the_mass_matrix_accelerations() {
+    use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
+    use telesync_core::scalar::{derivative, seeded, Dual};
+    for model in models()
+        .into_iter()
+        .chain([telesync_core::planar::uniform_chain(9)])
+    {
+        let n = model.dof();
+        let mut rng = SplitMix64::new(11);
+        let (mut crba, mut aba) = (RobotData::<f64>::new(&model), RobotData::<f64>::new(&model));
+        let (mut crba_d, mut aba_d) = (
+            RobotData::<Dual<3>>::new(&model),
+            RobotData::<Dual<3>>::new(&model),
+        );
+        for _ in 0..20 {
+            let q = rng.vector(n, -2.0, 2.0);
+            let v = rng.vector(n, -3.0, 3.0);
+            let tau = rng.vector(n, -5.0, 5.0);
+            forward_dynamics(&model, &mut crba, &q, &v, &tau).unwrap();
+            articulated_body_forward_dynamics(&model, &mut aba, &q, &v, &tau).unwrap();
+            let scale = crba.qdd.amax().max(1.0);
+            let err = (&crba.qdd - &aba.qdd).amax() / scale;
+            assert!(err < 1e-12, "{}: |Δq̈| / |q̈| = {err:e}", model.name);
+            // One direction each along q, q̇ and τ.
+            let dir = rng.vector(3 * n, -1.0, 1.0);
+            let lift = |x: &[f64], k: usize| -> Vec<Dual<3>> {
+                (0..n)
+                    .map(|i| {
+                        let mut e = [0.0; 3];
+                        e[k] = dir[k * n + i];
+                        seeded(x[i], e)
+                    })
+                    .collect()
+            };
+            let (qd, vd, td) = (lift(&q, 0), lift(&v, 1), lift(&tau, 2));
+            forward_dynamics(&model, &mut crba_d, &qd, &vd, &td).unwrap();
+            articulated_body_forward_dynamics(&model, &mut aba_d, &qd, &vd, &td).unwrap();
+            for i in 0..n {
+                for k in 0..3 {
+                    let (a, b) = (derivative(&crba_d.qdd[i], k), derivative(&aba_d.qdd[i], k));
+                    let scale = a.abs().max(scale);
+                    assert!(
+                        (a - b).abs() < 1e-11 * scale,
+                        "{}: ∂q̈_{i} along direction {k}: {a} vs {b}",
+                        model.name
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A chain whose mass matrix is singular (a massless last body on a revolute joint without rotor
+/// inertia) is refused by the articulated-body algorithm, naming the joint.
+#[test]
+fn the_articulated_body_algorithm_refuses_a_singular_chain() {
+    use telesync_core::dynamics::articulated_body_forward_dynamics;
+    let mut model = paper_slave();
+    let last = model.dof() - 1;
+    model.joints[last].body = Inertial::massless();
+    model.joints[last].armature = 0.0;
+    let mut data = RobotData::<f64>::new(&model);
+    let zeros = vec![0.0; model.dof()];
+    match articulated_body_forward_dynamics(&model, &mut data, &zeros, &zeros, &zeros) {
+        Err(telesync_core::ModelError::NotPositiveDefinite { index, .. }) => {
+            assert_eq!(index, last)
+        }
+        other => panic!("{other:?}"),
+    }
+}

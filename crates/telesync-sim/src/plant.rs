@@ -1,12 +1,13 @@
 //! The simulated slave: its own state, apart from the controller's model of it.
 
 use nalgebra::DVector;
-use telesync_core::dynamics::forward_dynamics;
+use telesync_core::dynamics::articulated_body_forward_dynamics;
 use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::{ModelError, RobotData, RobotModel};
 
 /// The plant: q̈ = M⁻¹(τ − C q̇ − B q̇ − G) of its URDF model (rotor inertia included),
 /// integrated with classical RK4 over `substeps` steps per control period, τ held constant.
+/// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed).
 #[derive(Debug, Clone)]
 pub struct Plant {
     model: RobotModel,
@@ -66,7 +67,7 @@ impl Plant {
                 &mut self.stages,
                 h,
                 |q, v, qdd| {
-                    forward_dynamics(model, data, q, v, tau)?;
+                    articulated_body_forward_dynamics(model, data, q, v, tau)?;
                     qdd.copy_from_slice(data.qdd.as_slice());
                     Ok(())
                 },

@@ -168,11 +168,7 @@ impl ClosedLoop {
             residual_jacobian: DMatrix::zeros(n, 2 * n),
             linearization: Linearization::new(n, m),
             unit_pass: ResidualPass::new(&model, m),
-            s_pass: if n <= SENSITIVITY_CHUNK {
-                SPass::Narrow(Box::new(ResidualPass::new(&model, m)))
-            } else {
-                SPass::Wide(Box::new(ResidualPass::new(&model, m)))
-            },
+            s_pass: SPass::new(&model, m),
             rates: SensitivityRates {
                 stiff: Linearization::new(n, m),
                 rate_v: DMatrix::zeros(n, n),
@@ -424,10 +420,7 @@ impl ClosedLoop {
             target_velocity,
             obstacles,
         };
-        match &mut self.s_pass {
-            SPass::Narrow(pass) => along.run(pass, rates),
-            SPass::Wide(pass) => along.run(pass, rates),
-        }
+        self.s_pass.run(&along, rates);
         cholesky::solve_columns_in_place(l, &mut rates.rate_v);
         Ok(&self.rates)
     }

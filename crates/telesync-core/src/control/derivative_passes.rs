@@ -162,9 +162,33 @@ impl AlongS<'_> {
     }
 }
 
-/// The buffers of the pass along S, four or eight columns of S at a time.
+/// The buffers of the pass along S: as many columns of S a pass as the chain has joints up to
+/// three (no unused directions for the paper's slave), then four, then eight a pass (fewer, wider
+/// passes). Each derivative part is computed by its own operations, whatever the width: the
+/// widths give the same numbers.
 #[derive(Debug, Clone)]
 pub(super) enum SPass {
+    Three(Box<ResidualPass<3>>),
     Narrow(Box<ResidualPass<SENSITIVITY_CHUNK>>),
     Wide(Box<ResidualPass<DERIVATIVE_CHUNK>>),
+}
+
+impl SPass {
+    /// The pass for `model` with m task axes.
+    pub(super) fn new(model: &RobotModel, m: usize) -> Self {
+        match model.dof() {
+            0..=3 => Self::Three(Box::new(ResidualPass::new(model, m))),
+            n if n <= SENSITIVITY_CHUNK => Self::Narrow(Box::new(ResidualPass::new(model, m))),
+            _ => Self::Wide(Box::new(ResidualPass::new(model, m))),
+        }
+    }
+
+    /// [`AlongS::run`] on this pass's buffers.
+    pub(super) fn run(&mut self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
+        match self {
+            Self::Three(pass) => along.run(pass, rates),
+            Self::Narrow(pass) => along.run(pass, rates),
+            Self::Wide(pass) => along.run(pass, rates),
+        }
+    }
 }

@@ -4,17 +4,21 @@
 //!   and the bias and gravity torques it gives at zero acceleration.
 //! - [`mass_matrix`]: M(q) by the composite-rigid-body algorithm, in the world frame W.
 //! - [`forward`]: q̈ = M⁻¹ (τ − C q̇ − B q̇ − G) through the Cholesky factor of M.
+//! - [`articulated_body`]: the same q̈ by the articulated-body algorithm, in O(n) without M
+//!   (the simulated plant's).
 //! - [`energy`]: kinetic and potential energy.
 //!
 //! The rotor inertia (armature) of each joint adds to the diagonal of M; viscous friction B q̇ is
 //! part of the bias. A second Newton–Euler recursion, in the world frame, checks the first one
 //! from [`crate::verify`].
 
+pub mod articulated_body;
 pub mod energy;
 pub mod forward;
 pub mod mass_matrix;
 pub mod newton_euler;
 
+pub use articulated_body::articulated_body_forward_dynamics;
 pub use energy::{kinetic_energy_from_mass_matrix, potential_energy_at_kinematics};
 pub use forward::{forward_dynamics, forward_dynamics_at_kinematics};
 pub use mass_matrix::{mass_matrix, mass_matrix_at_kinematics};

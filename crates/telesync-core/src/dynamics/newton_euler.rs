@@ -125,16 +125,16 @@ enum Turn {
 /// How a joint turns its child frame B relative to the parent frame P:
 /// R_PB(q) = R_origin R(a, q).
 #[derive(Clone, Copy)]
-struct JointFrame<'a> {
-    joint: &'a Joint,
-    axis: Vector3<f64>,
+pub(crate) struct JointFrame<'a> {
+    pub(crate) joint: &'a Joint,
+    pub(crate) axis: Vector3<f64>,
     turn: Turn,
     origin_is_identity: bool,
 }
 
 impl<'a> JointFrame<'a> {
     #[inline(always)]
-    fn of(joint: &'a Joint) -> Self {
+    pub(crate) fn of(joint: &'a Joint) -> Self {
         let a = joint.axis.into_inner();
         // The axis is a unit vector: two zero components make the third ±1.
         let turn = match joint.kind {
@@ -190,7 +190,7 @@ impl<'a> JointFrame<'a> {
 
     /// R_PBᵀ u: a parent-frame vector in the child frame.
     #[inline(always)]
-    fn in_child<T: Real>(&self, u: &Vector3<T>, s: T, c: T) -> Vector3<T> {
+    pub(crate) fn in_child<T: Real>(&self, u: &Vector3<T>, s: T, c: T) -> Vector3<T> {
         let u = if self.origin_is_identity {
             *u
         } else {
@@ -201,7 +201,7 @@ impl<'a> JointFrame<'a> {
 
     /// R_PB u: a child-frame vector in the parent frame.
     #[inline(always)]
-    fn in_parent<T: Real>(&self, u: &Vector3<T>, s: T, c: T) -> Vector3<T> {
+    pub(crate) fn in_parent<T: Real>(&self, u: &Vector3<T>, s: T, c: T) -> Vector3<T> {
         let u = self.turn(u, s, c);
         if self.origin_is_identity {
             u
@@ -212,7 +212,7 @@ impl<'a> JointFrame<'a> {
 
     /// Origin of a prismatic joint's child frame in the parent frame (m), at its slide `q`.
     #[inline(always)]
-    fn origin<T: Real>(&self, q: T) -> Vector3<T> {
+    pub(crate) fn origin<T: Real>(&self, q: T) -> Vector3<T> {
         let t = &self.joint.origin_translation;
         let slide = self.joint.origin_rotation * self.axis;
         Vector3::new(q * slide.x + t.x, q * slide.y + t.y, q * slide.z + t.z)

@@ -47,6 +47,8 @@ pub struct RobotData<T: Real> {
     pub(crate) composite_mass: Vec<T>,
     pub(crate) composite_com: Vec<Vector3<T>>,
     pub(crate) composite_inertia: Vec<Matrix3<T>>,
+    /// The articulated-body algorithm's per-body quantities (n).
+    pub(crate) articulated: Vec<crate::dynamics::articulated_body::ArticulatedBody<T>>,
     /// (sin q_i, cos q_i) of each revolute joint, (0, 1) for a prismatic one (n).
     pub sin_cos: Vec<(T, T)>,
 }
@@ -79,6 +81,7 @@ impl<T: Real> RobotData<T> {
             composite_mass: vec![T::zero(); n],
             composite_com: vec![z3; n],
             composite_inertia: vec![z33; n],
+            articulated: vec![crate::dynamics::articulated_body::ArticulatedBody::zero(); n],
             sin_cos: vec![(T::zero(), T::zero()); n],
         }
     }
