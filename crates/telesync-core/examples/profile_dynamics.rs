@@ -1,22 +1,50 @@
-//! Runs the paper slave's forward dynamics in f64 in a loop, for profilers:
-//! `profile_dynamics [ITERATIONS]`.
-use telesync_core::dynamics::forward_dynamics;
+//! Runs the paper slave's forward dynamics in a loop, for profilers and instruction counts:
+//! `profile_dynamics [ITERATIONS] [crba|aba] [dual]` (mass matrix + Cholesky by default, or the
+//! articulated-body algorithm; f64, or three dual directions along q, q̇ and τ).
+use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::planar::paper_slave;
-use telesync_core::RobotData;
+use telesync_core::scalar::{seeded, Real};
+use telesync_core::{ModelError, RobotData, RobotModel};
 
-fn main() {
-    let iterations: usize = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(2_000_000);
+type Dynamics<T> = fn(&RobotModel, &mut RobotData<T>, &[T], &[T], &[T]) -> Result<(), ModelError>;
+
+fn run<T: Real>(iterations: usize, aba: bool, lift: impl Fn(f64, usize) -> T) -> f64 {
     let model = paper_slave();
-    let mut data = RobotData::<f64>::new(&model);
-    let (mut q, v, tau) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1], [0.1, 0.2, 0.3]);
+    let mut data = RobotData::<T>::new(&model);
+    let f: Dynamics<T> = if aba {
+        articulated_body_forward_dynamics
+    } else {
+        forward_dynamics
+    };
+    let (mut q, v, tau) = (
+        [lift(0.3, 0), lift(0.4, 0), lift(0.5, 0)],
+        [lift(0.2, 1), lift(0.15, 1), lift(0.1, 1)],
+        [lift(0.1, 2), lift(0.2, 2), lift(0.3, 2)],
+    );
     let mut sum = 0.0;
     for k in 0..iterations {
-        q[0] = 0.3 + 1e-9 * k as f64;
-        forward_dynamics(&model, &mut data, &q, &v, &tau).unwrap();
-        sum += data.qdd[0];
+        q[0] = lift(0.3 + 1e-9 * k as f64, 0);
+        f(&model, &mut data, &q, &v, &tau).unwrap();
+        sum += data.qdd[0].value();
     }
+    sum
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let iterations: usize = args
+        .get(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(2_000_000);
+    let aba = args.iter().any(|a| a == "aba");
+    let sum = if args.iter().any(|a| a == "dual") {
+        run(iterations, aba, |x, k| {
+            let mut e = [0.0; 3];
+            e[k] = 1.0;
+            seeded::<3>(x, e)
+        })
+    } else {
+        run(iterations, aba, |x, _| x)
+    };
     println!("{sum}");
 }
