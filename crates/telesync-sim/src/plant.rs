@@ -1,13 +1,17 @@
 //! The simulated slave: its own state, apart from the controller's model of it.
 
 use nalgebra::DVector;
-use telesync_core::dynamics::articulated_body_forward_dynamics;
+use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::{ModelError, RobotData, RobotModel};
 
 /// The plant: q̈ = M⁻¹(τ − C q̇ − B q̇ − G) of its URDF model (rotor inertia included),
 /// integrated with classical RK4 over `substeps` steps per control period, τ held constant.
-/// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed).
+/// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed) for chains whose
+/// joint frames are only shifted from their parents' (planar arms: measured 13 % fewer
+/// instructions for the paper's slave), from the mass matrix and its Cholesky factor otherwise
+/// (with rotated joint frames, as the Panda's, the articulated inertias' rotations made it slower:
+/// 2.1 µs against 1.4 µs a call).
 #[derive(Debug, Clone)]
 pub struct Plant {
     model: RobotModel,
@@ -17,6 +21,8 @@ pub struct Plant {
     /// Joint velocities (n).
     pub v: DVector<f64>,
     stages: Rk4Stages,
+    /// Whether q̈ comes from the articulated-body algorithm (see above).
+    articulated: bool,
 }
 
 impl Plant {
@@ -24,12 +30,17 @@ impl Plant {
     pub fn new(model: RobotModel, q0: &[f64]) -> Self {
         let n = model.dof();
         let z = DVector::zeros(n);
+        let articulated = model
+            .joints
+            .iter()
+            .all(|joint| joint.origin_rotation_is_identity());
         Self {
             data: RobotData::new(&model),
             model,
             q: DVector::from_column_slice(q0),
             v: z,
             stages: Rk4Stages::new(n),
+            articulated,
         }
     }
 
@@ -59,7 +70,7 @@ impl Plant {
         substeps: usize,
     ) -> Result<(), ModelError> {
         let h = duration / substeps as f64;
-        let (model, data) = (&self.model, &mut self.data);
+        let (model, data, articulated) = (&self.model, &mut self.data, self.articulated);
         for _ in 0..substeps {
             rk4_step(
                 self.q.as_mut_slice(),
@@ -67,7 +78,11 @@ impl Plant {
                 &mut self.stages,
                 h,
                 |q, v, qdd| {
-                    articulated_body_forward_dynamics(model, data, q, v, tau)?;
+                    if articulated {
+                        articulated_body_forward_dynamics(model, data, q, v, tau)?;
+                    } else {
+                        forward_dynamics(model, data, q, v, tau)?;
+                    }
                     qdd.copy_from_slice(data.qdd.as_slice());
                     Ok(())
                 },

@@ -2,7 +2,11 @@
 //! (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, § 7.3), in body frames, in O(n).
 //!
 //! It gives the same q̈ as [`super::forward_dynamics`] (mass matrix, bias, Cholesky solve) without
-//! forming M: the simulated plant, which needs q̈ only, calls it four times an RK4 step.
+//! forming M: the simulated plant, which needs q̈ only, calls it four times an RK4 step for
+//! planar chains. With rotated joint frames (the Panda) each articulated inertia's rotation costs
+//! more than the mass matrix saves, and with dual numbers the 3 × 3 blocks cost more than the
+//! mass matrix's path (measured on the paper's slave: 4.1 k against 4.7 k instructions a call in
+//! f64, 26 k against 18 k with three dual directions).
 //!
 //! Spatial vectors are angular first, expressed in the body frame B_i at its origin: a motion
 //! v = [ω; v_O] (v_O the velocity of the origin point), a force f = [n; f] (n the moment about the

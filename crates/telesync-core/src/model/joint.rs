@@ -183,6 +183,12 @@ impl Joint {
         Ok(self)
     }
 
+    /// Whether the joint frame's origin rotation R_PJ is the identity (its frame only shifted
+    /// from the parent's, as in planar chains).
+    pub fn origin_rotation_is_identity(&self) -> bool {
+        self.origin_is_identity
+    }
+
     /// Whether the joint rotates.
     pub fn is_revolute(&self) -> bool {
         matches!(self.kind, JointKind::Revolute { .. })
