@@ -8,7 +8,7 @@ use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
     TaskTarget,
 };
-use telesync_core::dynamics::forward_dynamics;
+use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
@@ -45,6 +45,17 @@ fn planar3_forward_dynamics_f64(bencher: divan::Bencher) {
     let mut data = RobotData::<f64>::new(&model);
     let (q, v, tau) = state(3);
     bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+}
+
+/// The same q̈ by the articulated-body algorithm (the plant's for planar chains).
+#[divan::bench]
+fn planar3_articulated_body_f64(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<f64>::new(&model);
+    let (q, v, tau) = state(3);
+    bencher.bench_local(|| {
+        articulated_body_forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap()
+    });
 }
 
 #[divan::bench]
