@@ -39,18 +39,22 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn a_controller_step_allocates_nothing() {
     use telesync_core::control::SensitivityScheme;
+    // With and without the null-space damping (its own path through τ_c and the stiff part).
     let cases = [
-        (paper_slave(), SensitivityScheme::ImplicitExplicit),
-        (paper_slave(), SensitivityScheme::ImplicitTrapezoid),
-        (uniform_chain(14), SensitivityScheme::ImplicitExplicit),
-        (uniform_chain(14), SensitivityScheme::ImplicitTrapezoid),
+        (paper_slave(), SensitivityScheme::ImplicitExplicit, 0.0),
+        (paper_slave(), SensitivityScheme::ImplicitTrapezoid, 0.0),
+        (uniform_chain(14), SensitivityScheme::ImplicitExplicit, 0.0),
+        (uniform_chain(14), SensitivityScheme::ImplicitTrapezoid, 0.0),
+        (paper_slave(), SensitivityScheme::ImplicitExplicit, 2.0),
+        (uniform_chain(14), SensitivityScheme::ImplicitTrapezoid, 2.0),
     ];
-    for (slave, scheme) in cases {
+    for (slave, scheme, null_space_damping) in cases {
         let n = slave.dof();
         let mut ctrl = Controller::new(
             slave,
             ControllerParams {
                 sensitivity_scheme: scheme,
+                null_space_damping,
                 ..ControllerParams::paper(n)
             },
         )
@@ -79,7 +83,7 @@ fn a_controller_step_allocates_nothing() {
         assert_eq!(
             after - before,
             0,
-            "{n} joints, {scheme:?}: {} allocations in 199 steps",
+            "{n} joints, {scheme:?}, K_N = {null_space_damping}: {} allocations in 199 steps",
             after - before
         );
     }

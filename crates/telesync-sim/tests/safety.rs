@@ -118,14 +118,22 @@ fn the_paper_slave_started_on_its_limit_is_brought_inside_and_kept_there() {
     }
 }
 
+/// Null-space damping K_N for arm7 on the x-y task (N·m·s/rad): inside the window where both
+/// limit settings track (1 to 3 here), and below the sampled-data bound 2 λ_min(M) / T ≈ 4.7 of
+/// the Panda's flange joint (λ_min ≈ 0.0047 kg·m² at the ready pose, T = 2 ms; at K_N = 5 the
+/// held damping torque overshoots and the guard acts on most ticks).
+const ARM7_NULL_SPACE_DAMPING: f64 = 2.0;
+
 /// The arm7 scenario of the report: the paper's gains on the task axes x, y, gravity
-/// compensation, the Panda's ready pose, and the arm's own (asymmetric) limits.
-fn arm7_setup(urdf_limits: bool) -> ExperimentSetup {
+/// compensation, the Panda's ready pose, and the arm's own (asymmetric) limits or the paper's
+/// ±2.618 rad; the null space damped by `null_space_damping`.
+fn arm7_setup_damped(urdf_limits: bool, null_space_damping: f64) -> ExperimentSetup {
     let mut setup = Scenario::paper().build().unwrap();
     let arm = arm7();
     let n = arm.dof();
     let mut params = ControllerParams {
         gravity_compensation: true,
+        null_space_damping,
         ..ControllerParams::paper(n)
     };
     if urdf_limits {
@@ -146,26 +154,59 @@ fn arm7_setup(urdf_limits: bool) -> ExperimentSetup {
     setup
 }
 
+fn arm7_setup(urdf_limits: bool) -> ExperimentSetup {
+    arm7_setup_damped(urdf_limits, ARM7_NULL_SPACE_DAMPING)
+}
+
+fn arm7_name(urdf_limits: bool) -> &'static str {
+    if urdf_limits {
+        "arm7, URDF limits"
+    } else {
+        "arm7, ±2.618 rad"
+    }
+}
+
 #[test]
-fn arm7_on_the_papers_task_keeps_its_limits_and_its_optimal_term_bounded() {
-    // The optimal run diverged to |q| ≈ 16 000 rad and |τ_O| ≈ 3e5 N·m; the τ_O = 0 run
-    // tracked to 1.8 mm.
+fn arm7_on_the_papers_task_keeps_its_limits_and_tracks_with_the_optimal_term_on() {
+    // Undamped, the optimal run diverged to |q| ≈ 16 000 rad and |τ_O| ≈ 3e5 N·m before the
+    // guard and the monitor; with them, and without the null-space damping the optimal runs ended 1163 mm (URDF limits, 10 resets of
+    // the optimal term) and 84 mm (±2.618 rad, 6 resets) from the target, against 4.5 and
+    // 1.2 mm for τ_O = 0: τ_O drove the five-dimensional null space, held by nothing but
+    // 0.1 N·m·s/rad of joint friction, into the limit guard.
     for urdf_limits in [true, false] {
-        let name = if urdf_limits {
-            "arm7, URDF limits"
-        } else {
-            "arm7, ±2.618 rad"
-        };
+        let name = arm7_name(urdf_limits);
         let [optimal, pid] = assert_safe(name, &arm7_setup(urdf_limits));
-        // No silent divergence: an optimal run that tracks much worse than the PID alone has
-        // had its optimal term reset by the monitor, and says so.
         let (e_opt, e_pid) = (
             optimal.summary.max_error_m_after_transient,
             pid.summary.max_error_m_after_transient,
         );
-        let resets = optimal.summary.optimal_term_resets;
         assert!(
-            e_opt < 3.0 * e_pid + 2e-3 || resets > 0,
+            e_opt <= 3.0 * e_pid + 2e-3,
+            "{name}: the optimal run's error {e_opt} m against the PID's {e_pid} m"
+        );
+        assert_eq!(
+            optimal.summary.optimal_term_resets, 0,
+            "{name}: the monitor had to reset the optimal term"
+        );
+        assert!(
+            optimal.summary.max_abs_tau_o_nm > 0.0,
+            "{name}: the optimal term never acted"
+        );
+    }
+}
+
+#[test]
+fn arm7_without_null_space_damping_is_caught_by_the_monitor() {
+    // The undamped law still runs safely: what it cannot do is track; the monitor says so.
+    for urdf_limits in [true, false] {
+        let name = arm7_name(urdf_limits);
+        let [optimal, pid] = assert_safe(name, &arm7_setup_damped(urdf_limits, 0.0));
+        let (e_opt, e_pid) = (
+            optimal.summary.max_error_m_after_transient,
+            pid.summary.max_error_m_after_transient,
+        );
+        assert!(
+            e_opt < 3.0 * e_pid + 2e-3 || optimal.summary.optimal_term_resets > 0,
             "{name}: optimal run's error {e_opt} m against the PID's {e_pid} m, no reset reported"
         );
     }

@@ -1,8 +1,13 @@
 //! The closed loop of eq (8) and its linearization.
 //!
 //! ξ = [q, q̇, q_I] (2n + m), ξ̇ = f(ξ, τ_O) = [q̇; M⁻¹(τ_c − N); X_target − h(q)] with the control
-//! torque τ_c(q, q̇, q_I, τ_O) = Jᵀ(K_P e + K_D ė + K_I q_I) + τ_O, e = X_target − h(q) and
-//! ė = Ẋ_target − J q̇ (the target and its velocity are inputs, held during a linearization).
+//! torque τ_c(q, q̇, q_I, τ_O) = Jᵀ(K_P e + K_D ė + K_I q_I) + τ_O − K_N N(q) q̇, e = X_target −
+//! h(q) and ė = Ẋ_target − J q̇ (the target and its velocity are inputs, held during a
+//! linearization). The last term, the joint damping in the task's null space of
+//! [`super::null_space`] (N = I − J⁺ J), is not in the paper and is zero at its default K_N = 0;
+//! where it is on it is part of τ_c everywhere below: in f, in the dual-number passes (which
+//! differentiate N(q) through the lifted Jacobian) and in the stiff part of the
+//! implicit–explicit step.
 //!
 //! The sensitivity equation needs A = ∂f/∂ξ and B = ∂f/∂τ_O. Their only non-trivial blocks are
 //! ∂q̈/∂q and ∂q̈/∂q̇. These come without differentiating the Cholesky solve: q̈ is defined by the
@@ -16,6 +21,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
+use super::null_space::add_null_space_gain;
 use super::ControllerParams;
 use crate::cholesky;
 use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics};
@@ -81,7 +87,7 @@ pub const SENSITIVITY_CHUNK: usize = 4;
 #[derive(Debug, Clone)]
 pub struct SensitivityRates {
     /// The stiff part L of A, in the blocks of a [`Linearization`]:
-    /// dqdd_dq = −M⁻¹ Jᵀ K_P J, dqdd_dv = −M⁻¹ (Jᵀ K_D J + B), dqdd_dqi = M⁻¹ Jᵀ K_I,
+    /// dqdd_dq = −M⁻¹ Jᵀ K_P J, dqdd_dv = −M⁻¹ (Jᵀ K_D J + B + K_N N), dqdd_dqi = M⁻¹ Jᵀ K_I,
     /// task_jacobian = J, qdd = q̈ (dqdd_dtau is not filled).
     pub stiff: Linearization,
     /// Velocity rows of Ṡ = A S + B at the current S (n × n): column j is the derivative of q̈
@@ -118,7 +124,8 @@ fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mu
     }
 }
 
-/// The control torque τ_c = Jᵀ F + τ_O into `tau` (n), from kinematics and Jacobian in `data`.
+/// The control torque τ_c = Jᵀ F + τ_O − K_N N q̇ into `tau` (n), from kinematics and Jacobian
+/// in `data`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn control_torque<T: Real>(
     params: &ControllerParams,
@@ -148,6 +155,7 @@ pub(crate) fn control_torque<T: Real>(
         }
         tau[j] = t;
     }
+    super::null_space::add_null_space_damping(params, data, v, tau);
 }
 
 impl ClosedLoop {
@@ -387,7 +395,7 @@ impl ClosedLoop {
         let stiff = &mut rates.stiff;
         stiff.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut stiff.task_jacobian);
-        // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B), M⁻¹ Jᵀ K_I.
+        // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B + K_N N), M⁻¹ Jᵀ K_I.
         let jac = &stiff.task_jacobian;
         for i in 0..n {
             for j in 0..n {
@@ -406,6 +414,8 @@ impl ClosedLoop {
                 stiff.dqdd_dqi[(i, k)] = jac[(k, i)] * self.params.ki[k];
             }
         }
+        // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
+        add_null_space_gain(&self.params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
         let l = &self.data.mass_cholesky;
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dq);
         cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dv);

@@ -31,6 +31,7 @@ mod guard;
 mod linalg;
 mod master_map;
 mod monitor;
+mod null_space;
 pub mod objective;
 mod obstacle;
 mod params;
@@ -58,10 +59,11 @@ pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIOD
 pub use guard::{brake_torques, GuardAction, LimitGuard, LimitGuardParams};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use monitor::{DivergenceMonitor, MonitorParams, ResetReason, StepStatus};
+pub use null_space::NULL_SPACE_REGULARIZATION;
 pub use obstacle::{closest_point_on_segment, segment_distance, ObstacleObservation};
 pub use params::{
     ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
-    TAU_O_SHARE_OF_EFFORT,
+    MAX_NULL_SPACE_DAMPING, TAU_O_SHARE_OF_EFFORT,
 };
 pub use pid_only::PidOnly;
 pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams};

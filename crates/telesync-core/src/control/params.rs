@@ -73,7 +73,17 @@ pub struct ControllerParams {
     pub gravity_compensation: bool,
     /// How the sensitivities are integrated.
     pub sensitivity_scheme: SensitivityScheme,
+    /// Joint damping K_N in the task's null space (N·m·s/rad, ≥ 0): the term −K_N N(q) q̇ of
+    /// the control torque, N the projector onto the null space of the task Jacobian (see
+    /// `null_space.rs`). Not in the paper (0, its default); a redundant slave under gravity
+    /// compensation needs it, or its null space is held by joint friction alone.
+    pub null_space_damping: f64,
 }
+
+/// Largest null-space damping K_N accepted (N·m·s/rad): far beyond what any shipped arm needs
+/// (a Panda's null space settles in tens of milliseconds at K_N = 10), and small enough that
+/// K_N N q̇ stays a torque at any speed the joints can reach.
+pub const MAX_NULL_SPACE_DAMPING: f64 = 1e4;
 
 /// A parameter set that cannot drive the given robot.
 #[derive(Debug, Clone, Error, PartialEq)]
@@ -110,6 +120,7 @@ impl ControllerParams {
             optimal_term: true,
             gravity_compensation: false,
             sensitivity_scheme: SensitivityScheme::ImplicitExplicit,
+            null_space_damping: 0.0,
         }
     }
 
@@ -193,7 +204,7 @@ impl ControllerParams {
                 format!("{:?}: q* must be > 0", self.joint_limit),
             );
         }
-        let scalars: [(&'static str, f64, bool); 6] = [
+        let scalars: [(&'static str, f64, bool); 7] = [
             ("period", self.period, self.period > 0.0),
             (
                 "barrier_margin",
@@ -217,10 +228,21 @@ impl ControllerParams {
                 self.sensitivity_limit,
                 self.sensitivity_limit > 0.0,
             ),
+            (
+                "null_space_damping",
+                self.null_space_damping,
+                (0.0..=MAX_NULL_SPACE_DAMPING).contains(&self.null_space_damping),
+            ),
         ];
         for (name, value, ok) in scalars {
             if !(value.is_finite() && ok) {
-                return err(name, format!("{value} is out of range"));
+                let range = match name {
+                    "null_space_damping" => {
+                        format!(" (expected 0 ≤ K_N ≤ {MAX_NULL_SPACE_DAMPING} N·m·s/rad)")
+                    }
+                    _ => String::new(),
+                };
+                return err(name, format!("{value} is out of range{range}"));
             }
         }
         Ok(())

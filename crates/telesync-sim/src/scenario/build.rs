@@ -334,6 +334,7 @@ impl Check<'_> {
         p.optimal_term = true;
         p.gravity_compensation = c.gravity_compensation;
         p.sensitivity_scheme = c.sensitivity_scheme.into();
+        p.null_space_damping = c.null_space_damping.unwrap_or(0.0);
         p.validate(n).map_err(|e| {
             let key = match e.name {
                 "joint_limit" => "joint_limit_rad",

@@ -149,6 +149,10 @@ pub struct ControllerSection {
     #[serde(default)]
     pub gravity_compensation: bool,
     pub sensitivity_scheme: SensitivityScheme,
+    /// Joint damping K_N in the task's null space (N·m·s/rad, 0 ≤ K_N ≤ 10⁴; not in the
+    /// paper): the term −K_N N(q) q̇ of the control torque. 0 if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub null_space_damping: Option<f64>,
     /// Control-period jitter (s): each tick runs late by U(0, jitter) after its nominal time
     /// k·period, and the plant runs between the ticks' actual times; 0 if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
