@@ -1,13 +1,15 @@
 //! The slave keeps itself safe away from the paper's scenario: τ_O stays in its box, no joint
 //! reaches its limit, and the optimal term does not run away, in closed loop with the plant.
 
+use std::path::Path;
+
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, MasterTarget, SafetyParams, StepStatus, TaskTarget,
 };
 use telesync_core::planar::paper_slave;
 use telesync_core::RobotModel;
 use telesync_sim::robots::{arm7, ARM7_READY};
-use telesync_sim::scenario::ExperimentSetup;
+use telesync_sim::scenario::{ExperimentSetup, PAPER_SCENARIO};
 use telesync_sim::sensors::TruePositionCamera;
 use telesync_sim::{Experiment, Plant, RunSummary, Scenario};
 
@@ -208,6 +210,26 @@ fn arm7_without_null_space_damping_is_caught_by_the_monitor() {
         assert!(
             e_opt < 3.0 * e_pid + 2e-3 || optimal.summary.optimal_term_resets > 0,
             "{name}: optimal run's error {e_opt} m against the PID's {e_pid} m, no reset reported"
+        );
+    }
+}
+
+#[test]
+fn the_null_space_damping_comes_from_the_scenario_and_is_bounded() {
+    let with = |value: &str| {
+        let line = format!("[controller]\nnull_space_damping = {value}\n");
+        let text = PAPER_SCENARIO.replacen("[controller]\n", &line, 1);
+        Scenario::parse(&text, Path::new("damped.toml"))
+            .unwrap()
+            .build()
+    };
+    assert_eq!(Scenario::paper().build().unwrap().params.null_space_damping, 0.0);
+    assert_eq!(with("2.5").unwrap().params.null_space_damping, 2.5);
+    for bad in ["-1.0", "1e5", "nan", "inf"] {
+        let err = with(bad).unwrap_err().to_string();
+        assert!(
+            err.contains("controller.null_space_damping") && err.contains("10000"),
+            "{bad}: {err}"
         );
     }
 }
