@@ -14,7 +14,7 @@ use crate::scenario::load_scenario;
 
 /// The field names, in the order `repr` prints them. One place to extend when
 /// `telesync_core::control::ControllerParams` gains a field: here, [`get`] and [`set`].
-const FIELDS: [&str; 21] = [
+const FIELDS: [&str; 22] = [
     "task_axes",
     "kp",
     "kd",
@@ -36,6 +36,7 @@ const FIELDS: [&str; 21] = [
     "optimal_term",
     "gravity_compensation",
     "sensitivity_scheme",
+    "null_space_damping",
 ];
 
 fn distance_name(d: ObstacleDistance) -> &'static str {
@@ -76,6 +77,7 @@ fn get<'py>(py: Python<'py>, p: &Params, name: &str) -> PyResult<Option<Bound<'p
         "master_velocity_filter" => any(p.master_velocity_filter.into_pyobject(py)?.into_any()),
         "link_radius" => any(p.link_radius.into_pyobject(py)?.into_any()),
         "sensitivity_limit" => any(p.sensitivity_limit.into_pyobject(py)?.into_any()),
+        "null_space_damping" => any(p.null_space_damping.into_pyobject(py)?.into_any()),
         "obstacle_distance" => any(distance_name(p.obstacle_distance)
             .into_pyobject(py)?
             .into_any()),
@@ -138,6 +140,7 @@ fn set(p: &mut Params, n: usize, name: &str, value: &Bound<'_, PyAny>) -> PyResu
         "master_velocity_filter" => p.master_velocity_filter = float(value, name)?,
         "link_radius" => p.link_radius = float(value, name)?,
         "sensitivity_limit" => p.sensitivity_limit = float(value, name)?,
+        "null_space_damping" => p.null_space_damping = float(value, name)?,
         "optimal_term" => p.optimal_term = flag(value, name)?,
         "gravity_compensation" => p.gravity_compensation = flag(value, name)?,
         "obstacle_distance" => {

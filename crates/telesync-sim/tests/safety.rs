@@ -223,7 +223,10 @@ fn the_null_space_damping_comes_from_the_scenario_and_is_bounded() {
             .unwrap()
             .build()
     };
-    assert_eq!(Scenario::paper().build().unwrap().params.null_space_damping, 0.0);
+    assert_eq!(
+        Scenario::paper().build().unwrap().params.null_space_damping,
+        0.0
+    );
     assert_eq!(with("2.5").unwrap().params.null_space_damping, 2.5);
     for bad in ["-1.0", "1e5", "nan", "inf"] {
         let err = with(bad).unwrap_err().to_string();

@@ -100,7 +100,11 @@
 //! those derivatives along the run, would jump with every switch. Leaving it out, the gradient
 //! ∇_τO I_a is that of the law the guard protects, and the gradient flow can at worst push τ_O
 //! against a brake that overrides it: τ_O is then held by its box, and the divergence monitor
-//! resets it if it stays at its bound.
+//! resets it if it stays at its bound. The model stays right as long as the guard stays rare: on
+//! a redundant slave that takes a damped null space (`null_space.rs`): undamped, the optimal
+//! term drove arm7's null space into the guard on 16 702 of 30 000 ticks of the paper's task and
+//! S, integrated without the guard, ran into its limit (10 resets); damped, the guard acts on the
+//! 63 ticks of the start, as with τ_O = 0.
 
 use nalgebra::DVector;
 

@@ -3,7 +3,9 @@
 //! τ = Jᵀ(q) F_PID + τ_O (eq 4): a Cartesian PID on the master/slave tool error (eq 5-7) mapped
 //! through the Jacobian transpose, plus an optimal term τ_O found on-line by the gradient flow
 //! τ̇_O = −Γ (∇_τO I_a)ᵀ (eq 11), with the state sensitivities S = ∂ξ/∂τ_O (eq 13) integrated
-//! beside the closed loop ξ = [q, q̇, q_I] (eq 8).
+//! beside the closed loop ξ = [q, q̇, q_I] (eq 8). Not in the paper: an optional joint damping
+//! −K_N N(q) q̇ in the task's null space (`null_space.rs`), for redundant slaves whose null space
+//! nothing else holds; it is part of the closed-loop model the sensitivities are integrated on.
 //!
 //! - [`ControllerParams`]: gains, Γ, α, ρ, μ, q*, period and the master map (constant).
 //! - [`ClosedLoop`]: the closed-loop model f(ξ, τ_O), its linearization and the rates

@@ -34,6 +34,16 @@
 //! the null-space part N q̇ of the motion. K_N = 0 (the default of
 //! [`super::ControllerParams::paper`]) is the paper's law exactly.
 //!
+//! The gain's bound. The torque is held over the control period T. Along a null-space direction
+//! of inertia μ the term alone gives q̇⁺ = (1 − K_N T / μ) q̇ from tick to tick: stable for
+//! K_N < 2 μ / T, without overshoot for K_N < μ / T. The lightest direction sets the bound,
+//! 2 λ_min(M) / T at worst: for the Panda (`arm7`, λ_min(M) ≈ 0.0047 kg·m² at the ready pose, its
+//! flange joint, which the x-y task leaves entirely in the null space) 4.7 N·m·s/rad at 2 ms. On
+//! the paper's x-y task arm7 tracks as well with the optimal term as without for K_N from 1 to 3;
+//! at 5 the held torque overshoots and the joint-limit guard acts on most ticks; below 1 the
+//! optimal term still drives the null space into the guard. With K_N > 0 the null-space part of
+//! S grows as t / K_N under a held τ_O instead of t / B.
+//!
 //! In the model. τ_N is part of the control torque τ_c of the closed loop ξ̇ = f(ξ, τ_O) (see
 //! [`super::closed_loop`]); being generic over the scalar it is differentiated with the rest of
 //! τ_c by the dual-number passes, J's variation with q included. Its linear part −M⁻¹ K_N N at

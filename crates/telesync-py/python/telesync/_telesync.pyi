@@ -99,6 +99,7 @@ class ControllerParams:
     optimal_term: bool
     gravity_compensation: bool
     sensitivity_scheme: Literal["implicit_explicit", "implicit_trapezoid"]
+    null_space_damping: float
 
     @staticmethod
     def paper(dof: int = 3, **overrides: Any) -> "ControllerParams":
