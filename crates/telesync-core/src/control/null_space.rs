@@ -176,7 +176,7 @@ mod tests {
     }
 
     #[test]
-    fn the_projector_is_symmetric_idempotent_and_annihilated_by_the_task_jacobian() {
+    fn the_projector_is_the_damped_pseudo_inverses_and_the_torque_takes_power() {
         for axes in [vec![0, 1], vec![1]] {
             let m = axes.len();
             let params = ControllerParams {
@@ -189,18 +189,25 @@ mod tests {
                 ..ControllerParams::paper(3)
             };
             let (n, jac) = projector(&params, &[0.3, 0.9, -1.1]);
-            let asymmetry = (&n - n.transpose()).amax();
-            // Idempotent and J N = 0 up to the regularization's O(ε² / σ²).
-            let idempotence = (&n * &n - &n).amax();
-            let leak = (&jac * &n).amax();
-            assert!(asymmetry < 1e-12, "N is not symmetric: {asymmetry}");
-            assert!(idempotence < 1e-2 && leak < 1e-2, "{idempotence} {leak}");
-            // The null space has dimension n − m: trace N ≈ n − m.
-            assert!(
-                (n.trace() - (3 - m) as f64).abs() < 1e-2,
-                "trace {}",
-                n.trace()
-            );
+            // Against nalgebra's inverse of G = J Jᵀ + ε² I.
+            let eps2 = NULL_SPACE_REGULARIZATION * NULL_SPACE_REGULARIZATION;
+            let gram_inverse = (&jac * jac.transpose() + DMatrix::identity(m, m) * eps2)
+                .try_inverse()
+                .unwrap();
+            let reference = DMatrix::identity(3, 3) - jac.transpose() * &gram_inverse * &jac;
+            assert!((&n - &reference).amax() < 1e-12, "N = {n} vs {reference}");
+            assert!((&n - n.transpose()).amax() < 1e-12, "N is not symmetric");
+            // J N = ε² G⁻¹ J exactly: the task sees only the regularization's share.
+            let leak = &jac * &n - &gram_inverse * &jac * eps2;
+            assert!(leak.amax() < 1e-12, "J N = {}", &jac * &n);
+            // Eigenvalues 1 on the kernel of J (n − m of them), ε² / (σ² + ε²) on its rows.
+            let expected: f64 = (3 - m) as f64
+                + jac
+                    .singular_values()
+                    .iter()
+                    .map(|s| eps2 / (s * s + eps2))
+                    .sum::<f64>();
+            assert!((n.trace() - expected).abs() < 1e-12, "trace {}", n.trace());
             // And the torque is −K_N N q̇.
             let model = paper_slave();
             let mut data = RobotData::<f64>::new(&model);
