@@ -399,14 +399,33 @@ fn faults_hold_stop_and_brake() {
         "braked {} s after the last torque",
         brake.0 - received
     );
-    // No collision while the slave could still move (stopped and braked afterwards).
+    // No collision while the slave could see. Stopped blind, it holds its tool where it was,
+    // and the obstacle, still on its path, may run into the held arm (by 0.05 mm on a loaded
+    // machine, when the kill came late and the stop 0.1 s later): then the contact comes after
+    // the stop, with the tool within 2 mm of where it stopped.
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(
-        v["runs"]["optimal"]["collided"], false,
-        "{}",
-        v["runs"]["optimal"]
-    );
+    let optimal = &v["runs"]["optimal"];
+    if optimal["collided"] != false {
+        let contact = optimal["first_collision_s"].as_f64().unwrap_or(f64::NAN);
+        assert!(
+            contact > camera_stop.0,
+            "collided at {contact} s, before the stop at {} s: {optimal}",
+            camera_stop.0
+        );
+        let log = Table::read(&out.join("log.csv")).unwrap();
+        let (t, x) = (log.col("t").unwrap(), log.col("tool0").unwrap());
+        let tool_at = |time: f64| {
+            let row = log.rows.iter().find(|r| r[t] >= time).unwrap();
+            (row[x], row[x + 1])
+        };
+        let (a, b) = (tool_at(camera_stop.0), tool_at(contact));
+        let moved = (a.0 - b.0).hypot(a.1 - b.1);
+        assert!(
+            moved < 2e-3,
+            "the tool moved {moved} m between the stop and the contact"
+        );
+    }
     assert_torques_finite_and_bounded(&out);
 }
 
