@@ -3,7 +3,9 @@
 //! τ = Jᵀ(q) F_PID + τ_O (eq 4): a Cartesian PID on the master/slave tool error (eq 5-7) mapped
 //! through the Jacobian transpose, plus an optimal term τ_O found on-line by the gradient flow
 //! τ̇_O = −Γ (∇_τO I_a)ᵀ (eq 11), with the state sensitivities S = ∂ξ/∂τ_O (eq 13) integrated
-//! beside the closed loop ξ = [q, q̇, q_I] (eq 8).
+//! beside the closed loop ξ = [q, q̇, q_I] (eq 8). Not in the paper: an optional joint damping
+//! −K_N N(q) q̇ in the task's null space (`null_space.rs`), for redundant slaves whose null space
+//! nothing else holds; it is part of the closed-loop model the sensitivities are integrated on.
 //!
 //! - [`ControllerParams`]: gains, Γ, α, ρ, μ, q*, period and the master map (constant).
 //! - [`ClosedLoop`]: the closed-loop model f(ξ, τ_O), its linearization and the rates
@@ -31,6 +33,7 @@ mod guard;
 mod linalg;
 mod master_map;
 mod monitor;
+mod null_space;
 pub mod objective;
 mod obstacle;
 mod params;
@@ -58,10 +61,11 @@ pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIOD
 pub use guard::{brake_torques, GuardAction, LimitGuard, LimitGuardParams};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use monitor::{DivergenceMonitor, MonitorParams, ResetReason, StepStatus};
+pub use null_space::NULL_SPACE_REGULARIZATION;
 pub use obstacle::{closest_point_on_segment, segment_distance, ObstacleObservation};
 pub use params::{
     ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
-    TAU_O_SHARE_OF_EFFORT,
+    MAX_NULL_SPACE_DAMPING, TAU_O_SHARE_OF_EFFORT,
 };
 pub use pid_only::PidOnly;
 pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams};
