@@ -25,14 +25,33 @@
 //!
 //!   (∇h M⁻¹) τ ≥ ∇h M⁻¹ b − (J̇ terms) − k₁ ḣ − k₀ h.
 //!
+//! The guard's envelope. The filter's torque goes through the joint-limit guard
+//! ([`telesync_core::control::LimitGuard`]), which brakes a joint once its speed one period on,
+//! u⁺ = u + T q̈, enters the blending band w_i = a_i T_w below its braking parabola √(2 a_i d)
+//! or below its speed limit v̄_i (band min(w_i, v̄_i/2)), and then also scales back the other
+//! joints' torques until its brake fits the effort. A filter that does not know this has its
+//! escapes overridden: it plans a fold of the arm at 9.8 rad/s, the guard brakes it at 9.5 and
+//! takes torque from the other joints, and the link the fold was moving away goes through its
+//! barrier. So each joint also gets the guard's silence conditions, one period ahead:
+//!
+//!   ±(q̇_i + T q̈_i) ≤ √(2 a_i d_±) − (1 + m) w_i,   ±(q̇_i + T q̈_i) ≤ v̄_i − (1 + m) min(w_i, v̄_i/2)
+//!
+//! (d_± the distance to the guard's inner lines, m = `envelope_margin`), affine in τ like the
+//! others: where the QP meets them the guard leaves its torque untouched.
+//!
 //! Each tick the filter solves the QP
 //!
-//!   min ½ |τ − τ_task|² + ½ w_δ δ² + c_δ δ  s.t. every condition + δ ≥ its bound, δ ≥ 0,
-//!   −τ_max ≤ τ ≤ τ_max
+//!   min ½ |τ − τ_task|² + Σ_s (½ w_s δ_s² + c_s δ_s)  s.t. every condition + δ_s ≥ its bound,
+//!   δ_s ≥ 0, −τ_max ≤ τ ≤ τ_max
+//!
+//! with two slacks: δ_o for the link–obstacle conditions (weights w_δ, c_δ) and δ_j for the
+//! joint ones (the limits, the speeds, the guard's envelope; weights `joint_slack_factor` times
+//! larger), so that where not everything can hold the joints' conditions, which the guard
+//! would enforce anyway, give way last and the QP chooses the obstacle torque knowing it,
 //!
 //! with Clarabel (an interior-point conic solver; a well-kept crate, so no QP is written by
 //! hand). Its torque then goes through the safety layer every method shares
-//! ([`TaskPid::finish`]: the effort cut, the joint-limit guard). The one slack δ keeps the QP
+//! ([`TaskPid::finish`]: the effort cut, the joint-limit guard). The slacks keep the QP
 //! feasible when the effort limits cannot meet every condition (a fast obstacle, or a target
 //! behind an obstacle that the integral keeps pulling at): the filter then applies the torque of
 //! least violation and reports the tick as relaxed
@@ -40,19 +59,21 @@
 //! solver itself fails, the PID's torque is sent (through the same layer) and the tick is also
 //! counted as relaxed.
 //!
-//! The obstacles' velocities are estimated from their successive frames (matched by order, capped
-//! at `max_obstacle_speed`): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
+//! The obstacles' velocities are estimated from their recent frames (the least-squares slope over
+//! `velocity_window`, matched by order, capped at `max_obstacle_speed`; see [`ObstacleTrack`]
+//! for why not the last two frames): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
 //! ȯ), and the obstacle is taken to move at constant velocity over the tick. `buffer` stands
 //! for what the prediction misses.
 //!
 //! The QP allocates (Clarabel builds its solver each tick): unlike the paper's controller, this
 //! step is not allocation-free.
 
+mod obstacle_track;
 mod point_motion;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector};
 use telesync_core::control::{
     add_point_force, ControlInput, ControllerParams, ParamError, SafetyParams, StepError, TaskPid,
     TaskPidMethod, Tracking,
@@ -61,6 +82,7 @@ use telesync_core::dynamics::forward_dynamics_at_kinematics;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::{cholesky, RobotData, RobotModel};
 
+pub use obstacle_track::{ObstacleTrack, TRACK_FRAMES};
 pub use point_motion::point_motion;
 
 /// Gains and margins of the filter.
@@ -83,14 +105,28 @@ pub struct CbfParams {
     pub estimate_velocity: bool,
     /// Estimated speeds are capped at this (m/s), against a mismatched pair of frames.
     pub max_obstacle_speed: f64,
+    /// The velocity is the least-squares slope of the frames of the last `velocity_window`
+    /// seconds (at most [`TRACK_FRAMES`] frames; see [`ObstacleTrack`]).
+    pub velocity_window: f64,
     /// Keep each joint within its model's velocity limit v̄_i (where finite), by the
     /// first-order barrier of the module doc.
     pub velocity_limits: bool,
+    /// Keep each joint inside the joint-limit guard's envelope one control period ahead (its
+    /// braking parabolas and speed limits, less their blending bands), so that the guard the
+    /// filter's torque goes through stays silent (see the module doc).
+    pub guard_envelope: bool,
+    /// Share of the guard's blending band also kept free (0 to 1), against the solver's
+    /// tolerance.
+    pub envelope_margin: f64,
+    /// Weight of the joints' slack relative to the obstacles' (≥ 1): where not every condition
+    /// can hold, the joint conditions (which the guard enforces anyway) give way last.
+    pub joint_slack_factor: f64,
 }
 
 impl Default for CbfParams {
     /// λ = 15 /s, a 5 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³, obstacle
-    /// velocities estimated (at most 1 m/s).
+    /// velocities estimated over 0.5 s of frames (at most 1 m/s), the velocity limits and the guard's envelope kept
+    /// (a tenth of its band free), the joints' slack 100 times the obstacles' weight.
     fn default() -> Self {
         Self {
             lambda: 15.0,
@@ -101,15 +137,20 @@ impl Default for CbfParams {
             slack_tolerance: 1e-4,
             estimate_velocity: true,
             max_obstacle_speed: 1.0,
+            velocity_window: 0.5,
             velocity_limits: true,
+            guard_envelope: true,
+            envelope_margin: 0.1,
+            joint_slack_factor: 100.0,
         }
     }
 }
 
 impl CbfParams {
     fn validate(&self) -> Result<(), ParamError> {
-        let positive: [(&'static str, f64); 5] = [
+        let positive: [(&'static str, f64); 6] = [
             ("max_obstacle_speed", self.max_obstacle_speed),
+            ("velocity_window", self.velocity_window),
             ("lambda", self.lambda),
             ("slack_weight", self.slack_weight),
             ("slack_linear", self.slack_linear),
@@ -117,6 +158,18 @@ impl CbfParams {
         ];
         let non_negative: [(&'static str, f64); 2] =
             [("buffer", self.buffer), ("joint_margin", self.joint_margin)];
+        if !(self.envelope_margin.is_finite() && (0.0..=1.0).contains(&self.envelope_margin)) {
+            return Err(ParamError {
+                name: "envelope_margin",
+                message: format!("{}: must be within 0 to 1", self.envelope_margin),
+            });
+        }
+        if !(self.joint_slack_factor.is_finite() && self.joint_slack_factor >= 1.0) {
+            return Err(ParamError {
+                name: "joint_slack_factor",
+                message: format!("{}: must be ≥ 1", self.joint_slack_factor),
+            });
+        }
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
                 return Err(ParamError {
@@ -201,11 +254,21 @@ pub fn distance_barrier(
     })
 }
 
-/// One barrier condition a τ ≥ bound (n entries of a).
+/// Which slack relaxes a condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Slack {
+    /// The link–obstacle barriers.
+    Obstacle,
+    /// The joint limits, the velocity limits and the guard's envelope.
+    Joint,
+}
+
+/// One barrier condition a τ ≥ bound (n entries of a), relaxed by its slack.
 #[derive(Debug, Clone)]
 struct Condition {
     a: Vec<f64>,
     bound: f64,
+    slack: Slack,
 }
 
 /// The conditions of one tick, their storage kept from tick to tick.
@@ -220,17 +283,20 @@ impl Conditions {
         self.used = 0;
     }
 
-    /// A new condition with bound `bound`; returns its a (n entries, zeroed) to fill.
-    fn push(&mut self, n: usize, bound: f64) -> &mut [f64] {
+    /// A new condition with bound `bound` relaxed by `slack`; returns its a (n entries,
+    /// zeroed) to fill.
+    fn push(&mut self, n: usize, bound: f64, slack: Slack) -> &mut [f64] {
         if self.used == self.rows.len() {
             self.rows.push(Condition {
                 a: vec![0.0; n],
                 bound: 0.0,
+                slack,
             });
         }
         let c = &mut self.rows[self.used];
         self.used += 1;
         c.bound = bound;
+        c.slack = slack;
         c.a.fill(0.0);
         &mut c.a
     }
@@ -238,14 +304,6 @@ impl Conditions {
     fn active(&self) -> &[Condition] {
         &self.rows[..self.used]
     }
-}
-
-/// The last frame of one obstacle and its estimated velocity.
-#[derive(Debug, Clone, Copy)]
-struct ObstacleTrack {
-    position: Vector3<f64>,
-    stamp: f64,
-    velocity: Vector3<f64>,
 }
 
 /// The CBF safety filter on the shared PID.
@@ -337,27 +395,17 @@ impl CbfFilter {
         cholesky::solve_columns_in_place(&self.data.mass_cholesky, &mut self.minv);
         self.conditions.clear();
         for (k, o) in self.pid.obstacles().iter().enumerate() {
-            let track = match self.tracks[k] {
-                Some(t) if o.stamp > t.stamp && self.cbf.estimate_velocity => {
-                    let mut velocity = (o.position - t.position) / (o.stamp - t.stamp);
-                    let speed = velocity.norm();
-                    if speed > self.cbf.max_obstacle_speed {
-                        velocity *= self.cbf.max_obstacle_speed / speed;
-                    }
-                    ObstacleTrack {
-                        position: o.position,
-                        stamp: o.stamp,
-                        velocity,
-                    }
+            match &mut self.tracks[k] {
+                Some(track) if self.cbf.estimate_velocity && o.stamp >= track.newest_stamp() => {
+                    track.push(
+                        o.stamp,
+                        o.position,
+                        self.cbf.velocity_window,
+                        self.cbf.max_obstacle_speed,
+                    )
                 }
-                Some(t) if o.stamp == t.stamp => t,
-                _ => ObstacleTrack {
-                    position: o.position,
-                    stamp: o.stamp,
-                    velocity: Vector3::zeros(),
-                },
-            };
-            self.tracks[k] = Some(track);
+                slot => *slot = Some(ObstacleTrack::new(o.stamp, o.position)),
+            }
         }
         for i in 0..n {
             for (k, o) in self.pid.obstacles().iter().enumerate() {
@@ -379,7 +427,7 @@ impl CbfFilter {
                 let (h, h_dot) = (rates.h, rates.h_dot);
                 let g_minv_b = self.gradient.dot(&self.minv_b);
                 let bound = g_minv_b - rates.drift - k1 * h_dot - k0 * h;
-                let row = self.conditions.push(n, bound);
+                let row = self.conditions.push(n, bound, Slack::Obstacle);
                 for (c, slot) in row.iter_mut().enumerate() {
                     *slot = (0..n).map(|j| self.gradient[j] * self.minv[(j, c)]).sum();
                 }
@@ -393,12 +441,16 @@ impl CbfFilter {
             let minv_b_i = self.minv_b[i];
             let v = input.v[i];
             // Upper: −(M⁻¹τ)_i ≥ −(M⁻¹b)_i + k₁ q̇_i − k₀ h.
-            let row = self.conditions.push(n, -minv_b_i + k1 * v - k0 * h_upper);
+            let row = self
+                .conditions
+                .push(n, -minv_b_i + k1 * v - k0 * h_upper, Slack::Joint);
             for c in 0..n {
                 row[c] = -self.minv[(i, c)];
             }
             // Lower: (M⁻¹τ)_i ≥ (M⁻¹b)_i − k₁ q̇_i − k₀ h.
-            let row = self.conditions.push(n, minv_b_i - k1 * v - k0 * h_lower);
+            let row = self
+                .conditions
+                .push(n, minv_b_i - k1 * v - k0 * h_lower, Slack::Joint);
             for c in 0..n {
                 row[c] = self.minv[(i, c)];
             }
@@ -406,17 +458,67 @@ impl CbfFilter {
             let limit = model.joints[i].limits.velocity;
             if self.cbf.velocity_limits && limit.is_finite() {
                 let lambda = self.cbf.lambda;
-                let row = self.conditions.push(n, -minv_b_i - lambda * (limit - v));
+                let row = self
+                    .conditions
+                    .push(n, -minv_b_i - lambda * (limit - v), Slack::Joint);
                 for c in 0..n {
                     row[c] = -self.minv[(i, c)];
                 }
-                let row = self.conditions.push(n, minv_b_i - lambda * (limit + v));
+                let row = self
+                    .conditions
+                    .push(n, minv_b_i - lambda * (limit + v), Slack::Joint);
                 for c in 0..n {
                     row[c] = self.minv[(i, c)];
                 }
             }
         }
+        if self.cbf.guard_envelope && self.pid.safety().limit_guard.enabled {
+            for i in 0..n {
+                self.push_guard_envelope(i, input);
+            }
+        }
         Ok(())
+    }
+
+    /// The conditions under which the joint-limit guard leaves joint `i` alone at the next
+    /// tick's torque: with q̈ = M⁻¹(τ − b) held over the period T, the speed one period on,
+    /// u⁺ = u + T q̈ towards each inner line, stays below the braking parabola √(2 a d) and
+    /// below the speed limit v̄, each less its blending band (and `envelope_margin` of it):
+    ///
+    ///   ±(q̇_i + T q̈_i) ≤ √(2 a_i d_±) − (1 + m) w_i,   ±(q̇_i + T q̈_i) ≤ v̄_i − (1 + m) w_v,i,
+    ///
+    /// w_i = a_i T_w, w_v,i = min(w_i, v̄_i/2), d_± the distance to the line c_i ± (q*_i − δ).
+    /// Each is affine in τ (a discrete-time barrier of relative degree one on the speed).
+    fn push_guard_envelope(&mut self, i: usize, input: &ControlInput) {
+        let n = self.minv_b.len();
+        let guard = &self.pid.safety().limit_guard;
+        let params = self.pid.params();
+        let period = params.period;
+        let a = guard.deceleration[i];
+        let band = a * guard.band;
+        let spare = 1.0 + self.cbf.envelope_margin;
+        let x = input.q[i] - params.joint_center[i];
+        let reach = params.joint_limit[i] - guard.margin;
+        let speed_limit = guard.speed_limit[i];
+        let speed_band = band.min(0.5 * speed_limit);
+        let v = input.v[i];
+        let minv_b_i = self.minv_b[i];
+        for sign in [1.0, -1.0] {
+            // Towards the upper line (sign +1) or the lower one (−1): u = sign q̇.
+            let distance = reach - sign * x;
+            let parabola = (2.0 * a * distance.max(0.0)).sqrt() - spare * band;
+            let mut allowed = parabola;
+            if speed_limit.is_finite() {
+                allowed = allowed.min(speed_limit - spare * speed_band);
+            }
+            // sign q̈ ≤ (allowed − sign q̇)/T, q̈ = M⁻¹τ − M⁻¹b:
+            // −sign (M⁻¹τ)_i ≥ −sign (M⁻¹b)_i − (allowed − sign q̇)/T.
+            let bound = -sign * minv_b_i - (allowed - sign * v) / period;
+            let row = self.conditions.push(n, bound, Slack::Joint);
+            for c in 0..n {
+                row[c] = -sign * self.minv[(i, c)];
+            }
+        }
     }
 
     /// Whether τ_task cut to the effort limits meets every condition: it is then the QP's
@@ -436,46 +538,57 @@ impl CbfFilter {
         })
     }
 
-    /// Solves the QP around τ_task (in the PID's torque); returns the slack δ, or None if the
-    /// solver did not converge.
+    /// Solves the QP around τ_task (in the PID's torque); returns the larger of the two slacks,
+    /// or None if the solver did not converge.
     fn solve(&mut self) -> Option<f64> {
         let n = self.minv_b.len();
         let nominal = &self.pid.torque;
-        // Rows: the conditions (−a τ − δ ≤ −bound), δ ≥ 0, then the finite effort limits.
-        let mut dense: Vec<Vec<f64>> = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
-        let mut rhs = Vec::with_capacity(self.conditions.used + 1 + 2 * n);
+        // Variables (τ, δ_obstacle, δ_joint). Rows: the conditions (−a τ − δ ≤ −bound), δ ≥ 0,
+        // then the finite effort limits.
+        let columns = n + 2;
+        let slack_column = |s: Slack| match s {
+            Slack::Obstacle => n,
+            Slack::Joint => n + 1,
+        };
+        let mut dense: Vec<Vec<f64>> = Vec::with_capacity(self.conditions.used + 2 + 2 * n);
+        let mut rhs = Vec::with_capacity(self.conditions.used + 2 + 2 * n);
         for c in self.conditions.active() {
             let mut row: Vec<f64> = c.a.iter().map(|x| -x).collect();
-            row.push(-1.0);
+            row.extend([0.0, 0.0]);
+            row[slack_column(c.slack)] = -1.0;
             dense.push(row);
             rhs.push(-c.bound);
         }
-        let mut slack_row = vec![0.0; n + 1];
-        slack_row[n] = -1.0;
-        dense.push(slack_row);
-        rhs.push(0.0);
+        for k in [n, n + 1] {
+            let mut slack_row = vec![0.0; columns];
+            slack_row[k] = -1.0;
+            dense.push(slack_row);
+            rhs.push(0.0);
+        }
         for j in 0..n {
             let (lo, hi) = self.pid.command_range(j);
             for (sign, limit) in [(1.0, hi), (-1.0, -lo)] {
                 if limit.is_finite() {
-                    let mut row = vec![0.0; n + 1];
+                    let mut row = vec![0.0; columns];
                     row[j] = sign;
                     dense.push(row);
                     rhs.push(limit);
                 }
             }
         }
-        let mut p_diag = vec![1.0; n + 1];
+        let factor = self.cbf.joint_slack_factor;
+        let mut p_diag = vec![1.0; columns];
         p_diag[n] = self.cbf.slack_weight;
+        p_diag[n + 1] = factor * self.cbf.slack_weight;
         let p = CscMatrix::new(
-            n + 1,
-            n + 1,
-            (0..=n + 1).collect(),
-            (0..=n).collect(),
+            columns,
+            columns,
+            (0..=columns).collect(),
+            (0..columns).collect(),
             p_diag,
         );
         let mut q: Vec<f64> = nominal.iter().map(|t| -t).collect();
-        q.push(self.cbf.slack_linear);
+        q.extend([self.cbf.slack_linear, factor * self.cbf.slack_linear]);
         let a = CscMatrix::from(&dense);
         let cones = [NonnegativeConeT(rhs.len())];
         let settings = DefaultSettings {
@@ -495,7 +608,7 @@ impl CbfFilter {
                 for j in 0..n {
                     self.filtered[j] = x[j];
                 }
-                Some(x[n].max(0.0))
+                Some(x[n].max(0.0).max(x[n + 1]))
             }
             _ => None,
         }
@@ -537,7 +650,15 @@ impl TaskPidMethod for CbfFilter {
         Ok(())
     }
 
+    /// The report's `tau_o` is the filter's correction τ_CBF − sat(τ_task): what the QP changed
+    /// in the torque the PID would have sent, the effort cut of τ_task (every method's) left out.
     fn committed(&mut self) {
+        for j in 0..self.filtered.len() {
+            let (lo, hi) = self.pid.command_range(j);
+            let nominal = self.pid.torque[j].clamp(lo, hi);
+            let correction = self.pid.command[j] - nominal;
+            self.pid.report_mut().tau_o[j] = correction;
+        }
         self.pid.report_mut().constraints_relaxed = self.last_relaxed;
         self.relaxed_ticks += self.last_relaxed as u64;
     }

@@ -190,10 +190,16 @@ fn the_filter_keeps_every_barrier_non_negative_with_an_obstacle_in_the_way() {
 /// Largest |q̇_i| over 2 s of `controller` from the hanging pose towards a target on the other
 /// side of the base, with no obstacle (rad/s).
 fn fastest_joint(controller: &mut dyn SlaveController) -> f64 {
+    swing(controller).0
+}
+
+/// [`fastest_joint`], and the ticks where the joint-limit guard braked some joint.
+fn swing(controller: &mut dyn SlaveController) -> (f64, usize) {
     let model = paper_slave();
     let mut data = RobotData::new(&model);
     let (mut q, mut v) = ([0.0; 3], [0.0; 3]);
     let mut fastest: f64 = 0.0;
+    let mut guarded = 0;
     for k in 0..1000 {
         let report = controller
             .step(&ControlInput {
@@ -204,11 +210,12 @@ fn fastest_joint(controller: &mut dyn SlaveController) -> f64 {
                 obstacles: &[],
             })
             .expect("finite readings");
+        guarded += (report.guarded_joints > 0) as usize;
         let tau = [report.tau[0], report.tau[1], report.tau[2]];
         advance(&model, &mut data, &mut q, &mut v, &tau);
         fastest = v.iter().fold(fastest, |m, x| m.max(x.abs()));
     }
-    fastest
+    (fastest, guarded)
 }
 
 #[test]
@@ -222,4 +229,28 @@ fn the_filter_keeps_every_joint_within_its_velocity_limit() {
     println!("fastest joint: PID alone {free:.2} rad/s, CBF {filtered:.3} rad/s, limit {limit}");
     assert!(free > limit, "the PID alone must exceed the limit here");
     assert!(filtered <= limit * (1.0 + 1e-3), "{filtered} rad/s");
+}
+
+/// The filter's joint conditions are the guard's envelope one period ahead: on a swing where
+/// the PID alone runs past the speed limit (and the guard brakes it), the filter's torque
+/// leaves the guard silent; without those conditions the guard overrides the filter.
+#[test]
+fn the_guard_stays_silent_on_the_filtered_torque() {
+    let params = ControllerParams::paper(3);
+    let mut pid = PidOnly::new(paper_slave(), params.clone()).unwrap();
+    let (_, pid_guarded) = swing(&mut pid);
+    let mut cbf = CbfFilter::new(paper_slave(), params.clone(), CbfParams::default()).unwrap();
+    let (fastest, guarded) = swing(&mut cbf);
+    let without = CbfParams {
+        guard_envelope: false,
+        ..CbfParams::default()
+    };
+    let mut unaware = CbfFilter::new(paper_slave(), params, without).unwrap();
+    let (_, unaware_guarded) = swing(&mut unaware);
+    println!(
+        "ticks with the guard braking: PID alone {pid_guarded}, CBF {guarded} (fastest joint {fastest:.2} rad/s), CBF without the envelope {unaware_guarded}"
+    );
+    assert!(pid_guarded > 0, "the guard must brake the PID alone here");
+    assert!(unaware_guarded > 0, "and the filter without the envelope");
+    assert_eq!(guarded, 0);
 }

@@ -198,8 +198,19 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
                 .unwrap_or("no reason given")
         );
     }
+    // τ_O and S are the paper's; the other methods add their own torque (or none).
+    let added = if s.optimal_term {
+        format!(
+            "max |τ_O| {:.3} N·m; max |S| {:.2}",
+            s.max_abs_tau_o_nm, s.max_abs_sensitivity
+        )
+    } else if s.max_abs_tau_o_nm == 0.0 {
+        "nothing added to the PID".to_string()
+    } else {
+        format!("max |{}| {:.3} N·m", s.added_torque, s.max_abs_tau_o_nm)
+    };
     crate::outln!(
-        "{name} [{label}, camera {}]: {status}max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); max |τ_O| {:.3} N·m; max |S| {:.2}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
+        "{name} [{label}, camera {}]: {status}max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); {added}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
         s.camera,
         s.transient_s,
         1e3 * s.max_error_m_after_transient,
@@ -211,8 +222,6 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
         },
         s.max_abs_q_rad.iter().copied().fold(0.0, f64::max),
         s.joint_limit_rad.iter().copied().fold(f64::INFINITY, f64::min),
-        s.max_abs_tau_o_nm,
-        s.max_abs_sensitivity,
         s.controller_step_ns.p50 / 1e3,
         s.controller_step_ns.p99 / 1e3,
         s.wall_s,
@@ -261,6 +270,26 @@ fn paper_outcomes(optimal: &RunSummary, pid: Option<&RunSummary>) -> serde_json:
         );
     }
     serde_json::Value::Object(outcomes)
+}
+
+/// What a method other than the paper's is judged on (its collision, clearance, joint limits
+/// and tracking), as the run measured it.
+fn method_outcomes(method: Method, s: &RunSummary) -> serde_json::Value {
+    let clearance = s
+        .min_clearance_m
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    json!({
+        "method": method.key(),
+        "no_collision": !s.collided,
+        "collision_links": s.collision_links,
+        "min_clearance_mm": 1e3 * clearance,
+        "joint_limits_respected": s.joint_limits_respected,
+        "error_below_10mm": s.max_error_m_after_transient < 0.01,
+        "max_abs_added_torque_nm": s.max_abs_tau_o_nm,
+        "added_torque": s.added_torque,
+    })
 }
 
 /// Draws the figures and the animation into `out`; returns the files written.
@@ -353,13 +382,24 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
         "interrupted": interrupted,
         "runs": runs,
     });
-    if completed {
+    let method = experiment.setup.method;
+    if completed && method.has_optimal_term() {
         let outcomes = paper_outcomes(&optimal, pid.as_ref().map(|(p, _)| p));
         crate::outln!("paper outcomes: {}", serde_json::to_string(&outcomes)?);
         summary["paper_outcomes"] = outcomes;
+    } else if completed {
+        // The paper's claims are about its optimal term: another method is judged on its own.
+        let outcomes = method_outcomes(method, &optimal);
+        crate::outln!("{method} outcomes: {}", serde_json::to_string(&outcomes)?);
+        summary["outcomes"] = outcomes;
     } else {
         summary["incomplete"] = json!(problems);
-        crate::outln!("paper outcomes not claimed: {}", problems.join("; "));
+        let which = if method.has_optimal_term() {
+            "paper outcomes"
+        } else {
+            "outcomes"
+        };
+        crate::outln!("{which} not claimed: {}", problems.join("; "));
     }
     let summary_path = out.join("summary.json");
     write_json_atomically(&summary_path, &summary)?;

@@ -15,7 +15,7 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use telesync_plot::sweep_figures::{clearance_cdf, tracking_error_cdf, MethodSample};
 use telesync_sim::methods::Method;
-use telesync_sim::sweep::{draw, run_sweep, Shard, SweepConfig, SweepResults};
+use telesync_sim::sweep::{draw, run_scenarios, Shard, SweepConfig, SweepResults};
 
 /// Largest `--count`.
 pub const MAX_COUNT: u64 = 100_000;
@@ -52,6 +52,10 @@ pub struct SweepArgs {
     /// Run only shard K of N (1-based), e.g. 3/8.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Run only these scenarios of the sweep (comma-separated indices, e.g. the collided ones
+    /// of an earlier sweep: 0,53,98); their records are those of the whole sweep.
+    #[arg(long, conflicts_with = "shard")]
+    pub scenarios: Option<String>,
     /// Output folder.
     #[arg(long, default_value = "sweep-out")]
     pub out: PathBuf,
@@ -117,6 +121,30 @@ fn parse_shard(text: Option<&str>) -> Result<Shard> {
         bail!("--shard {text:?}: expected 1 ≤ K ≤ N ≤ {MAX_SHARDS}");
     }
     Ok(Shard { index: k, count: n })
+}
+
+/// The indices of `--scenarios` (each below `count`, at most [`MAX_COUNT`] of them), sorted
+/// and without repeats.
+fn parse_scenarios(text: &str, count: u64) -> Result<Vec<u64>> {
+    let mut indices = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|k| !k.is_empty()) {
+        let i: u64 = item
+            .parse()
+            .with_context(|| format!("--scenarios {text:?}: {item:?} is not an index"))?;
+        if i >= count {
+            bail!(
+                "--scenarios {text:?}: scenario {i} is not in a sweep of --count {count} (0 to {})",
+                count - 1
+            );
+        }
+        indices.push(i);
+    }
+    indices.sort_unstable();
+    indices.dedup();
+    if indices.is_empty() {
+        bail!("--scenarios lists no scenario");
+    }
+    Ok(indices)
 }
 
 /// Writes `contents` to `path` through a temporary file renamed at the end.
@@ -291,7 +319,11 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let (results, _) = run_sweep(&config, shard, jobs, &|done, total| {
+    let indices: Vec<u64> = match &args.scenarios {
+        Some(list) => parse_scenarios(list, config.count)?,
+        None => shard.scenarios(config.count).collect(),
+    };
+    let (results, _) = run_scenarios(&config, &indices, jobs, &|done, total| {
         bar.set_length(total);
         bar.set_position(done);
     })
@@ -300,13 +332,16 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     let runs = results.runs.len() as f64;
     crate::outln!(
-        "{} scenarios × {} methods × {} s (seed {}, shard {}/{}) on {jobs} threads: {wall:.1} s wall, {:.0}× real time overall",
+        "{} scenarios × {} methods × {} s (seed {}, {}) on {jobs} threads: {wall:.1} s wall, {:.0}× real time overall",
         results.scenarios.len(),
         config.methods.len(),
         config.duration_s,
         config.seed,
-        shard.index,
-        shard.count,
+        if args.scenarios.is_some() {
+            "the scenarios listed".to_string()
+        } else {
+            format!("shard {}/{}", shard.index, shard.count)
+        },
         runs * config.duration_s / wall
     );
     print_table(&results);

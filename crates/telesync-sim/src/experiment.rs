@@ -151,6 +151,7 @@ impl Experiment {
         let ticks = s.ticks();
         let optimal = controller.params().optimal_term
             && matches!(controller.name(), "paper" | "closest_point");
+        let name = controller.name();
         let mut loop_ = Loop::new(s, controller);
         let mut next_progress = 0;
         let mut t = loop_.tick_time(0);
@@ -176,13 +177,16 @@ impl Experiment {
             }
         }
         progress(1.0);
-        Ok(loop_.summary.finish(
-            optimal,
-            camera.name(),
-            s.duration,
-            &s.params.joint_limit,
-            wall.elapsed().as_secs_f64(),
-        ))
+        Ok(loop_
+            .summary
+            .finish(
+                optimal,
+                camera.name(),
+                s.duration,
+                &s.params.joint_limit,
+                wall.elapsed().as_secs_f64(),
+            )
+            .of_controller(name))
     }
 }
 

@@ -94,6 +94,22 @@ impl fmt::Display for Method {
     }
 }
 
+/// What the torque a controller named `controller` adds to the shared PID is (the quantity of
+/// [`RunSummary::max_abs_tau_o_nm`](crate::RunSummary::max_abs_tau_o_nm) and of the logs'
+/// τ_O columns), for reports: the paper's controllers add τ_O (none with `optimal_term` off),
+/// the potential field its repulsive torque (projected in its null-space variant), the CBF
+/// filter its correction of the PID's torque cut to the effort limits.
+pub fn added_torque(controller: &str, optimal_term: bool) -> &'static str {
+    match controller {
+        "paper" | "closest_point" if optimal_term => "optimal term τ_O",
+        "paper" | "closest_point" | "pid_only" => "none (τ_O = 0)",
+        "potential_field" => "repulsive torque τ_rep",
+        "potential_field_null_space" => "repulsive torque N τ_rep (null-space projected)",
+        "cbf" => "filter correction τ_CBF − sat(τ_task)",
+        _ => "added torque",
+    }
+}
+
 /// A method that could not be built.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum MethodError {

@@ -49,7 +49,14 @@ pub struct RunSummary {
     pub joint_limit_rad: Vec<f64>,
     pub joint_limits_respected: bool,
     pub max_abs_tau_nm: f64,
+    /// Largest entry of the torque the method adds to the PID (N·m), named by `added_torque`:
+    /// τ_O for the paper's controller, the repulsive torque of the potential field, the CBF
+    /// filter's correction.
     pub max_abs_tau_o_nm: f64,
+    /// The controller's method (`paper`, `cbf`, …), where the run names it.
+    pub method: Option<String>,
+    /// What `max_abs_tau_o_nm` measures (see [`crate::methods::added_torque`]).
+    pub added_torque: String,
     pub max_abs_sensitivity: f64,
     /// Ticks where some torque was cut to its effort limit.
     pub saturated_ticks: u64,
@@ -71,6 +78,19 @@ pub struct RunSummary {
     pub constraints_relaxed_ticks: u64,
     pub controller_step_ns: StepTimes,
     pub wall_s: f64,
+}
+
+impl RunSummary {
+    /// The summary of a run of the controller named `controller` (its
+    /// [`SlaveController::name`](telesync_core::control::SlaveController::name)): the method
+    /// and what its added torque is.
+    pub fn of_controller(self, controller: &str) -> Self {
+        Self {
+            method: Some(controller.to_string()),
+            added_torque: crate::methods::added_torque(controller, self.optimal_term).to_string(),
+            ..self
+        }
+    }
 }
 
 /// What one tick contributes to the summary (n joints).
@@ -265,6 +285,12 @@ impl SummaryAccumulator {
             joint_limits_respected: respected,
             max_abs_tau_nm: self.max_abs_tau,
             max_abs_tau_o_nm: self.max_abs_tau_o,
+            method: None,
+            added_torque: crate::methods::added_torque(
+                if optimal_term { "paper" } else { "pid_only" },
+                optimal_term,
+            )
+            .to_string(),
             max_abs_sensitivity: self.max_abs_sensitivity,
             saturated_ticks: self.saturated,
             sensitivity_clamped_ticks: self.clamped,

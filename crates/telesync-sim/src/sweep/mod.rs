@@ -10,4 +10,4 @@ pub mod runner;
 
 pub use distribution::{draw, DrawnScenario};
 pub use results::{MethodStats, Quantiles, RunRecord, SweepConfig, SweepResults};
-pub use runner::{run_sweep, Shard};
+pub use runner::{run_scenarios, run_sweep, Shard};

@@ -54,11 +54,30 @@ pub fn run_sweep(
     jobs: usize,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<(SweepResults, Vec<DrawnScenario>), String> {
+    let indices: Vec<u64> = shard.scenarios(config.count).collect();
+    run_scenarios(config, &indices, jobs, progress)
+}
+
+/// [`run_sweep`] on the scenarios `indices` of the sweep (each below `config.count`), such as
+/// the ones an earlier sweep saw collide: their records are those of the whole sweep, and the
+/// results merge with other disjoint selections like shards.
+pub fn run_scenarios(
+    config: &SweepConfig,
+    indices: &[u64],
+    jobs: usize,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<(SweepResults, Vec<DrawnScenario>), String> {
+    if let Some(i) = indices.iter().find(|&&i| i >= config.count) {
+        return Err(format!(
+            "scenario {i} is not in a sweep of {} scenarios (0 to {})",
+            config.count,
+            config.count.saturating_sub(1)
+        ));
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
         .map_err(|e| format!("cannot start {jobs} worker threads: {e}"))?;
-    let indices: Vec<u64> = shard.scenarios(config.count).collect();
     let drawn: Vec<DrawnScenario> = pool.install(|| {
         indices
             .par_iter()
