@@ -61,9 +61,13 @@
 //!
 //! The obstacles' velocities are estimated from their recent frames (the least-squares slope over
 //! `velocity_window`, matched by order, capped at `max_obstacle_speed`; see [`ObstacleTrack`]
-//! for why not the last two frames): the centre is predicted over the frame's age, ȯ enters ḣ = u·(v_p −
-//! ȯ), and the obstacle is taken to move at constant velocity over the tick. `buffer` stands
-//! for what the prediction misses.
+//! for why not the last two frames): the centre is predicted over the frame's age a, ȯ enters
+//! ḣ = u·(v_p − ȯ), and the obstacle is taken to move at constant velocity over the tick. The
+//! prediction is wrong by up to |ȯ| a when the obstacle has slowed down since (the sweep's
+//! obstacles ease into their stops, near the arm, over about a second; the estimate lags
+//! that), so the margin grows by `prediction_doubt` |ȯ| a: the barrier then covers the last
+//! frame's centre as well as the predicted one. `buffer` stands for the rest (the camera's
+//! noise, the plant's differences from the model).
 //!
 //! The QP allocates (Clarabel builds its solver each tick): unlike the paper's controller, this
 //! step is not allocation-free.
@@ -108,6 +112,9 @@ pub struct CbfParams {
     /// The velocity is the least-squares slope of the frames of the last `velocity_window`
     /// seconds (at most [`TRACK_FRAMES`] frames; see [`ObstacleTrack`]).
     pub velocity_window: f64,
+    /// The margin grows by this times |ȯ| × the frame's age (m): the predicted centre is off by
+    /// that much when the obstacle has stopped since its frame.
+    pub prediction_doubt: f64,
     /// Keep each joint within its model's velocity limit v̄_i (where finite), by the
     /// first-order barrier of the module doc.
     pub velocity_limits: bool,
@@ -121,27 +128,37 @@ pub struct CbfParams {
     /// Weight of the joints' slack relative to the obstacles' (≥ 1): where not every condition
     /// can hold, the joint conditions (which the guard enforces anyway) give way last.
     pub joint_slack_factor: f64,
+    /// Anti-windup: while the filter changes the PID's torque, the PID's integral is held
+    /// ([`TaskPid::hold_integral`]), so that a target behind an obstacle does not wind it up
+    /// into a nominal torque that pushes the arm into the obstacle with the full effort.
+    pub hold_integral: bool,
 }
 
 impl Default for CbfParams {
-    /// λ = 15 /s, a 5 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³, obstacle
-    /// velocities estimated over 0.5 s of frames (at most 1 m/s), the velocity limits and the guard's envelope kept
-    /// (a tenth of its band free), the joints' slack 100 times the obstacles' weight.
+    /// λ = 15 /s, a 10 mm buffer, 0.05 rad inside q*, slack weights 10⁴ and 10³, obstacle
+    /// velocities estimated over 0.2 s of frames (at most 1 m/s) with the margin grown by
+    /// |ȯ| × the frame's age, the velocity limits and the guard's envelope kept (a tenth of its
+    /// band free), the joints' slack 100 times the obstacles' weight, the PID's integral held
+    /// while the filter acts. The buffer, the window and the margin's growth were chosen on
+    /// the sweep with seed 1 (see the README: 5 mm left three marginal collisions of 0.4 to 1.7
+    /// mm, a 0.5 s window lagged the eased obstacles' decelerations).
     fn default() -> Self {
         Self {
             lambda: 15.0,
-            buffer: 0.005,
+            buffer: 0.01,
             joint_margin: 0.05,
             slack_weight: 1e4,
             slack_linear: 1e3,
             slack_tolerance: 1e-4,
             estimate_velocity: true,
             max_obstacle_speed: 1.0,
-            velocity_window: 0.5,
+            velocity_window: 0.2,
+            prediction_doubt: 1.0,
             velocity_limits: true,
             guard_envelope: true,
             envelope_margin: 0.1,
             joint_slack_factor: 100.0,
+            hold_integral: true,
         }
     }
 }
@@ -156,8 +173,11 @@ impl CbfParams {
             ("slack_linear", self.slack_linear),
             ("slack_tolerance", self.slack_tolerance),
         ];
-        let non_negative: [(&'static str, f64); 2] =
-            [("buffer", self.buffer), ("joint_margin", self.joint_margin)];
+        let non_negative: [(&'static str, f64); 3] = [
+            ("buffer", self.buffer),
+            ("joint_margin", self.joint_margin),
+            ("prediction_doubt", self.prediction_doubt),
+        ];
         if !(self.envelope_margin.is_finite() && (0.0..=1.0).contains(&self.envelope_margin)) {
             return Err(ParamError {
                 name: "envelope_margin",
@@ -409,9 +429,11 @@ impl CbfFilter {
         }
         for i in 0..n {
             for (k, o) in self.pid.obstacles().iter().enumerate() {
-                let track = self.tracks[k].expect("tracked above");
-                let centre = o.position + track.velocity * (input.time - o.stamp).max(0.0);
-                let margin = o.radius + params.link_radius + self.cbf.buffer;
+                let track = self.tracks[k].as_ref().expect("tracked above");
+                let age = (input.time - o.stamp).max(0.0);
+                let centre = o.position + track.velocity * age;
+                let doubt = self.cbf.prediction_doubt * track.velocity.norm() * age;
+                let margin = o.radius + params.link_radius + self.cbf.buffer + doubt;
                 let Some(rates) = distance_barrier(
                     model,
                     &self.data,
@@ -632,11 +654,11 @@ impl TaskPidMethod for CbfFilter {
     /// fails, the tick then counted as relaxed).
     fn command(&mut self, input: &ControlInput, _tracking: &Tracking) -> Result<(), StepError> {
         self.build_conditions(input)?;
-        let solved = if self.nominal_is_safe() {
-            Some(0.0)
-        } else {
-            self.solve()
-        };
+        let safe = self.nominal_is_safe();
+        let solved = if safe { Some(0.0) } else { self.solve() };
+        if !safe && self.cbf.hold_integral {
+            self.pid.hold_integral();
+        }
         let (relaxed, slack) = match solved {
             Some(slack) => (slack > self.cbf.slack_tolerance, slack),
             None => {

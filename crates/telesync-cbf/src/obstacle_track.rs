@@ -6,9 +6,13 @@
 //! cm/s, and the filter predicts the centre over the frame's age (its latency, plus a period
 //! per lost frame: 0.3 s and more): a static obstacle is then placed several millimetres away
 //! from where it is, more than the barrier's buffer, and a link slides into it (sweep seed 1,
-//! scenario 0). The slope over N frames spaced Δ has the noise σ √(12 / (N (N² − 1))) / Δ, a
-//! third of the difference's at N = 5; in exchange a change of velocity (an obstacle that
-//! starts or stops) shows in full after a window, half of it after half a window.
+//! scenario 0: the estimate 2.5 cm/s for a static obstacle, the predicted centre 7 mm off
+//! after three lost frames). The slope over N frames spaced Δ has the noise
+//! σ √(12 / (N (N² − 1))) / Δ: half the difference's at N = 3 (a 0.2 s window), a third at
+//! N = 5 (0.5 s). In exchange it lags a change of velocity by about half the window; the
+//! sweep's obstacles decelerate into their stops near the arm, and a 0.5 s window left the
+//! predicted centre centimetres past a stopping obstacle (scenario 146), so the default is
+//! 0.2 s.
 //!
 //! Frames are matched to an obstacle by their order in the observation list (as the paper's
 //! controller does); an estimate faster than `max_speed` (a mismatched pair) is scaled down to it.

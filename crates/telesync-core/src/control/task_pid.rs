@@ -210,6 +210,13 @@ impl TaskPid {
         self.integral = self.saved_integral;
     }
 
+    /// Anti-windup for a method that overrides τ_task this tick: keeps q_I at its value from
+    /// before the last [`TaskPid::track`] (the error the method causes by holding the arm back
+    /// is not integrated), as the paper's controller does while the joint-limit guard brakes.
+    pub fn hold_integral(&mut self) {
+        self.integral = self.saved_integral;
+    }
+
     /// Keeps the finite observations, at most [`MAX_OBSTACLES`]; returns (rejected, oldest age).
     fn select_obstacles(
         &mut self,
