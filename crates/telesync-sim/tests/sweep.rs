@@ -2,7 +2,7 @@
 //! into the unsharded sweep.
 
 use telesync_sim::methods::Method;
-use telesync_sim::sweep::{draw, run_sweep, Shard, SweepConfig, SweepResults};
+use telesync_sim::sweep::{draw, run_scenarios, run_sweep, Shard, SweepConfig, SweepResults};
 
 fn config(count: u64) -> SweepConfig {
     SweepConfig {
@@ -65,4 +65,28 @@ fn results_do_not_depend_on_the_number_of_threads_and_shards_merge() {
     let merged = SweepResults::merge(shards).unwrap();
     assert!(merged.is_complete());
     assert_eq!(without_timing(&merged), without_timing(&one));
+    // A listed selection (the way to rerun an earlier sweep's collisions) has the records of
+    // the whole sweep for its scenarios, and merges with the rest like a shard.
+    let (listed, _) = run_scenarios(&config, &[1, 3], 2, &quiet).unwrap();
+    assert_eq!(listed.scenarios, [1, 3]);
+    let expected: Vec<_> = one
+        .runs
+        .iter()
+        .filter(|r| r.scenario == 1 || r.scenario == 3)
+        .map(|r| r.without_timing())
+        .collect();
+    assert_eq!(without_timing(&listed).runs, expected);
+    let (rest, _) = run_scenarios(&config, &[0, 2], 1, &quiet).unwrap();
+    let merged = SweepResults::merge(vec![listed, rest]).unwrap();
+    assert_eq!(without_timing(&merged), without_timing(&one));
+}
+
+#[test]
+fn a_listed_scenario_beyond_the_sweep_is_refused() {
+    let quiet = |_: u64, _: u64| {};
+    let error = run_scenarios(&config(4), &[2, 4], 1, &quiet).unwrap_err();
+    assert!(
+        error.contains("scenario 4") && error.contains("0 to 3"),
+        "{error}"
+    );
 }
