@@ -19,7 +19,7 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn out_of_range_arguments_name_their_bound() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["--count", "0"], "expected 1 to 100000"),
         (&["--duration", "5"], "expected 10 to 600 s"),
         (&["--jobs", "1000"], "expected 1 to 256"),
@@ -28,6 +28,11 @@ fn out_of_range_arguments_name_their_bound() {
             &["--methods", "paper,teleport"],
             "unknown method \"teleport\"",
         ),
+        (
+            &["--count", "10", "--scenarios", "3,10"],
+            "scenario 10 is not in a sweep of --count 10 (0 to 9)",
+        ),
+        (&["--scenarios", "3,x"], "\"x\" is not an index"),
     ];
     for (args, message) in cases {
         let output = telesync().arg("sweep").args(args).output().unwrap();
