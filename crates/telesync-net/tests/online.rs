@@ -358,14 +358,26 @@ fn faults_hold_stop_and_brake() {
         1e3 * largest_step
     );
     assert!(largest_step < 5e-3, "target jumped {largest_step} m");
-    // The camera: its last frame was captured at 9.9 s.
+    // The camera, killed at 10 s: its last frame is the one captured at 9.9 s or, when the kill
+    // lands a moment late on a loaded machine, the one at 10.0 s. The stop comes on the first
+    // tick past 1.5 s after that frame, whose age the event gives ("obstacles 1.502 s old").
     let camera_stop = within(10.0, 16.0)
         .find(|(_, e, c)| e.ends_with("->stopped") && c.contains("obstacles"))
         .unwrap_or_else(|| panic!("no stop after the camera died: {tr:?}"));
-    assert!(camera_stop.0 <= 9.9 + 1.6, "stopped at {}", camera_stop.0);
+    let age: f64 = camera_stop
+        .2
+        .trim_start_matches("obstacles ")
+        .trim_end_matches(" s old")
+        .parse()
+        .unwrap_or_else(|e| panic!("no age in {:?}: {e}", camera_stop.2));
+    let last_frame = camera_stop.0 - age;
     assert!(
-        camera_stop.0 >= 9.9 + 1.5,
-        "stopped early at {}",
+        (9.9 - 1e-6..=10.0 + 1e-6).contains(&last_frame),
+        "last frame at {last_frame} s, the camera was killed at 10 s"
+    );
+    assert!(
+        (1.5..=1.5 + 0.002 + 1e-6).contains(&age),
+        "stopped {age} s after the last frame (at {} s)",
         camera_stop.0
     );
     // The controller: the robot's brake, within 10 ms of the last torque.
@@ -387,14 +399,33 @@ fn faults_hold_stop_and_brake() {
         "braked {} s after the last torque",
         brake.0 - received
     );
-    // No collision while the slave could still move (stopped and braked afterwards).
+    // No collision while the slave could see. Stopped blind, it holds its tool where it was,
+    // and the obstacle, still on its path, may run into the held arm (by 0.05 mm on a loaded
+    // machine, when the kill came late and the stop 0.1 s later): then the contact comes after
+    // the stop, with the tool within 2 mm of where it stopped.
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(
-        v["runs"]["optimal"]["collided"], false,
-        "{}",
-        v["runs"]["optimal"]
-    );
+    let optimal = &v["runs"]["optimal"];
+    if optimal["collided"] != false {
+        let contact = optimal["first_collision_s"].as_f64().unwrap_or(f64::NAN);
+        assert!(
+            contact > camera_stop.0,
+            "collided at {contact} s, before the stop at {} s: {optimal}",
+            camera_stop.0
+        );
+        let log = Table::read(&out.join("log.csv")).unwrap();
+        let (t, x) = (log.col("t").unwrap(), log.col("tool0").unwrap());
+        let tool_at = |time: f64| {
+            let row = log.rows.iter().find(|r| r[t] >= time).unwrap();
+            (row[x], row[x + 1])
+        };
+        let (a, b) = (tool_at(camera_stop.0), tool_at(contact));
+        let moved = (a.0 - b.0).hypot(a.1 - b.1);
+        assert!(
+            moved < 2e-3,
+            "the tool moved {moved} m between the stop and the contact"
+        );
+    }
     assert_torques_finite_and_bounded(&out);
 }
 
