@@ -3,7 +3,9 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{DMatrix, Vector3};
+mod common;
+
+use nalgebra::Vector3;
 use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
 use telesync_core::control::objective::{joint_limit_barrier, objective_terms};
 use telesync_core::control::{
@@ -11,7 +13,7 @@ use telesync_core::control::{
     ObstacleObservation, SensitivityScheme, StepError, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
-use telesync_core::integrate::{rk4_step, rk4_step_first_order, Rk4FirstOrderStages, Rk4Stages};
+use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{derivative, seeded, Dual};
@@ -103,69 +105,10 @@ fn implicit_explicit_sensitivities_match_finite_differences_too() {
 }
 
 fn sensitivity_check(scheme: SensitivityScheme) {
-    let params = ControllerParams::paper(3);
-    let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
-    let target = [0.2, -0.3, 0.0];
-    let target_velocity = [0.0; 3];
     let xi0 = [0.3, -0.8, 1.2, 0.5, -0.2, 0.1, 0.01, -0.02];
-    let p = [0.05, -0.03, 0.02];
-    let (dt, duration): (f64, f64) = (2.5e-5, 0.5);
-    let steps = (duration / dt).round() as usize;
-    let integrate =
-        |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
-            let mut xi = xi0.to_vec();
-            let mut stages = Rk4FirstOrderStages::new(8);
-            for _ in 0..steps {
-                if let Some(s) = s.as_deref_mut() {
-                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
-                    match scheme {
-                        SensitivityScheme::ImplicitTrapezoid => {
-                            let lin = closed_loop
-                                .linearize(&target, &target_velocity, q, v, q_i, p)
-                                .unwrap();
-                            s.step_trapezoid(lin, dt).unwrap();
-                        }
-                        SensitivityScheme::ImplicitExplicit => {
-                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
-                            let rates = closed_loop
-                                .sensitivity_rates_at_torque(
-                                    &target,
-                                    &target_velocity,
-                                    q,
-                                    v,
-                                    q_i,
-                                    p,
-                                    &s.s,
-                                    &[],
-                                )
-                                .unwrap();
-                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
-                                .unwrap();
-                        }
-                    }
-                }
-                rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
-                    closed_loop.rate(&target, &target_velocity, x, p, f)
-                })
-                .unwrap();
-            }
-            xi
-        };
-    let mut sens = SensitivityIntegrator::new(3, 2);
-    integrate(&mut closed_loop, &p, Some(&mut sens));
-    let h = 1e-4;
-    let mut fd = DMatrix::zeros(8, 3);
-    for j in 0..3 {
-        let (mut pp, mut pm) = (p, p);
-        pp[j] += h;
-        pm[j] -= h;
-        let xp = integrate(&mut closed_loop, &pp, None);
-        let xm = integrate(&mut closed_loop, &pm, None);
-        for i in 0..8 {
-            fd[(i, j)] = (xp[i] - xm[i]) / (2.0 * h);
-        }
-    }
-    let relative = (&fd - &sens.s).norm() / fd.norm();
+    let (s, fd) =
+        common::sensitivities_and_finite_differences(ControllerParams::paper(3), scheme, &xi0);
+    let relative = (&fd - &s).norm() / fd.norm();
     eprintln!("{scheme:?} sensitivities vs closed-loop finite differences: relative error {relative:.2e}, |S| = {:.3}", fd.norm());
     assert!(
         fd.norm() > 1e-2,
@@ -174,8 +117,7 @@ fn sensitivity_check(scheme: SensitivityScheme) {
     );
     assert!(
         relative < 1e-4,
-        "relative error {relative:e}\nS = {}\nFD = {fd}",
-        sens.s
+        "relative error {relative:e}\nS = {s}\nFD = {fd}"
     );
 }
 

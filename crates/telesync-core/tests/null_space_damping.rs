@@ -2,8 +2,10 @@
 //! sensitivities are integrated with (A = ∂f/∂ξ, B = ∂f/∂τ_O, and S itself) against finite
 //! differences of the closed loop with the term on, and the energy it takes.
 
+mod common;
+
 use nalgebra::{DMatrix, Vector3};
-use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
+use telesync_core::control::analysis::ClosedLoop;
 use telesync_core::control::{ControllerParams, SensitivityScheme, NULL_SPACE_REGULARIZATION};
 use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
 use telesync_core::kinematics::{forward_kinematics, tool_jacobian};
@@ -99,71 +101,11 @@ fn sensitivities_with_null_space_damping_match_finite_differences_of_the_closed_
 /// state after 0.5 s in each τ_O,j.
 fn sensitivity_check(scheme: SensitivityScheme, axes: &[usize]) {
     let m = axes.len();
-    let dim = 6 + m;
-    let params = damped(axes, 0.8, false);
-    let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
-    let target = [0.2, -0.3, 0.0];
-    let target_velocity = [0.0; 3];
     let mut xi0 = vec![0.3, -0.8, 1.2, 0.5, -0.2, 0.1];
     xi0.extend_from_slice(&[0.01, -0.02][..m]);
-    let p = [0.05, -0.03, 0.02];
-    let (dt, duration): (f64, f64) = (2.5e-5, 0.5);
-    let steps = (duration / dt).round() as usize;
-    let integrate =
-        |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
-            let mut xi = xi0.clone();
-            let mut stages = Rk4FirstOrderStages::new(dim);
-            for _ in 0..steps {
-                if let Some(s) = s.as_deref_mut() {
-                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
-                    match scheme {
-                        SensitivityScheme::ImplicitTrapezoid => {
-                            let lin = closed_loop
-                                .linearize(&target, &target_velocity, q, v, q_i, p)
-                                .unwrap();
-                            s.step_trapezoid(lin, dt).unwrap();
-                        }
-                        SensitivityScheme::ImplicitExplicit => {
-                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
-                            let rates = closed_loop
-                                .sensitivity_rates_at_torque(
-                                    &target,
-                                    &target_velocity,
-                                    q,
-                                    v,
-                                    q_i,
-                                    p,
-                                    &s.s,
-                                    &[],
-                                )
-                                .unwrap();
-                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
-                                .unwrap();
-                        }
-                    }
-                }
-                rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
-                    closed_loop.rate(&target, &target_velocity, x, p, f)
-                })
-                .unwrap();
-            }
-            xi
-        };
-    let mut sens = SensitivityIntegrator::new(3, m);
-    integrate(&mut closed_loop, &p, Some(&mut sens));
-    let h = 1e-4;
-    let mut fd = DMatrix::zeros(dim, 3);
-    for j in 0..3 {
-        let (mut pp, mut pm) = (p, p);
-        pp[j] += h;
-        pm[j] -= h;
-        let xp = integrate(&mut closed_loop, &pp, None);
-        let xm = integrate(&mut closed_loop, &pm, None);
-        for i in 0..dim {
-            fd[(i, j)] = (xp[i] - xm[i]) / (2.0 * h);
-        }
-    }
-    let relative = (&fd - &sens.s).norm() / fd.norm();
+    let (s, fd) =
+        common::sensitivities_and_finite_differences(damped(axes, 0.8, false), scheme, &xi0);
+    let relative = (&fd - &s).norm() / fd.norm();
     eprintln!(
         "{scheme:?}, task axes {axes:?}, K_N = 0.8: S vs closed-loop finite differences: \
          relative error {relative:.2e}, |S| = {:.3}",
@@ -172,8 +114,7 @@ fn sensitivity_check(scheme: SensitivityScheme, axes: &[usize]) {
     assert!(fd.norm() > 1e-2, "the sensitivities are trivial");
     assert!(
         relative < 1e-4,
-        "{scheme:?}, {axes:?}: relative error {relative:e}\nS = {}\nFD = {fd}",
-        sens.s
+        "{scheme:?}, {axes:?}: relative error {relative:e}\nS = {s}\nFD = {fd}"
     );
 }
 

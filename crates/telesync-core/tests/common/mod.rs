@@ -1,0 +1,82 @@
+//! What several test files check the same way.
+
+use nalgebra::DMatrix;
+use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
+use telesync_core::control::{ControllerParams, SensitivityScheme};
+use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
+use telesync_core::planar::paper_slave;
+
+/// The sensitivities S = ∂ξ/∂τ_O of the paper's slave under `params`, integrated on-line by
+/// `scheme` beside the closed loop for 0.5 s from ξ₀ = (q, q̇, q_I) = `xi0` (the integral part
+/// as long as the task), against central differences of the closed loop's state in each τ_O,j.
+/// Returns (S, the finite differences), each (6 + m) × 3.
+pub fn sensitivities_and_finite_differences(
+    params: ControllerParams,
+    scheme: SensitivityScheme,
+    xi0: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let m = params.task_axes.len();
+    let dim = 6 + m;
+    assert_eq!(xi0.len(), dim, "ξ₀ is (q, q̇, q_I)");
+    let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
+    let target = [0.2, -0.3, 0.0];
+    let target_velocity = [0.0; 3];
+    let p = [0.05, -0.03, 0.02];
+    let (dt, duration): (f64, f64) = (2.5e-5, 0.5);
+    let steps = (duration / dt).round() as usize;
+    let integrate =
+        |closed_loop: &mut ClosedLoop, p: &[f64], mut s: Option<&mut SensitivityIntegrator>| {
+            let mut xi = xi0.to_vec();
+            let mut stages = Rk4FirstOrderStages::new(dim);
+            for _ in 0..steps {
+                if let Some(s) = s.as_deref_mut() {
+                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
+                    match scheme {
+                        SensitivityScheme::ImplicitTrapezoid => {
+                            let lin = closed_loop
+                                .linearize(&target, &target_velocity, q, v, q_i, p)
+                                .unwrap();
+                            s.step_trapezoid(lin, dt).unwrap();
+                        }
+                        SensitivityScheme::ImplicitExplicit => {
+                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
+                            let rates = closed_loop
+                                .sensitivity_rates_at_torque(
+                                    &target,
+                                    &target_velocity,
+                                    q,
+                                    v,
+                                    q_i,
+                                    p,
+                                    &s.s,
+                                    &[],
+                                )
+                                .unwrap();
+                            s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
+                                .unwrap();
+                        }
+                    }
+                }
+                rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
+                    closed_loop.rate(&target, &target_velocity, x, p, f)
+                })
+                .unwrap();
+            }
+            xi
+        };
+    let mut sens = SensitivityIntegrator::new(3, m);
+    integrate(&mut closed_loop, &p, Some(&mut sens));
+    let h = 1e-4;
+    let mut fd = DMatrix::zeros(dim, 3);
+    for j in 0..3 {
+        let (mut pp, mut pm) = (p, p);
+        pp[j] += h;
+        pm[j] -= h;
+        let xp = integrate(&mut closed_loop, &pp, None);
+        let xm = integrate(&mut closed_loop, &pm, None);
+        for i in 0..dim {
+            fd[(i, j)] = (xp[i] - xm[i]) / (2.0 * h);
+        }
+    }
+    (sens.s.clone(), fd)
+}
