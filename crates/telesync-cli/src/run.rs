@@ -153,6 +153,14 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
                 .unwrap_or("no reason given")
         );
     }
+    if s.optimal_term_resets > 0 {
+        // On a redundant arm the usual cause is a null space nothing holds (README, Decisions).
+        status += &format!(
+            "optimal term RESET {} time(s) by the divergence monitor (on a redundant arm, try \
+             [controller] null_space_damping); ",
+            s.optimal_term_resets
+        );
+    }
     // τ_O and S are the paper's; the other methods add their own torque (or none).
     let added = if s.optimal_term {
         format!(
@@ -165,7 +173,7 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
         format!("max |{}| {:.3} N·m", s.added_torque, s.max_abs_tau_o_nm)
     };
     crate::outln!(
-        "{name} [{label}, camera {}]: {status}max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad (limit {:.3}); {added}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
+        "{name} [{label}, camera {}]: {status}max error after {:.0} s {:.2} mm (rms {:.2} mm); min clearance per link (mm) [{}]; {}; max |q| {:.2} rad ({}); {added}; step p50 {:.2} µs p99 {:.2} µs; {:.2} s wall",
         s.camera,
         s.transient_s,
         1e3 * s.max_error_m_after_transient,
@@ -176,7 +184,11 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
             None => "no collision".to_string(),
         },
         s.max_abs_q_rad.iter().copied().fold(0.0, f64::max),
-        s.joint_limit_rad.iter().copied().fold(f64::INFINITY, f64::min),
+        if s.joint_limits_respected {
+            "inside the joint limits"
+        } else {
+            "JOINT LIMIT REACHED"
+        },
         s.controller_step_ns.p50 / 1e3,
         s.controller_step_ns.p99 / 1e3,
         s.wall_s,
