@@ -535,3 +535,19 @@ fn the_safety_section_bounds_the_optimal_term_and_names_its_keys() {
     assert_eq!(e.line, Some(line), "{e}");
     assert!(e.to_string().contains("safety.tau_o_limit_nm"), "{e}");
 }
+
+#[test]
+fn the_arm7_example_builds_with_its_own_limits_and_its_null_space_damped() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/arm7_writing.toml");
+    let setup = Scenario::load(&path).unwrap().build().unwrap();
+    assert_eq!(setup.slave.dof(), 7);
+    assert_eq!(setup.params.null_space_damping, 2.0);
+    assert!(setup.params.gravity_compensation);
+    // The URDF's asymmetric limits, not the paper's ±2.618 rad.
+    assert!(setup.params.joint_center.iter().any(|c| c.abs() > 0.1));
+    assert!(setup
+        .params
+        .joint_limit
+        .iter()
+        .all(|l| (*l - 2.618).abs() > 1e-3));
+}
