@@ -139,34 +139,14 @@ fn the_state_matrix_matches_finite_differences_of_the_closed_loop_rate() {
             .unwrap()
             .dqdd_dtau
             .clone();
-        let h = 1e-6;
-        let (mut fp, mut fm) = (vec![0.0; 8], vec![0.0; 8]);
-        for j in 0..8 {
-            let (mut xp, mut xm) = (xi, xi);
-            xp[j] += h;
-            xm[j] -= h;
-            closed_loop.rate(&target, &tv, &xp, &p, &mut fp).unwrap();
-            closed_loop.rate(&target, &tv, &xm, &p, &mut fm).unwrap();
-            for i in 0..8 {
-                let fd = (fp[i] - fm[i]) / (2.0 * h);
-                assert!(
-                    (fd - a[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "A[{i},{j}] = {} vs {fd}",
-                    a[(i, j)]
-                );
-            }
-        }
-        for j in 0..3 {
-            let (mut pp, mut pm) = (p, p);
-            pp[j] += h;
-            pm[j] -= h;
-            closed_loop.rate(&target, &tv, &xi, &pp, &mut fp).unwrap();
-            closed_loop.rate(&target, &tv, &xi, &pm, &mut fm).unwrap();
-            for i in 0..3 {
-                let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
-                assert!((fd - b[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()));
-            }
-        }
+        common::assert_linearization_matches_finite_differences(
+            &mut closed_loop,
+            (target, tv),
+            &xi,
+            p,
+            (&a, &b),
+            &format!("gravity compensation {compensation}"),
+        );
     }
 }
 

@@ -33,7 +33,6 @@ fn the_state_matrix_with_null_space_damping_matches_finite_differences_of_the_cl
     for (axes, compensation) in [(vec![0, 1], false), (vec![1], true), (vec![0, 1], true)] {
         let params = damped(&axes, 0.8, compensation);
         let m = axes.len();
-        let dim = 6 + m;
         let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
         let (target, tv) = ([0.2, -0.3, 0.0], [0.01, -0.02, 0.0]);
         // Fast joints, so that N(q)'s variation with q and the velocity term both weigh.
@@ -54,34 +53,14 @@ fn the_state_matrix_with_null_space_damping_matches_finite_differences_of_the_cl
             (&a - &a0).amax() > 1.0,
             "{axes:?}: the damping does not show in A"
         );
-        let h = 1e-6;
-        let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
-        for j in 0..dim {
-            let (mut xp, mut xm) = (xi.clone(), xi.clone());
-            xp[j] += h;
-            xm[j] -= h;
-            closed_loop.rate(&target, &tv, &xp, &p, &mut fp).unwrap();
-            closed_loop.rate(&target, &tv, &xm, &p, &mut fm).unwrap();
-            for i in 0..dim {
-                let fd = (fp[i] - fm[i]) / (2.0 * h);
-                assert!(
-                    (fd - a[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "{axes:?}: A[{i},{j}] = {} vs {fd}",
-                    a[(i, j)]
-                );
-            }
-        }
-        for j in 0..3 {
-            let (mut pp, mut pm) = (p, p);
-            pp[j] += h;
-            pm[j] -= h;
-            closed_loop.rate(&target, &tv, &xi, &pp, &mut fp).unwrap();
-            closed_loop.rate(&target, &tv, &xi, &pm, &mut fm).unwrap();
-            for i in 0..3 {
-                let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
-                assert!((fd - b[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()));
-            }
-        }
+        common::assert_linearization_matches_finite_differences(
+            &mut closed_loop,
+            (target, tv),
+            &xi,
+            p,
+            (&a, &b),
+            &format!("{axes:?}"),
+        );
     }
 }
 

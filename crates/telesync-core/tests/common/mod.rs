@@ -80,3 +80,57 @@ pub fn sensitivities_and_finite_differences(
     }
     (sens.s.clone(), fd)
 }
+
+/// Asserts that A = ∂f/∂ξ and B = ∂q̈/∂τ_O of the closed loop's rate f at (ξ, τ_O = `p`) match
+/// central differences of `closed_loop.rate` (step 1e-6, to 1e-5 relative); `label` names the
+/// case in a failure. A is (6 + m) × (6 + m), B 3 × 3.
+pub fn assert_linearization_matches_finite_differences(
+    closed_loop: &mut ClosedLoop,
+    (target, target_velocity): ([f64; 3], [f64; 3]),
+    xi: &[f64],
+    p: [f64; 3],
+    (a, b): (&DMatrix<f64>, &DMatrix<f64>),
+    label: &str,
+) {
+    let dim = xi.len();
+    let h = 1e-6;
+    let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
+    for j in 0..dim {
+        let (mut xp, mut xm) = (xi.to_vec(), xi.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        closed_loop
+            .rate(&target, &target_velocity, &xp, &p, &mut fp)
+            .unwrap();
+        closed_loop
+            .rate(&target, &target_velocity, &xm, &p, &mut fm)
+            .unwrap();
+        for i in 0..dim {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            assert!(
+                (fd - a[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "{label}: A[{i},{j}] = {} vs {fd}",
+                a[(i, j)]
+            );
+        }
+    }
+    for j in 0..3 {
+        let (mut pp, mut pm) = (p, p);
+        pp[j] += h;
+        pm[j] -= h;
+        closed_loop
+            .rate(&target, &target_velocity, xi, &pp, &mut fp)
+            .unwrap();
+        closed_loop
+            .rate(&target, &target_velocity, xi, &pm, &mut fm)
+            .unwrap();
+        for i in 0..3 {
+            let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
+            assert!(
+                (fd - b[(i, j)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "{label}: B[{i},{j}] = {} vs {fd}",
+                b[(i, j)]
+            );
+        }
+    }
+}
