@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
-use telesync_plot::{RunSeries, SeriesFolder, TickRow, FIGURES};
+use telesync_plot::{RunSeries, SeriesFolder, TickRow};
 use telesync_sim::methods::Method;
 use telesync_sim::{Experiment, RunSummary, Scenario};
 
@@ -274,25 +274,8 @@ fn draw_figures(
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
-    let plot = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure failed: {e}");
-    let mut written = Vec::new();
-    written.extend(
-        telesync_plot::fig4_trajectories(&out.join(FIGURES[0]), optimal, pid).map_err(plot)?,
-    );
-    written.extend(
-        telesync_plot::fig5_errors(&out.join(FIGURES[1]), optimal, pid, transient).map_err(plot)?,
-    );
-    written.extend(
-        telesync_plot::fig6_configurations(&out.join(FIGURES[2]), optimal, pid).map_err(plot)?,
-    );
-    written.extend(
-        telesync_plot::fig7_joints(&out.join(FIGURES[3]), optimal, pid, limit).map_err(plot)?,
-    );
-    written.push(
-        telesync_plot::animation_svg(&out.join("animation"), optimal, pid)
-            .context("cannot write the animation")?,
-    );
-    Ok(written)
+    telesync_plot::run_figures(out, optimal, pid, transient, limit)
+        .map_err(|e| anyhow::anyhow!("drawing a figure failed: {e}"))
 }
 
 pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> Result<()> {

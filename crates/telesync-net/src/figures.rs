@@ -41,24 +41,6 @@ fn draw_into(setup: &ExperimentSetup, dir: &Path, series: &RunSeries) -> Result<
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
-    let plot = |e: Box<dyn std::error::Error>| anyhow!("drawing a figure failed: {e}");
-    let mut files = Vec::new();
-    files.extend(
-        telesync_plot::fig4_trajectories(&dir.join(FIGURES[0]), series, None).map_err(plot)?,
-    );
-    files.extend(
-        telesync_plot::fig5_errors(&dir.join(FIGURES[1]), series, None, setup.transient)
-            .map_err(plot)?,
-    );
-    files.extend(
-        telesync_plot::fig6_configurations(&dir.join(FIGURES[2]), series, None).map_err(plot)?,
-    );
-    files.extend(
-        telesync_plot::fig7_joints(&dir.join(FIGURES[3]), series, None, limit).map_err(plot)?,
-    );
-    files.push(
-        telesync_plot::animation_svg(&dir.join("animation"), series, None)
-            .context("cannot write the animation")?,
-    );
-    Ok(files)
+    telesync_plot::run_figures(dir, series, None, setup.transient, limit)
+        .map_err(|e| anyhow!("drawing a figure failed: {e}"))
 }

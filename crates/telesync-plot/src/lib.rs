@@ -68,6 +68,37 @@ pub fn remove_stale_outputs<S: AsRef<str>>(
     Ok(())
 }
 
+/// Draws every figure of a run into `dir`: [`FIGURES`] (each as .png and .svg), then the
+/// [`ANIMATION`]. `pid` is the τ_O = 0 run drawn dashed beside `optimal`, if there is one;
+/// `transient_s` the start left off Figure 5's scale (s); `joint_limit` the ±q* of Figure 7
+/// (rad). Returns the files written, in that order.
+pub fn run_figures(
+    dir: &std::path::Path,
+    optimal: &RunSeries,
+    pid: Option<&RunSeries>,
+    transient_s: f64,
+    joint_limit: f64,
+) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
+    let mut written = fig4_trajectories(&dir.join(FIGURES[0]), optimal, pid)?;
+    written.extend(fig5_errors(
+        &dir.join(FIGURES[1]),
+        optimal,
+        pid,
+        transient_s,
+    )?);
+    written.extend(fig6_configurations(&dir.join(FIGURES[2]), optimal, pid)?);
+    written.extend(fig7_joints(
+        &dir.join(FIGURES[3]),
+        optimal,
+        pid,
+        joint_limit,
+    )?);
+    let animation = animation_svg(&dir.join(ANIMATION), optimal, pid)
+        .map_err(|e| format!("cannot write the animation: {e}"))?;
+    written.push(animation);
+    Ok(written)
+}
+
 pub use animation::animation_svg;
 pub use fig4::fig4_trajectories;
 pub use fig5::fig5_errors;
