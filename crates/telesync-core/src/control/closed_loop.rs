@@ -298,10 +298,30 @@ impl ClosedLoop {
         q_i: &[f64],
         tau_o: &[f64],
     ) -> Result<&Linearization, ModelError> {
+        self.dynamics_at_torque(q, v)?;
+        Ok(self.linearize_at_dynamics(target, target_velocity, q, v, q_i, tau_o))
+    }
+
+    /// The f64 closed loop at the kinematics and torque of the last [`ClosedLoop::kinematics`]
+    /// and [`ClosedLoop::torque_at_kinematics`] calls: M, its Cholesky factor, the bias
+    /// N = C q̇ + B q̇ + G and q̈ = M⁻¹ (τ_c − N), into [`ClosedLoop::data`].
+    pub(crate) fn dynamics_at_torque(&mut self, q: &[f64], v: &[f64]) -> Result<(), ModelError> {
+        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())
+    }
+
+    /// [`ClosedLoop::linearize_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at the same
+    /// arguments, which it then does not repeat.
+    pub(crate) fn linearize_at_dynamics(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+    ) -> &Linearization {
         let n = self.model.dof();
         let m = self.params.task_dim();
-        // The f64 closed loop: M, its Cholesky factor and q̈ under τ_c.
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let lin = &mut self.linearization;
         lin.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut lin.task_jacobian);
@@ -361,7 +381,7 @@ impl ClosedLoop {
         cholesky::solve_columns_in_place(l, &mut lin.dqdd_dqi);
         lin.dqdd_dtau.fill_with_identity();
         cholesky::solve_columns_in_place(l, &mut lin.dqdd_dtau);
-        Ok(&self.linearization)
+        &self.linearization
     }
 
     /// The stiff part of A, the velocity rows of Ṡ = A S + B, and ∇_τO I_a, at the state of the
@@ -384,9 +404,35 @@ impl ClosedLoop {
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> Result<&SensitivityRates, ModelError> {
+        self.dynamics_at_torque(q, v)?;
+        Ok(self.sensitivity_rates_at_dynamics(
+            target,
+            target_velocity,
+            q,
+            v,
+            q_i,
+            tau_o,
+            s,
+            obstacles,
+        ))
+    }
+
+    /// [`ClosedLoop::sensitivity_rates_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at
+    /// the same arguments, which it then does not repeat.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sensitivity_rates_at_dynamics(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+        s: &DMatrix<f64>,
+        obstacles: &[super::ObstacleObservation],
+    ) -> &SensitivityRates {
         let n = self.model.dof();
         let m = self.params.task_dim();
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let rates = &mut self.rates;
         let stiff = &mut rates.stiff;
         stiff.qdd.copy_from(&self.data.qdd);
@@ -432,6 +478,6 @@ impl ClosedLoop {
         };
         self.s_pass.run(&along, rates);
         cholesky::solve_columns_in_place(l, &mut rates.rate_v);
-        Ok(&self.rates)
+        &self.rates
     }
 }

@@ -167,14 +167,14 @@ impl Controller {
                 self.report.gradient[start + d] = derivative(&value, d);
             }
         }
-        let lin = self.closed_loop.linearize_at_torque(
+        let lin = self.closed_loop.linearize_at_dynamics(
             &input.target.position,
             &input.target.velocity,
             input.q,
             input.v,
             self.state.error_integral.as_slice(),
             self.state.tau_o.as_slice(),
-        )?;
+        );
         self.sensitivity
             .step_trapezoid(lin, h)
             .map_err(StepError::SingularSensitivityStep)?;
@@ -183,7 +183,7 @@ impl Controller {
 
     /// One pass along S for Ṡ and ∇_τO I_a, then the implicit–explicit step of S; returns I_a.
     fn imex_step(&mut self, input: &ControlInput, h: f64) -> Result<f64, StepError> {
-        let rates = self.closed_loop.sensitivity_rates_at_torque(
+        let rates = self.closed_loop.sensitivity_rates_at_dynamics(
             &input.target.position,
             &input.target.velocity,
             input.q,
@@ -192,7 +192,7 @@ impl Controller {
             self.state.tau_o.as_slice(),
             &self.sensitivity.s,
             &self.obstacles,
-        )?;
+        );
         self.report.gradient.copy_from(&rates.gradient);
         self.sensitivity
             .step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, h)
@@ -268,6 +268,12 @@ impl Controller {
 
     /// τ = Jᵀ F + τ_O (+ G), cut to the effort limits, then through the limit guard, into the
     /// report; returns the numbers of saturated and of guarded joints.
+    ///
+    /// The closed loop's forward dynamics at the measured (q, q̇) under τ_c (M, its Cholesky
+    /// factor, N and q̈) are computed here, once a tick: the guard reads M, the factor and N
+    /// (q̈_c under the cut torque is one more solve), and the pass along S or the linearization
+    /// continues from them. They are at this tick's state on every path: the kinematics of
+    /// [`Controller::track`] and the torque just computed, with the optimal term on, off or held.
     fn torque(&mut self, input: &ControlInput) -> Result<(usize, GuardAction), StepError> {
         self.closed_loop.torque_at_kinematics(
             &input.target.position,
@@ -289,13 +295,18 @@ impl Controller {
                 t
             };
         }
-        let guarded = self.guard.apply(
+        // M, its factor and N at the measured (q, q̇), once for the guard and the pass along S.
+        if self.guard.params.enabled || self.closed_loop.params().optimal_term {
+            self.closed_loop.dynamics_at_torque(input.q, input.v)?;
+        }
+        let guarded = self.guard.apply_at_dynamics(
             self.closed_loop.model(),
             self.closed_loop.params(),
             input.q,
             input.v,
+            self.closed_loop.data(),
             self.report.tau.as_mut_slice(),
-        )?;
+        );
         if let Some(j) = self.report.tau.iter().position(|t| !t.is_finite()) {
             return Err(StepError::NonFiniteTorque { index: j });
         }
@@ -470,5 +481,86 @@ impl SlaveController for Controller {
 
     fn reset(&mut self) {
         Controller::reset(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{SensitivityScheme, StepStatus, TaskTarget};
+    use crate::planar::paper_slave;
+    use nalgebra::Vector3;
+
+    /// The controller's torque is its control torque, cut to the effort limits, through a guard
+    /// that computes its own forward dynamics at the measured state: sharing the closed loop's
+    /// M, factor and N changes nothing, bit for bit, with the optimal term on (both schemes),
+    /// off, and held off by the monitor.
+    #[test]
+    fn the_guard_sharing_the_closed_loops_dynamics_sends_the_torque_of_its_own() {
+        let slave = paper_slave();
+        let cases = [
+            (SensitivityScheme::ImplicitExplicit, true),
+            (SensitivityScheme::ImplicitTrapezoid, true),
+            (SensitivityScheme::ImplicitExplicit, false),
+        ];
+        for (scheme, optimal_term) in cases {
+            let params = ControllerParams {
+                sensitivity_scheme: scheme,
+                optimal_term,
+                ..ControllerParams::paper(3)
+            };
+            let mut ctrl = Controller::new(slave.clone(), params.clone()).unwrap();
+            let mut reference = LimitGuard::new(&slave, ctrl.safety().limit_guard.clone());
+            let obstacles = [ObstacleObservation {
+                position: Vector3::new(0.05, -0.2, 0.0),
+                radius: 0.02,
+                stamp: 0.0,
+            }];
+            let effort: Vec<f64> = slave.effort_limits().collect();
+            let (mut braked, mut silent, mut held) = (0, 0, 0);
+            for k in 0..3000 {
+                // Swept towards the upper limits, then held still inside them (which the
+                // monitor reads as a runaway of the optimal term, and holds it off).
+                let s = (k % 1000) as f64 / 400.0;
+                let (q, v) = if k % 1000 < 400 {
+                    (
+                        [0.3 + 2.3 * s, -0.4 + 2.9 * s, 0.5 + 2.0 * s],
+                        [1.5, 1.8, 1.2],
+                    )
+                } else {
+                    ([0.3, 0.4, 0.5], [0.0; 3])
+                };
+                let input = ControlInput {
+                    time: (k + 1) as f64 * params.period,
+                    q: &q,
+                    v: &v,
+                    target: TaskTarget::still([0.2, -0.3, 0.0]),
+                    obstacles: &obstacles,
+                };
+                let report = ctrl.step(&input).unwrap().clone();
+                let mut expected: Vec<f64> = (0..3)
+                    .map(|j| ctrl.closed_loop.torque[j].clamp(-effort[j], effort[j]))
+                    .collect();
+                let action = reference
+                    .apply(&slave, &params, &q, &v, &mut expected)
+                    .unwrap();
+                assert_eq!(
+                    report.tau.as_slice(),
+                    &expected[..],
+                    "tick {k}, {scheme:?}, optimal term {optimal_term}"
+                );
+                assert_eq!(report.guarded_joints, action.braking, "tick {k}");
+                braked += (action.braking > 0) as usize;
+                silent += (action.braking == 0) as usize;
+                held += (report.status == StepStatus::OptimalTermHeld) as usize;
+            }
+            assert!(
+                braked > 100 && silent > 100,
+                "{scheme:?}: {braked} braked, {silent} not"
+            );
+            if optimal_term {
+                assert!(held > 100 && held < 2900, "{scheme:?}: {held} ticks held");
+            }
+        }
     }
 }

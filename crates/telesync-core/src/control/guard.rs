@@ -53,8 +53,10 @@
 //! Acting on accelerations. Braking one joint by its own torque is not enough on a coupled arm:
 //! the other joints' torques reach it through M⁻¹ (a Panda's shoulder at full effort drives its
 //! wrist past any brake the wrist has). So the guard works with the model: q̈_c = M⁻¹(τ_c − N)
-//! is the acceleration the commanded torque τ_c gives (N = C q̇ + B q̇ + G), and where some
-//! σ_i > 0 the guard asks for
+//! is the acceleration the commanded torque τ_c gives (N = C q̇ + B q̇ + G; M, its Cholesky
+//! factor and N are those the paper's controller has just computed at the measured state for
+//! its own closed loop, [`LimitGuard::apply_at_dynamics`], or the guard's own forward dynamics,
+//! [`LimitGuard::apply`]), and where some σ_i > 0 the guard asks for
 //!
 //!   q̈_i = (1 − σ_i) (λ q̈_c,i − (1 − λ) q̇_i / T_s) ∓ σ_i b_i   (∓: towards the inside),
 //!   τ = M q̈ + N,
@@ -106,12 +108,12 @@
 //! S, integrated without the guard, ran into its limit (10 resets); damped, the guard acts on the
 //! 63 ticks of the start, as with τ_O = 0.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::ControllerParams;
 use crate::dynamics::forward_dynamics;
 use crate::model::JointKind;
-use crate::{ModelError, RobotData, RobotModel};
+use crate::{cholesky, ModelError, RobotData, RobotModel};
 
 /// Settings of the joint-limit guard (n = number of joints).
 #[derive(Debug, Clone, PartialEq)]
@@ -249,14 +251,29 @@ pub struct GuardAction {
 #[derive(Debug, Clone)]
 pub struct LimitGuard {
     pub params: LimitGuardParams,
+    /// The forward dynamics of [`LimitGuard::apply`] (unused by [`LimitGuard::apply_at_dynamics`]).
     data: RobotData<f64>,
+    work: Workspace,
+}
+
+/// The guard's per-joint buffers (n each).
+#[derive(Debug, Clone)]
+struct Workspace {
     sigma: Vec<f64>,
     /// Whether joint i's σ is its speed share σ_v (yields to the position brakes).
     speeding: Vec<bool>,
     brake: Vec<f64>,
+    /// q̈_c = M⁻¹ (τ_c − N), the commanded acceleration.
     command: DVector<f64>,
     accel: DVector<f64>,
     trial: DVector<f64>,
+}
+
+/// M, its Cholesky factor and N = C q̇ + B q̇ + G at the measured (q, q̇): what the guard reads of
+/// the model.
+struct AtState<'a> {
+    mass_matrix: &'a DMatrix<f64>,
+    bias: &'a DVector<f64>,
 }
 
 impl LimitGuard {
@@ -265,17 +282,19 @@ impl LimitGuard {
         Self {
             params,
             data: RobotData::new(model),
-            sigma: vec![0.0; n],
-            speeding: vec![false; n],
-            brake: vec![0.0; n],
-            command: DVector::zeros(n),
-            accel: DVector::zeros(n),
-            trial: DVector::zeros(n),
+            work: Workspace {
+                sigma: vec![0.0; n],
+                speeding: vec![false; n],
+                brake: vec![0.0; n],
+                command: DVector::zeros(n),
+                accel: DVector::zeros(n),
+                trial: DVector::zeros(n),
+            },
         }
     }
 
     /// Applies the guard to the commanded torque `tau` (n, within the effort limits) at the
-    /// measured (q, q̇), in place (see the module doc).
+    /// measured (q, q̇), in place (see the module doc), with its own forward dynamics at (q, q̇).
     pub fn apply(
         &mut self,
         model: &RobotModel,
@@ -284,17 +303,77 @@ impl LimitGuard {
         v: &[f64],
         tau: &mut [f64],
     ) -> Result<GuardAction, ModelError> {
-        let mut action = GuardAction {
-            command_scale: 1.0,
-            ..GuardAction::default()
-        };
         if !self.params.enabled {
-            return Ok(action);
+            return Ok(GuardAction::silent());
         }
         // q̈_c = M⁻¹ (τ_c − N): the speed each joint would have one control period on.
         forward_dynamics(model, &mut self.data, q, v, tau)?;
-        self.command.copy_from(&self.data.qdd);
-        let g = &self.params;
+        self.work.command.copy_from(&self.data.qdd);
+        let at_state = AtState {
+            mass_matrix: &self.data.mass_matrix,
+            bias: &self.data.tau,
+        };
+        Ok(self
+            .work
+            .act(&self.params, model, params, &at_state, q, v, tau))
+    }
+
+    /// [`LimitGuard::apply`] with the model's dynamics at the measured (q, q̇) already in
+    /// `dynamics`: M in `mass_matrix`, its factor in `mass_cholesky` and N = C q̇ + B q̇ + G in
+    /// `tau`, as [`forward_dynamics`] at this (q, q̇) leaves them (whatever its torque).
+    /// q̈_c = M⁻¹ (τ_c − N) is then one solve with that factor: the same operations as
+    /// [`LimitGuard::apply`]'s, so the same torque, bit for bit. Dynamics at another state give
+    /// a wrong torque: only the controller, which has just factored M at this state, calls it.
+    pub(crate) fn apply_at_dynamics(
+        &mut self,
+        model: &RobotModel,
+        params: &ControllerParams,
+        q: &[f64],
+        v: &[f64],
+        dynamics: &RobotData<f64>,
+        tau: &mut [f64],
+    ) -> GuardAction {
+        if !self.params.enabled {
+            return GuardAction::silent();
+        }
+        let command = &mut self.work.command;
+        for i in 0..tau.len() {
+            command[i] = tau[i] - dynamics.tau[i];
+        }
+        cholesky::solve_in_place(&dynamics.mass_cholesky, command);
+        let at_state = AtState {
+            mass_matrix: &dynamics.mass_matrix,
+            bias: &dynamics.tau,
+        };
+        self.work
+            .act(&self.params, model, params, &at_state, q, v, tau)
+    }
+}
+
+impl GuardAction {
+    /// Nothing braked, the whole command kept.
+    fn silent() -> Self {
+        Self {
+            command_scale: 1.0,
+            ..Self::default()
+        }
+    }
+}
+
+impl Workspace {
+    /// The guard on `tau` from q̈_c in `self.command` and the dynamics `at_state`.
+    #[allow(clippy::too_many_arguments)]
+    fn act(
+        &mut self,
+        g: &LimitGuardParams,
+        model: &RobotModel,
+        params: &ControllerParams,
+        at_state: &AtState,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> GuardAction {
+        let mut action = GuardAction::silent();
         let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
         for i in 0..tau.len() {
             let x = q[i] - params.joint_center[i];
@@ -320,23 +399,23 @@ impl LimitGuard {
             action.braking += (self.sigma[i] != 0.0) as usize;
         }
         if action.braking == 0 {
-            return Ok(action);
+            return action;
         }
         // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
             for i in 0..guard.sigma.len() {
                 let s = guard.sigma[i];
-                let settle = -v[i] / (SETTLE_BANDS * guard.params.band);
+                let settle = -v[i] / (SETTLE_BANDS * g.band);
                 // The speed brakes yield with the decay: the position brakes come first.
                 let held = if guard.speeding[i] { decay } else { 1.0 };
                 guard.accel[i] = (1.0 - s.abs())
                     * (scale * guard.command[i] + (1.0 - scale) * decay * settle)
                     + held * s * guard.brake[i];
             }
-            guard.trial.copy_from(&guard.data.tau);
+            guard.trial.copy_from(at_state.bias);
             guard
                 .trial
-                .gemv(1.0, &guard.data.mass_matrix, &guard.accel, 1.0);
+                .gemv(1.0, at_state.mass_matrix, &guard.accel, 1.0);
             guard
                 .trial
                 .iter()
@@ -377,7 +456,7 @@ impl LimitGuard {
             let effort = joint.limits.effort;
             tau[i] = self.trial[i].clamp(-effort, effort);
         }
-        Ok(action)
+        action
     }
 }
 
@@ -466,4 +545,69 @@ pub fn diagonal_inertia_bound(model: &RobotModel) -> Vec<(f64, f64)> {
             (inertia.max(f64::MIN_POSITIVE), gravity)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::{paper_slave, uniform_chain};
+
+    /// States across the range, at rest and moving towards and away from the limits, and
+    /// torques from gentle to the effort limits: silent, braking, bisected and saturated ticks.
+    fn cases(n: usize, limit: f64) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let mut cases = Vec::new();
+        for k in 0..64 {
+            let phase = k as f64 * 0.77;
+            let reach = limit * (0.5 + 0.5 * ((k % 8) as f64 / 7.0));
+            let q = (0..n).map(|i| reach * (phase + i as f64).sin()).collect();
+            let speed = [0.0, 0.5, 2.0, 6.0][k % 4];
+            let v = (0..n)
+                .map(|i| speed * (1.3 * phase - i as f64).cos())
+                .collect();
+            let push = [0.1, 1.0, 5.0, 30.0][(k / 4) % 4];
+            let tau = (0..n)
+                .map(|i| push * (0.4 * phase + 2.0 * i as f64).cos())
+                .collect();
+            cases.push((q, v, tau));
+        }
+        cases
+    }
+
+    /// The guard on the closed loop's dynamics (M, its factor and N at the measured state,
+    /// computed there under another torque) gives the torque of the guard with its own forward
+    /// dynamics, bit for bit, on every path of the guard.
+    #[test]
+    fn the_guard_on_the_closed_loops_dynamics_is_the_guard_on_its_own() {
+        for model in [paper_slave(), uniform_chain(7), uniform_chain(9)] {
+            let n = model.dof();
+            let params = ControllerParams::paper(n);
+            let guard_params = LimitGuardParams::for_model(&model, &params);
+            let mut own = LimitGuard::new(&model, guard_params.clone());
+            let mut shared = LimitGuard::new(&model, guard_params);
+            let mut closed_loop = RobotData::new(&model);
+            let (mut braked, mut scaled) = (0, 0);
+            for (q, v, command) in cases(n, params.joint_limit[0]) {
+                let effort: Vec<f64> = model.effort_limits().collect();
+                let tau: Vec<f64> = command
+                    .iter()
+                    .zip(&effort)
+                    .map(|(t, e)| t.clamp(-e, *e))
+                    .collect();
+                // The closed loop's torque is the uncut command, not the guard's input.
+                forward_dynamics(&model, &mut closed_loop, &q, &v, &command).unwrap();
+                let (mut expected, mut got) = (tau.clone(), tau.clone());
+                let a = own.apply(&model, &params, &q, &v, &mut expected).unwrap();
+                let b = shared.apply_at_dynamics(&model, &params, &q, &v, &closed_loop, &mut got);
+                assert_eq!(a, b, "n = {n}, q = {q:?}, v = {v:?}");
+                assert_eq!(expected, got, "n = {n}, q = {q:?}, v = {v:?}");
+                braked += (a.braking > 0) as usize;
+                scaled += (a.command_scale < 1.0) as usize;
+            }
+            // The cases reach the brake and the bisection, where M and N enter.
+            assert!(
+                braked >= 10 && scaled >= 3,
+                "n = {n}: {braked} braked, {scaled} scaled"
+            );
+        }
+    }
 }

@@ -246,6 +246,8 @@ impl TaskPid {
                 t
             };
         }
+        // The guard's own forward dynamics: the methods factor M (if at all) in buffers of
+        // their own, and `data_mut` leaves these kinematics to them.
         let guarded = self.guard.apply(
             &self.model,
             &self.params,
