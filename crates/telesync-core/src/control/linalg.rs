@@ -28,6 +28,16 @@ pub(crate) fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Resu
     with_fixed_size!(n, solve_slices(a.as_mut_slice(), b.as_mut_slice(), n, cols))
 }
 
+/// [`solve_in_place`] for an N × N `a` and an N × `cols` `b` in column-major storage of the
+/// size known at compile time (N ≥ 1): the same operations.
+pub(crate) fn solve_fixed<const N: usize>(
+    a: &mut [f64],
+    b: &mut [f64],
+    cols: usize,
+) -> Result<(), usize> {
+    solve_slices::<N>(a, b, N, cols)
+}
+
 /// [`solve_in_place`] on column-major storage (entry (i, j) of a at `i + j n`), N = n or 0.
 #[inline(always)]
 fn solve_slices<const N: usize>(

@@ -93,6 +93,12 @@ impl SensitivityIntegrator {
     /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
     /// if the step matrix is singular (S is then left unchanged).
     pub fn step_trapezoid(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
+        self.trapezoid_rhs(lin, h);
+        self.solve(lin.into(), h)
+    }
+
+    /// R_v of the implicit-trapezoid step into `self.r_v`.
+    fn trapezoid_rhs(&mut self, lin: &Linearization, h: f64) {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
         let s_q = self.s.rows(0, n);
@@ -119,7 +125,6 @@ impl SensitivityIntegrator {
             s_i.as_view(),
         );
         self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
-        self.solve(lin.into(), h)
     }
 
     /// Advances S by one implicit–explicit step: the stiff linear part L (the PID acting through
@@ -132,6 +137,26 @@ impl SensitivityIntegrator {
     /// an explicit part: gravity, Coriolis and the Jacobian's own variation, which are slow next
     /// to the PID's modes.
     pub fn step_implicit_explicit(
+        &mut self,
+        stiff: &StiffPart,
+        rate_v: &DMatrix<f64>,
+        h: f64,
+    ) -> Result<(), usize> {
+        let n = self.n;
+        macro_rules! fixed {
+            ($($size:literal)*) => {
+                match n {
+                    $($size => return fixed::step_implicit_explicit::<$size>(self, stiff, rate_v, h),)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7);
+        self.step_implicit_explicit_general(stiff, rate_v, h)
+    }
+
+    /// [`SensitivityIntegrator::step_implicit_explicit`] with the size read at run time.
+    fn step_implicit_explicit_general(
         &mut self,
         stiff: &StiffPart,
         rate_v: &DMatrix<f64>,
@@ -163,12 +188,27 @@ impl SensitivityIntegrator {
             stiff.dqdd_dqi.as_view(),
             s_i.as_view(),
         );
-        self.solve(*stiff, h)
+        self.solve_general(*stiff, h)
     }
 
     /// Solves (I − h/2 A) S⁺ = R for A with the blocks of `lin`, `self.r_v` holding R_v on
     /// entry; R_q = S_q + h/2 S_v and R_I = S_I − h/2 J S_q are formed here.
     fn solve(&mut self, lin: StiffPart, h: f64) -> Result<(), usize> {
+        let n = self.n;
+        macro_rules! fixed {
+            ($($size:literal)*) => {
+                match n {
+                    $($size => return fixed::solve::<$size>(self, &lin, h),)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7);
+        self.solve_general(lin, h)
+    }
+
+    /// [`SensitivityIntegrator::solve`] with the size read at run time.
+    fn solve_general(&mut self, lin: StiffPart, h: f64) -> Result<(), usize> {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
         let s_q = self.s.rows(0, n);
@@ -242,5 +282,271 @@ impl SensitivityIntegrator {
         } else {
             false
         }
+    }
+}
+
+/// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the size N = n known
+/// at compile time: S's blocks and the stiff part copied into arrays on the stack, the same
+/// operations in the same order as the run-time-size step (the same S, bit for bit), without
+/// DMatrix views, strided iterators and index checks, which at n = 3 cost more than the
+/// arithmetic. m (at most 3 task axes) is read at run time.
+mod fixed {
+    use nalgebra::DMatrix;
+
+    use super::{SensitivityIntegrator, StiffPart};
+    use crate::control::linalg::solve_fixed;
+
+    /// Most task axes.
+    const M: usize = 3;
+
+    /// Column-major block: `a[j][i]` is entry (i, j).
+    type Block<const R: usize, const C: usize> = [[f64; R]; C];
+
+    /// Rows `row0..row0 + rows`, columns `0..cols` of the column-major `src` (leading dimension
+    /// `ld`).
+    #[inline(always)]
+    fn load<const R: usize, const C: usize>(
+        src: &[f64],
+        ld: usize,
+        row0: usize,
+        rows: usize,
+        cols: usize,
+    ) -> Block<R, C> {
+        let mut out = [[0.0; R]; C];
+        for (j, column) in out.iter_mut().enumerate().take(cols) {
+            column[..rows].copy_from_slice(&src[row0 + j * ld..row0 + j * ld + rows]);
+        }
+        out
+    }
+
+    /// The inverse of [`load`].
+    #[inline(always)]
+    fn store<const R: usize, const C: usize>(
+        block: &Block<R, C>,
+        dst: &mut [f64],
+        ld: usize,
+        row0: usize,
+        rows: usize,
+    ) {
+        for (j, column) in block.iter().enumerate() {
+            dst[row0 + j * ld..row0 + j * ld + rows].copy_from_slice(&column[..rows]);
+        }
+    }
+
+    /// C ← C + α A B over `rows` × `inner` × `cols`, in the order of
+    /// [`crate::control::linalg::gemm_acc`] (by column of C, then by k, zero terms of α B
+    /// skipped).
+    #[inline(always)]
+    fn gemm<const R: usize, const K: usize, const C: usize>(
+        c: &mut Block<R, C>,
+        alpha: f64,
+        a: &Block<R, K>,
+        b: &Block<K, C>,
+        (rows, inner): (usize, usize),
+    ) {
+        for (cj, bj) in c.iter_mut().zip(b) {
+            for k in 0..inner {
+                let bkj = alpha * bj[k];
+                if bkj == 0.0 {
+                    continue;
+                }
+                for i in 0..rows {
+                    cj[i] += a[k][i] * bkj;
+                }
+            }
+        }
+    }
+
+    /// S, the stiff blocks and J on the stack.
+    struct Blocks<const N: usize> {
+        s_q: Block<N, N>,
+        s_v: Block<N, N>,
+        s_i: Block<M, N>,
+        a_qq: Block<N, N>,
+        a_qv: Block<N, N>,
+        a_qi: Block<N, M>,
+        jac: Block<M, N>,
+    }
+
+    impl<const N: usize> Blocks<N> {
+        #[inline(always)]
+        fn load(integrator: &SensitivityIntegrator, lin: &StiffPart) -> Self {
+            let m = integrator.m;
+            let (s, ld) = (integrator.s.as_slice(), 2 * N + m);
+            Self {
+                s_q: load(s, ld, 0, N, N),
+                s_v: load(s, ld, N, N, N),
+                s_i: load(s, ld, 2 * N, m, N),
+                a_qq: load(lin.dqdd_dq.as_slice(), N, 0, N, N),
+                a_qv: load(lin.dqdd_dv.as_slice(), N, 0, N, N),
+                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0, N, m),
+                jac: load(lin.task_jacobian.as_slice(), m, 0, m, N),
+            }
+        }
+    }
+
+    /// [`SensitivityIntegrator::step_implicit_explicit`] for n = N.
+    #[inline(always)]
+    pub(super) fn step_implicit_explicit<const N: usize>(
+        integrator: &mut SensitivityIntegrator,
+        stiff: &StiffPart,
+        rate_v: &DMatrix<f64>,
+        h: f64,
+    ) -> Result<(), usize> {
+        let m = integrator.m;
+        let half = 0.5 * h;
+        let b = Blocks::<N>::load(integrator, stiff);
+        let rate: Block<N, N> = load(rate_v.as_slice(), N, 0, N, N);
+        // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
+        let mut r_v = b.s_v;
+        for (r, d) in r_v.iter_mut().zip(&rate) {
+            for i in 0..N {
+                r[i] += h * d[i];
+            }
+        }
+        gemm(&mut r_v, -half, &b.a_qq, &b.s_q, (N, N));
+        gemm(&mut r_v, -half, &b.a_qv, &b.s_v, (N, N));
+        gemm(&mut r_v, -half, &b.a_qi, &b.s_i, (N, m));
+        finish(integrator, &b, r_v, h)
+    }
+
+    /// The solve of [`SensitivityIntegrator`] for n = N, R_v in `integrator.r_v`.
+    #[inline(always)]
+    pub(super) fn solve<const N: usize>(
+        integrator: &mut SensitivityIntegrator,
+        lin: &StiffPart,
+        h: f64,
+    ) -> Result<(), usize> {
+        let b = Blocks::<N>::load(integrator, lin);
+        let r_v = load(integrator.r_v.as_slice(), N, 0, N, N);
+        finish(integrator, &b, r_v, h)
+    }
+
+    /// (I − h/2 A) S⁺ = R from R_v, as the run-time-size solve; S is written only on success.
+    #[inline(always)]
+    fn finish<const N: usize>(
+        integrator: &mut SensitivityIntegrator,
+        b: &Blocks<N>,
+        mut r_v: Block<N, N>,
+        h: f64,
+    ) -> Result<(), usize> {
+        let m = integrator.m;
+        let half = 0.5 * h;
+        // R_q = S_q + h/2 S_v, R_I = S_I − h/2 J S_q
+        let mut r_q = b.s_q;
+        for (r, sv) in r_q.iter_mut().zip(&b.s_v) {
+            for i in 0..N {
+                r[i] += half * sv[i];
+            }
+        }
+        let mut r_i = b.s_i;
+        gemm(&mut r_i, -half, &b.jac, &b.s_q, (m, N));
+        // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
+        let mut lhs = [[0.0; N]; N];
+        for (j, column) in lhs.iter_mut().enumerate() {
+            column[j] = 1.0;
+            for i in 0..N {
+                column[i] -= half * b.a_qv[j][i];
+            }
+            for i in 0..N {
+                column[i] -= half * half * b.a_qq[j][i];
+            }
+        }
+        gemm(&mut lhs, half * half * half, &b.a_qi, &b.jac, (N, m));
+        // Right side: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
+        gemm(&mut r_v, half, &b.a_qq, &r_q, (N, N));
+        let mut tmp = r_i;
+        gemm(&mut tmp, -half, &b.jac, &r_q, (m, N));
+        gemm(&mut r_v, half, &b.a_qi, &tmp, (N, m));
+        solve_fixed::<N>(lhs.as_flattened_mut(), r_v.as_flattened_mut(), N)?;
+        // Back-substitution into S.
+        let mut s_q = r_q;
+        for (s, sv) in s_q.iter_mut().zip(&r_v) {
+            for i in 0..N {
+                s[i] += half * sv[i];
+            }
+        }
+        let mut s_i = r_i;
+        gemm(&mut s_i, -half, &b.jac, &s_q, (m, N));
+        let ld = 2 * N + m;
+        let s = integrator.s.as_mut_slice();
+        store(&s_q, s, ld, 0, N);
+        store(&r_v, s, ld, N, N);
+        store(&s_i, s, ld, 2 * N, m);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pseudo-random r × c matrix, entries in [−scale, scale].
+    fn matrix(r: usize, c: usize, seed: usize, scale: f64) -> DMatrix<f64> {
+        DMatrix::from_fn(r, c, |i, j| {
+            let k = (i * 31 + j * 17 + seed * 7) % 23;
+            scale * (k as f64 / 11.0 - 1.0)
+        })
+    }
+
+    fn linearization(n: usize, m: usize, seed: usize) -> Linearization {
+        let mut lin = Linearization::new(n, m);
+        lin.dqdd_dq = matrix(n, n, seed, 400.0);
+        lin.dqdd_dv = matrix(n, n, seed + 1, 40.0);
+        lin.dqdd_dqi = matrix(n, m, seed + 2, 300.0);
+        lin.dqdd_dtau = matrix(n, n, seed + 3, 30.0);
+        lin.task_jacobian = matrix(m, n, seed + 4, 0.4);
+        lin
+    }
+
+    /// The fixed-size steps are the run-time-size steps with n known: the same S, bit for bit,
+    /// for every n the fixed sizes cover and every number of task axes, both schemes.
+    #[test]
+    fn fixed_sizes_give_the_run_time_size_steps_exactly() {
+        for n in 1..=crate::cholesky::FIXED_MAX {
+            for m in 1..=3 {
+                let lin = linearization(n, m, n + m);
+                let rate_v = matrix(n, n, n * m, 5.0);
+                let mut start = SensitivityIntegrator::new(n, m);
+                start.s = matrix(2 * n + m, n, 3 * n + m, 0.02);
+                // A zero entry, as S = 0 has at the start: the skipped products must match too.
+                start.s[(0, 0)] = 0.0;
+                let (mut fixed, mut general) = (start.clone(), start.clone());
+                fixed
+                    .step_implicit_explicit(&(&lin).into(), &rate_v, 0.002)
+                    .unwrap();
+                general
+                    .step_implicit_explicit_general(&(&lin).into(), &rate_v, 0.002)
+                    .unwrap();
+                assert_ne!(fixed.s, start.s, "n = {n}, m = {m}: the step moved S");
+                assert_eq!(fixed.s, general.s, "implicit–explicit, n = {n}, m = {m}");
+                let (mut fixed, mut general) = (start.clone(), start.clone());
+                fixed.step_trapezoid(&lin, 0.002).unwrap();
+                general.trapezoid_rhs(&lin, 0.002);
+                general.solve_general((&lin).into(), 0.002).unwrap();
+                assert_eq!(fixed.s, general.s, "trapezoid, n = {n}, m = {m}");
+            }
+        }
+    }
+
+    /// A singular step matrix is refused by both sizes, and S is left as it was.
+    #[test]
+    fn a_singular_step_leaves_s_unchanged() {
+        let (n, m) = (3, 2);
+        let mut lin = linearization(n, m, 1);
+        // I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J = 0 with A_qv = 2/h I and A_qq = A_qi = 0.
+        lin.dqdd_dq.fill(0.0);
+        lin.dqdd_dqi.fill(0.0);
+        lin.dqdd_dv = DMatrix::identity(n, n) * (2.0 / 0.002);
+        let rate_v = matrix(n, n, 2, 5.0);
+        let mut integrator = SensitivityIntegrator::new(n, m);
+        integrator.s = matrix(2 * n + m, n, 5, 0.02);
+        let before = integrator.s.clone();
+        let result = integrator.step_implicit_explicit(&(&lin).into(), &rate_v, 0.002);
+        assert_eq!(result, Err(0));
+        assert_eq!(integrator.s, before);
+        let result = integrator.step_implicit_explicit_general(&(&lin).into(), &rate_v, 0.002);
+        assert_eq!(result, Err(0));
+        assert_eq!(integrator.s, before);
     }
 }
