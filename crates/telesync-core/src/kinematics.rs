@@ -87,6 +87,51 @@ pub(crate) fn lift_vec<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
     Vector3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
 }
 
+/// The coordinate axis k and the sign of a revolute joint that turns about ±e_k with its frame
+/// only shifted from its parent's (R_PB = R(±e_k, q), as every joint of a planar chain).
+#[inline(always)]
+fn coordinate_axis(joint: &crate::Joint) -> Option<(usize, f64)> {
+    if !joint.origin_is_identity {
+        return None;
+    }
+    let a = joint.axis.into_inner();
+    // A unit axis with two zero components has ±1 as its third.
+    (0..3)
+        .find(|&k| a[(k + 1) % 3] == 0.0 && a[(k + 2) % 3] == 0.0)
+        .map(|k| (k, a[k]))
+}
+
+/// R_WB = R_WP R(sign e_k, q) and the joint axis z = sign R_WB e_k, from (s, c) = (sin q, cos q).
+///
+/// The two columns of R_WP about e_k turn in their plane and the third is kept: what the full
+/// product R_WP (a aᵀ + c (I − a aᵀ) + s [a]×) gives, whose other terms are exact zeros and
+/// ones here, with a fifth of its multiplications (the same numbers up to the sign of a zero).
+#[inline(always)]
+fn turned_about_axis<T: Real>(
+    r_parent: &Matrix3<T>,
+    k: usize,
+    sign: f64,
+    s: T,
+    c: T,
+) -> (Matrix3<T>, Vector3<T>) {
+    let s = if sign < 0.0 { -s } else { s };
+    // Columns (u, w) = (e_{k+1}, e_{k+2}) of the turn: R(e_k, q) u = c u + s w, w ↦ −s u + c w.
+    let (u, w) = ((k + 1) % 3, (k + 2) % 3);
+    let mut rotation = *r_parent;
+    for r in 0..3 {
+        let (pu, pw) = (r_parent[(r, u)], r_parent[(r, w)]);
+        rotation[(r, u)] = pu * c + pw * s;
+        rotation[(r, w)] = pu * -s + pw * c;
+    }
+    let column = rotation.column(k);
+    let axis = if sign < 0.0 {
+        -column
+    } else {
+        column.into_owned()
+    };
+    (rotation, axis)
+}
+
 /// Forward kinematics at joint positions `q` (n).
 ///
 /// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
@@ -97,21 +142,29 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for (i, joint) in model.joints.iter().enumerate() {
         let joint_point = p_parent + mat_const_vec(&r_parent, &joint.origin.translation.vector);
-        let local: Matrix3<T> = match joint.kind {
+        let (rotation, axis) = match joint.kind {
             JointKind::Revolute { .. } => {
                 let (s, c) = q[i].sin_cos();
                 data.sin_cos[i] = (s, c);
-                Matrix3::from_fn(|r, k| {
-                    c * joint.rot_cos[(r, k)] + s * joint.rot_sin[(r, k)] + joint.rot_const[(r, k)]
-                })
+                match coordinate_axis(joint) {
+                    Some((k, sign)) => turned_about_axis(&r_parent, k, sign, s, c),
+                    None => {
+                        let local = Matrix3::from_fn(|r, k| {
+                            c * joint.rot_cos[(r, k)]
+                                + s * joint.rot_sin[(r, k)]
+                                + joint.rot_const[(r, k)]
+                        });
+                        let rotation = mat_mul(&r_parent, &local);
+                        (rotation, mat_const_vec(&rotation, &joint.axis))
+                    }
+                }
             }
             JointKind::Prismatic => {
                 data.sin_cos[i] = (T::zero(), T::one());
-                joint.rot_const.map(T::cst)
+                let rotation = mat_mul(&r_parent, &joint.rot_const.map(T::cst));
+                (rotation, mat_const_vec(&rotation, &joint.axis))
             }
         };
-        let rotation = mat_mul(&r_parent, &local);
-        let axis = mat_const_vec(&rotation, &joint.axis);
         let position = match joint.kind {
             JointKind::Revolute { .. } => joint_point,
             JointKind::Prismatic => joint_point + axis * q[i],
@@ -297,4 +350,53 @@ pub fn lift_kinematics<const N: usize>(
         out.link_end[i] = out.link_start[i + 1];
     }
     out.link_end[n - 1] = out.tool_position;
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, UnitQuaternion};
+
+    use super::*;
+    use crate::{Inertial, Joint};
+
+    /// The turn about ±e_k is the general product R_WP (a aᵀ + c (I − a aᵀ) + s [a]×), entry for
+    /// entry, and its axis is R_WB a; a joint with a rotated origin takes the general product.
+    #[test]
+    fn the_turn_about_a_coordinate_axis_is_the_general_product() {
+        let parent = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0)
+            .to_rotation_matrix()
+            .into_inner();
+        for k in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut axis = Vector3::zeros();
+                axis[k] = 2.0 * sign;
+                let joint = Joint::revolute("j", Isometry3::identity(), axis, Inertial::massless())
+                    .unwrap();
+                assert_eq!(coordinate_axis(&joint), Some((k, sign)));
+                for q in [0.0, 0.7, -2.9, 3.5] {
+                    let (s, c) = f64::sin_cos(q);
+                    let local = Matrix3::from_fn(|r, j| {
+                        c * joint.rot_cos[(r, j)]
+                            + s * joint.rot_sin[(r, j)]
+                            + joint.rot_const[(r, j)]
+                    });
+                    let general = mat_mul(&parent, &local);
+                    let (turned, z) = turned_about_axis(&parent, k, sign, s, c);
+                    assert_eq!(turned, general, "axis {k}, sign {sign}, q = {q}");
+                    assert_eq!(z, mat_const_vec(&general, &joint.axis), "axis {k}, q = {q}");
+                }
+            }
+        }
+        let tilted = Isometry3::rotation(Vector3::new(0.0, 0.2, 0.0));
+        let joint = Joint::revolute("j", tilted, Vector3::z(), Inertial::massless()).unwrap();
+        assert_eq!(coordinate_axis(&joint), None);
+        let skew = Joint::revolute(
+            "j",
+            Isometry3::identity(),
+            Vector3::new(0.0, 1.0, 1.0),
+            Inertial::massless(),
+        )
+        .unwrap();
+        assert_eq!(coordinate_axis(&skew), None);
+    }
 }
