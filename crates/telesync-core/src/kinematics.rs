@@ -101,22 +101,22 @@ fn coordinate_axis(joint: &crate::Joint) -> Option<(usize, f64)> {
         .map(|k| (k, a[k]))
 }
 
-/// R_WB = R_WP R(sign e_k, q) and the joint axis z = sign R_WB e_k, from (s, c) = (sin q, cos q).
+/// R_WB = R_WP R(sign e_k, q) and the joint axis z = sign R_WB e_k (k = `K`), from
+/// (s, c) = (sin q, cos q).
 ///
 /// The two columns of R_WP about e_k turn in their plane and the third is kept: what the full
 /// product R_WP (a aᵀ + c (I − a aᵀ) + s [a]×) gives, whose other terms are exact zeros and
 /// ones here, with a fifth of its multiplications (the same numbers up to the sign of a zero).
 #[inline(always)]
-fn turned_about_axis<T: Real>(
+fn turned_about_axis<const K: usize, T: Real>(
     r_parent: &Matrix3<T>,
-    k: usize,
     sign: f64,
     s: T,
     c: T,
 ) -> (Matrix3<T>, Vector3<T>) {
     let s = if sign < 0.0 { -s } else { s };
     // Columns (u, w) = (e_{k+1}, e_{k+2}) of the turn: R(e_k, q) u = c u + s w, w ↦ −s u + c w.
-    let (u, w) = ((k + 1) % 3, (k + 2) % 3);
+    let (k, u, w) = (K, (K + 1) % 3, (K + 2) % 3);
     let mut rotation = *r_parent;
     for r in 0..3 {
         let (pu, pw) = (r_parent[(r, u)], r_parent[(r, w)]);
@@ -147,7 +147,9 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
                 let (s, c) = q[i].sin_cos();
                 data.sin_cos[i] = (s, c);
                 match coordinate_axis(joint) {
-                    Some((k, sign)) => turned_about_axis(&r_parent, k, sign, s, c),
+                    Some((0, sign)) => turned_about_axis::<0, T>(&r_parent, sign, s, c),
+                    Some((1, sign)) => turned_about_axis::<1, T>(&r_parent, sign, s, c),
+                    Some((_, sign)) => turned_about_axis::<2, T>(&r_parent, sign, s, c),
                     None => {
                         let local = Matrix3::from_fn(|r, k| {
                             c * joint.rot_cos[(r, k)]
@@ -381,7 +383,11 @@ mod tests {
                             + joint.rot_const[(r, j)]
                     });
                     let general = mat_mul(&parent, &local);
-                    let (turned, z) = turned_about_axis(&parent, k, sign, s, c);
+                    let (turned, z) = match k {
+                        0 => turned_about_axis::<0, f64>(&parent, sign, s, c),
+                        1 => turned_about_axis::<1, f64>(&parent, sign, s, c),
+                        _ => turned_about_axis::<2, f64>(&parent, sign, s, c),
+                    };
                     assert_eq!(turned, general, "axis {k}, sign {sign}, q = {q}");
                     assert_eq!(z, mat_const_vec(&general, &joint.axis), "axis {k}, q = {q}");
                 }
