@@ -261,9 +261,9 @@ pub fn lift_kinematics<const N: usize>(
     parts: Lift,
     out: &mut RobotData<crate::scalar::Dual<N>>,
 ) {
+    use crate::scalar::Dual;
     let points_only = parts == Lift::Points;
     let full = parts == Lift::Full;
-    use crate::scalar::Dual;
     let n = model.dof();
     let jet3 = |p: &Vector3<f64>| {
         Vector3::new(
@@ -272,81 +272,86 @@ pub fn lift_kinematics<const N: usize>(
             Dual::constant(p.z),
         )
     };
-    for i in 0..n {
-        out.position[i] = jet3(&data.position[i]);
-        out.link_start[i] = jet3(&data.link_start[i]);
-        if !points_only {
-            out.axis[i] = jet3(&data.axis[i]);
-        }
-        if full {
-            out.com[i] = jet3(&data.com[i]);
-            out.rotation[i] = data.rotation[i].map(Dual::constant);
-        }
-    }
+    let set = |v: &mut Vector3<Dual<N>>, k: usize, d: Vector3<f64>| {
+        v.x.eps[k] = d.x;
+        v.y.eps[k] = d.y;
+        v.z.eps[k] = d.z;
+    };
+    // The velocity kinematics of each direction k, joint by joint: ω_k and v_k of the body.
+    let mut omega = [Vector3::zeros(); N];
+    let mut velocity = [Vector3::zeros(); N];
+    let mut previous = Vector3::zeros();
     for (i, joint) in model.joints.iter().enumerate() {
+        let p = data.position[i];
+        let z = data.axis[i];
+        let to_start = data.link_start[i] - previous;
+        let to_origin = p - previous;
+        let revolute = joint.is_revolute();
         let (sn, cs) = data.sin_cos[i];
         let (mut s_jet, mut c_jet) = (Dual::<N>::constant(sn), Dual::<N>::constant(cs));
-        if joint.is_revolute() {
-            for k in 0..N {
-                let dq = direction(k, i);
+        let mut position = jet3(&p);
+        let mut link_start = jet3(&data.link_start[i]);
+        for k in 0..N {
+            let dq = direction(k, i);
+            if revolute {
                 s_jet.eps[k] = cs * dq;
                 c_jet.eps[k] = -sn * dq;
             }
+            let (w, v) = (&mut omega[k], &mut velocity[k]);
+            let start_velocity = *v + w.cross(&to_start);
+            *v += w.cross(&to_origin);
+            if revolute {
+                *w += z * dq;
+            } else {
+                *v += z * dq;
+            }
+            set(&mut position, k, *v);
+            set(&mut link_start, k, start_velocity);
         }
         out.sin_cos[i] = (s_jet, c_jet);
-    }
-    out.tool_position = jet3(&data.tool_position);
-    if full {
-        out.tool_rotation = data.tool_rotation.map(Dual::constant);
-    }
-    for k in 0..N {
-        let mut omega = Vector3::zeros();
-        let mut velocity = Vector3::zeros();
-        let mut previous = Vector3::zeros();
-        for (i, joint) in model.joints.iter().enumerate() {
-            let dq = direction(k, i);
-            let p = data.position[i];
-            let start_velocity = velocity + omega.cross(&(data.link_start[i] - previous));
-            velocity += omega.cross(&(p - previous));
-            match joint.kind {
-                JointKind::Revolute { .. } => omega += data.axis[i] * dq,
-                JointKind::Prismatic => velocity += data.axis[i] * dq,
+        out.position[i] = position;
+        out.link_start[i] = link_start;
+        if !points_only {
+            let mut axis = jet3(&z);
+            for (k, w) in omega.iter().enumerate() {
+                set(&mut axis, k, w.cross(&z));
             }
-            let set = |v: &mut Vector3<Dual<N>>, d: Vector3<f64>| {
-                v.x.eps[k] = d.x;
-                v.y.eps[k] = d.y;
-                v.z.eps[k] = d.z;
-            };
-            set(&mut out.position[i], velocity);
-            set(&mut out.link_start[i], start_velocity);
-            if !points_only {
-                set(&mut out.axis[i], omega.cross(&data.axis[i]));
-            }
-            if full {
-                set(&mut out.com[i], velocity + omega.cross(&(data.com[i] - p)));
-                let r = &data.rotation[i];
+            out.axis[i] = axis;
+        }
+        if full {
+            let (mut com, r) = (jet3(&data.com[i]), &data.rotation[i]);
+            let mut rotation = r.map(Dual::constant);
+            for (k, (w, v)) in omega.iter().zip(&velocity).enumerate() {
+                set(&mut com, k, *v + w.cross(&(data.com[i] - p)));
                 for c in 0..3 {
-                    let d = omega.cross(&r.column(c).into_owned());
+                    let d = w.cross(&r.column(c).into_owned());
                     for row in 0..3 {
-                        out.rotation[i][(row, c)].eps[k] = d[row];
+                        rotation[(row, c)].eps[k] = d[row];
                     }
                 }
             }
-            previous = p;
-            if i + 1 == n {
-                let tool = velocity + omega.cross(&(data.tool_position - p));
-                set(&mut out.tool_position, tool);
-                for c in 0..3 {
-                    if !full {
-                        break;
-                    }
-                    let d = omega.cross(&data.tool_rotation.column(c).into_owned());
-                    for row in 0..3 {
-                        out.tool_rotation[(row, c)].eps[k] = d[row];
-                    }
+            out.com[i] = com;
+            out.rotation[i] = rotation;
+        }
+        previous = p;
+    }
+    // The tool, carried by the last body.
+    let mut tool = jet3(&data.tool_position);
+    for (k, (w, v)) in omega.iter().zip(&velocity).enumerate() {
+        set(&mut tool, k, *v + w.cross(&(data.tool_position - previous)));
+    }
+    out.tool_position = tool;
+    if full {
+        let mut tool_rotation = data.tool_rotation.map(Dual::constant);
+        for (k, w) in omega.iter().enumerate() {
+            for c in 0..3 {
+                let d = w.cross(&data.tool_rotation.column(c).into_owned());
+                for row in 0..3 {
+                    tool_rotation[(row, c)].eps[k] = d[row];
                 }
             }
         }
+        out.tool_rotation = tool_rotation;
     }
     for i in 0..n - 1 {
         out.link_end[i] = out.link_start[i + 1];
