@@ -307,7 +307,13 @@ impl Controller {
             self.closed_loop.data(),
             self.report.tau.as_mut_slice(),
         );
-        if let Some(j) = self.report.tau.iter().position(|t| !t.is_finite()) {
+        if let Some(j) = self
+            .report
+            .tau
+            .as_slice()
+            .iter()
+            .position(|t| !t.is_finite())
+        {
             return Err(StepError::NonFiniteTorque { index: j });
         }
         self.report.tau_o.copy_from(&self.state.tau_o);
@@ -342,8 +348,13 @@ impl Controller {
             SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
         };
         let params = self.closed_loop.params();
-        let finite = self.report.gradient.iter().all(|g| g.is_finite())
-            && self.sensitivity.s.iter().all(|s| s.is_finite())
+        let finite = self
+            .report
+            .gradient
+            .as_slice()
+            .iter()
+            .all(|g| g.is_finite())
+            && self.sensitivity.s.as_slice().iter().all(|s| s.is_finite())
             && objective.is_finite();
         let clamped = finite && self.sensitivity.clamp(params.sensitivity_limit);
         let mut at_bound = 0;

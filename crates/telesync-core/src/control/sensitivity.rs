@@ -87,7 +87,12 @@ impl SensitivityIntegrator {
 
     /// Largest |S| entry.
     pub fn max_abs(&self) -> f64 {
-        self.s.amax()
+        // On the contiguous storage: nalgebra's `amax` walks a strided iterator, several times
+        // slower at these sizes.
+        self.s
+            .as_slice()
+            .iter()
+            .fold(0.0, |max, s| max.max(s.abs()))
     }
 
     /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
