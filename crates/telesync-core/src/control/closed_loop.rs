@@ -117,9 +117,12 @@ pub struct ClosedLoop {
 
 /// Rows of the tool Jacobian on the task axes (m × n).
 fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mut DMatrix<f64>) {
-    for (k, &axis) in params.task_axes.iter().enumerate() {
-        for j in 0..data.dof() {
-            out[(k, j)] = data.jacobian[(axis, j)];
+    let m = params.task_axes.len();
+    let jacobian = data.jacobian.as_slice();
+    // Column-major storage: entry (k, j) of the m × n task Jacobian, (axis, j) of the 3 × n one.
+    for (j, column) in out.as_mut_slice().chunks_exact_mut(m).enumerate() {
+        for (entry, &axis) in column.iter_mut().zip(&params.task_axes) {
+            *entry = jacobian[axis + 3 * j];
         }
     }
 }
@@ -438,22 +441,31 @@ impl ClosedLoop {
         stiff.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut stiff.task_jacobian);
         // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B + K_N N), M⁻¹ Jᵀ K_I.
-        let jac = &stiff.task_jacobian;
-        for i in 0..n {
-            for j in 0..n {
+        // On the column-major storage: J's column i at i m, entry (i, j) of an n-row block at
+        // i + j n.
+        let jac = stiff.task_jacobian.as_slice();
+        let (kp, kd, ki) = (&self.params.kp, &self.params.kd, &self.params.ki);
+        let (l_qq, l_qv) = (stiff.dqdd_dq.as_mut_slice(), stiff.dqdd_dv.as_mut_slice());
+        for j in 0..n {
+            let jac_j = &jac[j * m..(j + 1) * m];
+            for i in 0..n {
+                let jac_i = &jac[i * m..(i + 1) * m];
                 let (mut p, mut d) = (0.0, 0.0);
                 for k in 0..m {
-                    p += jac[(k, i)] * self.params.kp[k] * jac[(k, j)];
-                    d += jac[(k, i)] * self.params.kd[k] * jac[(k, j)];
+                    p += jac_i[k] * kp[k] * jac_j[k];
+                    d += jac_i[k] * kd[k] * jac_j[k];
                 }
                 if i == j {
                     d += self.model.joints[i].damping;
                 }
-                stiff.dqdd_dq[(i, j)] = -p;
-                stiff.dqdd_dv[(i, j)] = -d;
+                l_qq[i + j * n] = -p;
+                l_qv[i + j * n] = -d;
             }
-            for k in 0..m {
-                stiff.dqdd_dqi[(i, k)] = jac[(k, i)] * self.params.ki[k];
+        }
+        let l_qi = stiff.dqdd_dqi.as_mut_slice();
+        for k in 0..m {
+            for i in 0..n {
+                l_qi[i + k * n] = jac[k + i * m] * ki[k];
             }
         }
         // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.

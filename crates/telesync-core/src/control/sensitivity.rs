@@ -89,10 +89,15 @@ impl SensitivityIntegrator {
     pub fn max_abs(&self) -> f64 {
         // On the contiguous storage: nalgebra's `amax` walks a strided iterator, several times
         // slower at these sizes.
-        self.s
-            .as_slice()
-            .iter()
-            .fold(0.0, |max, s| max.max(s.abs()))
+        // NaN entries are skipped, as by `f64::max`.
+        let mut max = 0.0;
+        for s in self.s.as_slice() {
+            let a = s.abs();
+            if a > max {
+                max = a;
+            }
+        }
+        max
     }
 
     /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
