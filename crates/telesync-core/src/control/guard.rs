@@ -269,9 +269,11 @@ struct Workspace {
     trial: DVector<f64>,
 }
 
-/// M, its Cholesky factor and N = C q̇ + B q̇ + G at the measured (q, q̇): what the guard reads of
-/// the model.
+/// The measured (q, q̇) with M and N = C q̇ + B q̇ + G there: what the guard reads of the state
+/// and the model.
 struct AtState<'a> {
+    q: &'a [f64],
+    v: &'a [f64],
     mass_matrix: &'a DMatrix<f64>,
     bias: &'a DVector<f64>,
 }
@@ -310,12 +312,12 @@ impl LimitGuard {
         forward_dynamics(model, &mut self.data, q, v, tau)?;
         self.work.command.copy_from(&self.data.qdd);
         let at_state = AtState {
+            q,
+            v,
             mass_matrix: &self.data.mass_matrix,
             bias: &self.data.tau,
         };
-        Ok(self
-            .work
-            .act(&self.params, model, params, &at_state, q, v, tau))
+        Ok(self.work.act(&self.params, model, params, &at_state, tau))
     }
 
     /// [`LimitGuard::apply`] with the model's dynamics at the measured (q, q̇) already in
@@ -342,11 +344,12 @@ impl LimitGuard {
         }
         cholesky::solve_in_place(&dynamics.mass_cholesky, command);
         let at_state = AtState {
+            q,
+            v,
             mass_matrix: &dynamics.mass_matrix,
             bias: &dynamics.tau,
         };
-        self.work
-            .act(&self.params, model, params, &at_state, q, v, tau)
+        self.work.act(&self.params, model, params, &at_state, tau)
     }
 }
 
@@ -361,18 +364,16 @@ impl GuardAction {
 }
 
 impl Workspace {
-    /// The guard on `tau` from q̈_c in `self.command` and the dynamics `at_state`.
-    #[allow(clippy::too_many_arguments)]
+    /// The guard on `tau` from q̈_c in `self.command` and the state and dynamics `at_state`.
     fn act(
         &mut self,
         g: &LimitGuardParams,
         model: &RobotModel,
         params: &ControllerParams,
         at_state: &AtState,
-        q: &[f64],
-        v: &[f64],
         tau: &mut [f64],
     ) -> GuardAction {
+        let (q, v) = (at_state.q, at_state.v);
         let mut action = GuardAction::silent();
         let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
         for i in 0..tau.len() {
