@@ -222,20 +222,35 @@ pub struct BarrierRates {
     pub drift: f64,
 }
 
-/// The barrier of link `link` and an obstacle centred at `centre` moving at `centre_velocity`
-/// (m/s, constant) kept `margin` (m) away, at the kinematics in `data` and joint velocities
-/// `v`: its rates, and ∇h = J_pᵀ u into `gradient` (n). None when the centre lies on the link's
-/// axis (u undefined).
+/// An obstacle as a barrier sees it: a centre moving at constant velocity, to be kept a margin
+/// away from the link's axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MovingObstacle {
+    /// Centre o (m, world frame).
+    pub centre: nalgebra::Vector3<f64>,
+    /// Its velocity (m/s, world frame), held constant.
+    pub velocity: nalgebra::Vector3<f64>,
+    /// The distance to keep between the centre and the link's axis (m): obstacle radius, link
+    /// radius and buffer.
+    pub margin: f64,
+}
+
+/// The barrier of link `link` and `obstacle`, at the kinematics in `data` and joint velocities
+/// `v` (n, rad/s): its rates, and ∇h = J_pᵀ u into `gradient` (n). None when the centre lies on
+/// the link's axis (u undefined).
 pub fn distance_barrier(
     model: &RobotModel,
     data: &RobotData<f64>,
     link: usize,
-    centre: &nalgebra::Vector3<f64>,
-    centre_velocity: &nalgebra::Vector3<f64>,
-    margin: f64,
+    obstacle: &MovingObstacle,
     v: &[f64],
     gradient: &mut [f64],
 ) -> Option<BarrierRates> {
+    let MovingObstacle {
+        centre,
+        velocity: centre_velocity,
+        margin,
+    } = *obstacle;
     let (a, b) = (data.link_start[link], data.link_end[link]);
     let e = b - a;
     let length2 = e.norm_squared();
@@ -434,13 +449,16 @@ impl CbfFilter {
                 let centre = o.position + track.velocity * age;
                 let doubt = self.cbf.prediction_doubt * track.velocity.norm() * age;
                 let margin = o.radius + params.link_radius + self.cbf.buffer + doubt;
+                let obstacle = MovingObstacle {
+                    centre,
+                    velocity: track.velocity,
+                    margin,
+                };
                 let Some(rates) = distance_barrier(
                     model,
                     &self.data,
                     i,
-                    &centre,
-                    &track.velocity,
-                    margin,
+                    &obstacle,
                     input.v,
                     self.gradient.as_mut_slice(),
                 ) else {

@@ -2,7 +2,7 @@
 //! every barrier kept non-negative with a static obstacle in the arm's way.
 
 use nalgebra::Vector3;
-use telesync_cbf::{distance_barrier, point_motion, CbfFilter, CbfParams};
+use telesync_cbf::{distance_barrier, point_motion, CbfFilter, CbfParams, MovingObstacle};
 use telesync_core::control::{
     segment_distance, ControlInput, ControllerParams, ObstacleObservation, PidOnly, SafetyParams,
     SlaveController, TaskTarget,
@@ -59,17 +59,12 @@ fn the_barrier_second_derivative_matches_the_motion() {
     let margin = 0.03;
     forward_kinematics(&model, &mut data, &q);
     let mut gradient = vec![0.0; 3];
-    let rates = distance_barrier(
-        &model,
-        &data,
-        1,
-        &centre,
-        &centre_velocity,
+    let obstacle = MovingObstacle {
+        centre,
+        velocity: centre_velocity,
         margin,
-        &v,
-        &mut gradient,
-    )
-    .unwrap();
+    };
+    let rates = distance_barrier(&model, &data, 1, &obstacle, &v, &mut gradient).unwrap();
     let predicted = gradient.iter().zip(&a).map(|(g, a)| g * a).sum::<f64>() + rates.drift;
     let mut h_at = |t: f64| {
         let qt: Vec<f64> = (0..3)
