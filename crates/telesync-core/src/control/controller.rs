@@ -410,8 +410,9 @@ impl Controller {
     /// One control tick: reads the slave's joint state, its target and the obstacles, returns
     /// the torques.
     ///
-    /// Order: the error on the task axes and the trapezoidal update of q_I; τ = Jᵀ F + τ_O;
-    /// then, with the optimal term on, ∇_τO I_a = (∂I_a/∂ξ) S at the current S, the sensitivity
+    /// Order: the error on the task axes and the trapezoidal update of q_I; τ = Jᵀ F + τ_O; the
+    /// closed loop's forward dynamics at the measured state (M, its factor, N, q̈), which the
+    /// joint-limit guard and the sensitivities share; then, with the optimal term on, ∇_τO I_a = (∂I_a/∂ξ) S at the current S, the sensitivity
     /// step of the chosen [`SensitivityScheme`] with A and B at the measured state, and
     /// τ_O ← τ_O − h Γ ∇ (explicit Euler), all over the one interval h of the module doc.
     /// Torques are cut to the effort limits. On any error the state is left unchanged and no
