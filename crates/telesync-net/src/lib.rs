@@ -7,9 +7,11 @@
 //!   stop, rate-limited rejoin); the robot's brake on stale torques is in [`nodes::robot`].
 //! - [`teleop`]: starts the four on loopback, injects faults, and writes the run's results.
 //! - [`params`]: the watchdog thresholds, from the scenario's `[online]` table.
-//! - [`transport`]: Zenoh sessions, publishers and subscribers; [`tls`]: TLS with mutual
+//! - [`transport`]: Zenoh sessions, publishers and subscribers ([`arrivals`]: the hand-off
+//!   from Zenoh's receiving thread to a node's loop); [`tls`]: TLS with mutual
 //!   authentication, who may talk to the nodes.
 
+pub mod arrivals;
 pub mod clock;
 pub mod codec;
 pub mod events;

@@ -97,6 +97,13 @@ fn bench_timing(a: &BenchTimingArgs) -> Result<()> {
         t.state_to_torque.p99_us,
         t.state_to_torque.max_us
     );
+    println!(
+        "  of which state in Zenoh's callback p50 {:.0} µs, in the loop p50 {:.0} µs; torque sent p50 {:.0} µs, p99 {:.0} µs",
+        t.state_received.p50_us,
+        t.state_taken.p50_us,
+        t.state_to_torque_sent.p50_us,
+        t.state_to_torque_sent.p99_us
+    );
     let path = a.out.join("bench-timing.json");
     let json = serde_json::json!({
         "timing": t,
@@ -131,6 +138,7 @@ fn resume(net: &NetArgs) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    telesync_net::transport::tune_zenoh_runtime();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Node(Role::Master(a)) => nodes::master::run(&a),

@@ -103,8 +103,15 @@ pub struct Timing {
     pub ticks_computed: usize,
     /// How late the loop woke after each absolute deadline: the period jitter.
     pub wake_late: Percentiles,
-    /// From a joint state's time-stamp at the robot to the torque computed from it.
+    /// From a joint state's time-stamp at the robot (its publication) to the time-stamp of the
+    /// torque computed from it (handed to Zenoh).
     pub state_to_torque: Percentiles,
+    /// The same to when the torque's publication returned (the send included).
+    pub state_to_torque_sent: Percentiles,
+    /// Where the time goes: from the state's time-stamp to its arrival in Zenoh's callback in
+    /// the controller's process, and to the controller's loop holding it.
+    pub state_received: Percentiles,
+    pub state_taken: Percentiles,
     /// The controller step alone.
     pub step: Percentiles,
     /// Ticks with no torque, or one computed after the robot stopped waiting for it.
@@ -249,6 +256,11 @@ pub fn write_results(
         ctrl.col("step_ns")?,
         ctrl.col("latency_ns")?,
         ctrl.col("wake_late_ns")?,
+    );
+    let (creceived, ctaken, cstamped) = (
+        ctrl.col("state_received_ns")?,
+        ctrl.col("state_taken_ns")?,
+        ctrl.col("torque_stamped_ns")?,
     );
     let (cguard, cbound, creset, crelax) = (
         ctrl.col("guarded")?,
@@ -423,7 +435,10 @@ pub fn write_results(
         ticks,
         ticks_computed: ctrl.rows.len(),
         wake_late: Percentiles::of_ns(&mut column(cwake)),
-        state_to_torque: Percentiles::of_ns(&mut latency),
+        state_to_torque: Percentiles::of_ns(&mut column(cstamped)),
+        state_to_torque_sent: Percentiles::of_ns(&mut latency),
+        state_received: Percentiles::of_ns(&mut column(creceived)),
+        state_taken: Percentiles::of_ns(&mut column(ctaken)),
         step: Percentiles::of_ns(&mut column(cstep)),
         missed_deadlines: late + missing,
         robot_held_older_torque: held_older,

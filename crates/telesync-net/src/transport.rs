@@ -7,18 +7,25 @@
 //! `--tls-cert/--tls-key/--tls-ca` a node speaks only TLS with mutual authentication (see
 //! [`crate::tls`]) and listens on `tls/127.0.0.1:0` by default. `--zenoh-config` starts from a
 //! Zenoh configuration file.
+//!
+//! For latency, without a configuration file the sessions use Zenoh's low-latency unicast
+//! transport (the publishing thread writes the message to the socket itself, instead of handing
+//! it to Zenoh's transmitting thread) with QoS off, which it requires; a peer without them is
+//! still accepted (both are negotiated down to what the two sides share). And unless
+//! `ZENOH_RUNTIME` says otherwise, Zenoh receives on one thread instead of two
+//! ([`tune_zenoh_runtime`]). Measured on loopback at 500 Hz: see the README's On-line Timing.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Sample;
 use zenoh::{Config, Session, Wait};
 
+use crate::arrivals::{arrivals, Arrival, Arrivals};
 use crate::clock::unix_ns;
 use crate::codec::encode;
 use crate::inbox::Inbox;
@@ -87,6 +94,10 @@ impl NetArgs {
                 .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))
         };
         set("mode", "\"peer\"".into())?;
+        if self.zenoh_config.is_none() {
+            set("transport/unicast/lowlatency", "true".into())?;
+            set("transport/unicast/qos/enabled", "false".into())?;
+        }
         set("listen/endpoints", json_list(&listen))?;
         set("connect/endpoints", json_list(&self.connect))?;
         set("scouting/multicast/enabled", scouting.into())?;
@@ -108,6 +119,18 @@ impl NetArgs {
     }
 }
 
+/// Zenoh's runtime for a node, set before its first session: one receiving thread (Zenoh's
+/// default is two, which hand each message over between them), unless `ZENOH_RUNTIME` is
+/// already set. Call it before any other thread starts (it sets the environment variable).
+pub fn tune_zenoh_runtime() {
+    if std::env::var_os(ZENOH_RUNTIME).is_none() {
+        std::env::set_var(ZENOH_RUNTIME, "(rx: (worker_threads: 1))");
+    }
+}
+
+/// The environment variable Zenoh reads its runtime's thread counts from.
+pub const ZENOH_RUNTIME: &str = "ZENOH_RUNTIME";
+
 /// The sending end of one topic: numbers, stamps and encodes each message.
 pub struct Outbox {
     publisher: Publisher<'static>,
@@ -115,13 +138,16 @@ pub struct Outbox {
     token: u64,
     seq: u64,
     buffer: Vec<u8>,
+    /// The time-stamp of the last message sent (UNIX ns; 0 before the first).
+    pub stamp_ns: i64,
     /// Scenario-time windows (start, end) in which nothing is sent (the `drop` fault).
     pub mute: Vec<(f64, f64)>,
 }
 
 impl Outbox {
-    /// A publisher of `topic` under `prefix`, for real-time traffic: highest priority, not
-    /// batched, dropped rather than blocking when the link is congested.
+    /// A publisher of `topic` under `prefix`, for real-time traffic: not batched, dropped rather
+    /// than blocking when the link is congested, at the highest priority (which counts only with
+    /// QoS on, when a Zenoh configuration file turns it on).
     pub fn new(session: &Session, prefix: &str, topic: Topic, token: u64) -> Result<Self> {
         let publisher = session
             .declare_publisher(topic.key(prefix))
@@ -136,6 +162,7 @@ impl Outbox {
             token,
             seq: 0,
             buffer: Vec::with_capacity(1024),
+            stamp_ns: 0,
             mute: Vec::new(),
         })
     }
@@ -145,11 +172,12 @@ impl Outbox {
     pub fn send(&mut self, time: f64, body: Body) -> Result<bool> {
         debug_assert_eq!(body.topic(), self.topic);
         self.seq += 1;
+        self.stamp_ns = unix_ns();
         let message = Message {
             header: Header {
                 token: self.token,
                 seq: self.seq,
-                stamp_ns: unix_ns(),
+                stamp_ns: self.stamp_ns,
                 time,
             },
             body,
@@ -167,10 +195,14 @@ impl Outbox {
     }
 }
 
-/// The receiving end of one topic: a ring of the newest samples and the [`Inbox`] checks.
+/// The receiving end of one topic: a ring of the newest samples, each stamped on arrival by
+/// Zenoh's callback (see [`crate::arrivals`]), and the [`Inbox`] checks.
 pub struct Receiver {
-    subscriber: Subscriber<RingChannelHandler<Sample>>,
+    _subscriber: Subscriber<()>,
+    ring: Arrivals<Sample>,
     pub inbox: Inbox,
+    /// When the last accepted message arrived (UNIX ns; 0 before the first).
+    pub received_ns: i64,
 }
 
 /// Samples a receiver keeps between two reads; older ones are overwritten.
@@ -178,25 +210,41 @@ pub const RECEIVE_RING: usize = 256;
 
 impl Receiver {
     pub fn new(session: &Session, prefix: &str, topic: Topic, token: u64) -> Result<Self> {
+        let (sender, ring) = arrivals(RECEIVE_RING);
         let subscriber = session
             .declare_subscriber(topic.key(prefix))
-            .with(RingChannel::new(RECEIVE_RING))
+            .callback(move |sample| sender.push(sample))
             .wait()
             .map_err(|e| anyhow!("cannot subscribe to {}: {e}", topic.suffix()))?;
         Ok(Self {
-            subscriber,
+            _subscriber: subscriber,
+            ring,
             inbox: Inbox::new(topic, token),
+            received_ns: 0,
         })
+    }
+
+    fn accept(&mut self, arrival: Arrival<Sample>) -> Option<Message> {
+        let m = self.inbox.accept(&arrival.value.payload().to_bytes())?;
+        self.received_ns = arrival.received_ns;
+        Some(m)
     }
 
     /// The next accepted message received before `deadline`, or `None` once it has passed.
     pub fn next_before(&mut self, deadline: Instant) -> Option<Message> {
+        self.next_before_spinning(deadline, Instant::now())
+    }
+
+    /// As [`Self::next_before`], polling instead of sleeping until `spin_until` (see
+    /// [`crate::arrivals`]).
+    pub fn next_before_spinning(
+        &mut self,
+        deadline: Instant,
+        spin_until: Instant,
+    ) -> Option<Message> {
         loop {
-            let sample = match self.subscriber.recv_deadline(deadline) {
-                Ok(Some(s)) => s,
-                _ => return None,
-            };
-            if let Some(m) = self.inbox.accept(&sample.payload().to_bytes()) {
+            let arrival = self.ring.take_before(deadline, spin_until)?;
+            if let Some(m) = self.accept(arrival) {
                 return Some(m);
             }
         }
@@ -205,11 +253,8 @@ impl Receiver {
     /// The next accepted message already received, if any.
     pub fn try_next(&mut self) -> Option<Message> {
         loop {
-            let sample = match self.subscriber.try_recv() {
-                Ok(Some(s)) => s,
-                _ => return None,
-            };
-            if let Some(m) = self.inbox.accept(&sample.payload().to_bytes()) {
+            let arrival = self.ring.try_take()?;
+            if let Some(m) = self.accept(arrival) {
                 return Some(m);
             }
         }

@@ -43,6 +43,12 @@ pub struct ControllerArgs {
 
 /// Fraction of the period the controller waits for the joint state of its tick.
 pub const STATE_WAIT: f64 = 0.8;
+/// Fraction of the period, from the tick, during which the controller polls for the joint state
+/// (and then the master reading) instead of sleeping: the state arrives tens of µs after the
+/// tick, and a sleeping thread is woken tens of µs late on a virtual machine (see
+/// [`crate::arrivals`]). 0.15 of the 2 ms period is 300 µs of one core's time in 2 ms at most,
+/// yielding to the other threads of its priority throughout.
+pub const STATE_SPIN: f64 = 0.15;
 /// Fraction of the period it waits, once the state is in, for the master reading sampled at the
 /// same tick (the master and the robot are sampled at the same instants).
 pub const MASTER_WAIT: f64 = 0.3;
@@ -107,6 +113,9 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             "step_ns",
             "latency_ns",
             "wake_late_ns",
+            "state_received_ns",
+            "state_taken_ns",
+            "torque_stamped_ns",
         ] {
             header.push(s.into());
         }
@@ -135,6 +144,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
         // The next joint state (of this tick, or of an earlier one from a robot running late:
         // it is used if it is fresh); late, the wait starts now.
         let deadline = ctx.clock.wait_deadline(t, STATE_WAIT * h);
+        let spin_until = ctx.clock.wait_deadline(t, STATE_SPIN * h);
         let is_new = |m: &Message| match m.body {
             Body::JointState { tick, .. } => last_state_tick.is_none_or(|last| tick > last),
             _ => false,
@@ -162,13 +172,14 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             }
         }
         if state.is_none() {
-            while let Some(msg) = state_in.next_before(deadline) {
+            while let Some(msg) = state_in.next_before_spinning(deadline, spin_until) {
                 if is_new(&msg) && fresh(&msg) {
                     state = Some(msg);
                     break;
                 }
             }
         }
+        let taken_ns = unix_ns();
         let Some(state) = state else {
             late_ticks += 1;
             if late_ticks == 1 || late_ticks.is_power_of_two() {
@@ -205,7 +216,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             loop {
                 let next = match master_q {
                     Some((_, mt)) if mt + 0.5 * h >= time => master_in.try_next(),
-                    _ => master_in.next_before(master_deadline),
+                    _ => master_in.next_before_spinning(master_deadline, spin_until),
                 };
                 let Some(msg) = next else { break };
                 let Body::MasterJoints { q: mq } = msg.body else {
@@ -281,6 +292,8 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             };
             ctx.events.event(time, &what, &tr.cause);
         }
+        let stamp_ns = state.header.stamp_ns;
+        let received_ns = state_in.received_ns;
         let started = Instant::now();
         let result = controller.step(&ControlInput {
             time,
@@ -341,7 +354,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             push(report.max_abs_sensitivity);
             writeln!(
                 f,
-                "{row},{},{},{},{},{},{},{},{step_ns},{latency_ns},{}",
+                "{row},{},{},{},{},{},{},{},{step_ns},{latency_ns},{},{},{},{}",
                 (report.saturated_joints > 0) as u8,
                 report.sensitivity_clamped as u8,
                 report.obstacles_used,
@@ -349,7 +362,10 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
                 report.tau_o_at_bound,
                 report.optimal_term_resets,
                 report.constraints_relaxed as u8,
-                (wake_late * 1e9) as i64
+                (wake_late * 1e9) as i64,
+                received_ns - stamp_ns,
+                taken_ns - stamp_ns,
+                torque_out.stamp_ns - stamp_ns,
             )?;
         }
     }

@@ -75,7 +75,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         };
         writeln!(
             f,
-            "t,tick,{},{},{},braked,command_tick,late_us",
+            "t,tick,{},{},{},braked,command_tick,late_us,put_us",
             names("q"),
             names("v"),
             names("tau")
@@ -109,6 +109,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         if let Err(e) = state_out.send(t, body) {
             ctx.events.event(t, "send_failed", &format!("{e:#}"));
         }
+        let put_us = (crate::clock::unix_ns() - state_out.stamp_ns) as f64 / 1e3;
         // The torque of this tick, or any newer one held meanwhile.
         let deadline = ctx.clock.wait_deadline(t, COMMAND_WAIT * h);
         while let Some(m) = torque_in.next_before(deadline) {
@@ -166,7 +167,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             let lag = command_tick.map_or(-1, |c| k as i64 - c as i64);
             writeln!(
                 f,
-                "{t:.6},{k},{row},{},{lag},{:.1}",
+                "{t:.6},{k},{row},{},{lag},{:.1},{put_us:.1}",
                 braked as u8,
                 late * 1e6
             )?;
