@@ -12,7 +12,11 @@
 //! after which every node catches up, ages nothing, while a silent master or camera does. A
 //! reading sampled after the state (a master ahead after a stall) waits for its own tick. After
 //! a stall the waits start from when the loop got there, and a robot ahead is followed from its
-//! tick on.
+//! tick on. A tick that finds the state of the tick before (it came after that tick's wait)
+//! computes with it and then waits on for its own state, so that the loop does not stay a
+//! period behind the robot.
+//!
+//! The wait for the state starts with a bounded spin ([`STATE_SPIN`], see [`crate::arrivals`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -136,15 +140,22 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
     let mut failed_steps = 0u64;
     let mut last_state_tick: Option<u64> = None;
     let mut next_k = 0u64;
+    // This tick's wake-up lateness and waits, kept when it goes on waiting for its own state.
+    let mut again: Option<(f64, Instant, Instant)> = None;
     while next_k < ctx.ticks {
         let k = next_k;
         next_k = k + 1;
         let t = k as f64 * h;
-        let wake_late = ctx.clock.sleep_until(t);
         // The next joint state (of this tick, or of an earlier one from a robot running late:
         // it is used if it is fresh); late, the wait starts now.
-        let deadline = ctx.clock.wait_deadline(t, STATE_WAIT * h);
-        let spin_until = ctx.clock.wait_deadline(t, STATE_SPIN * h);
+        let (wake_late, deadline, spin_until) = match again.take() {
+            Some(waits) => waits,
+            None => (
+                ctx.clock.sleep_until(t),
+                ctx.clock.wait_deadline(t, STATE_WAIT * h),
+                ctx.clock.wait_deadline(t, STATE_SPIN * h),
+            ),
+        };
         let is_new = |m: &Message| match m.body {
             Body::JointState { tick, .. } => last_state_tick.is_none_or(|last| tick > last),
             _ => false,
@@ -194,8 +205,15 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
         let Body::JointState { tick, q, v } = state.body else {
             continue;
         };
-        // A robot ahead of this loop (after a stall) is followed from its tick on.
+        // A robot ahead of this loop (after a stall) is followed from its tick on. A state of an
+        // earlier tick (one that came after its tick's wait) is used, and then this tick waits
+        // on for its own state within the same deadline: else each tick would take the state
+        // of the one before, a period old, from then on.
         next_k = next_k.max(tick + 1);
+        if tick < k {
+            next_k = k;
+            again = Some((wake_late, deadline, spin_until));
+        }
         if last_state_tick.is_some_and(|last| tick > last + 1) {
             late_ticks += tick - last_state_tick.unwrap_or(0) - 1;
         }
