@@ -8,12 +8,13 @@
 //! [`crate::tls`]) and listens on `tls/127.0.0.1:0` by default. `--zenoh-config` starts from a
 //! Zenoh configuration file.
 //!
-//! For latency, without a configuration file the sessions use Zenoh's low-latency unicast
-//! transport (the publishing thread writes the message to the socket itself, instead of handing
-//! it to Zenoh's transmitting thread) with QoS off, which it requires; a peer without them is
-//! still accepted (both are negotiated down to what the two sides share). And unless
-//! `ZENOH_RUNTIME` says otherwise, Zenoh receives on one thread instead of two
-//! ([`tune_zenoh_runtime`]). Measured on loopback at 500 Hz: see the README's On-line Timing.
+//! Unless `ZENOH_RUNTIME` says otherwise, Zenoh receives on one thread instead of two
+//! ([`tune_zenoh_runtime`]). Zenoh's low-latency transport (`transport/unicast/lowlatency`,
+//! through `--zenoh-config`) is faster on loopback but not the default: it writes from the
+//! publishing thread and ignores congestion control, so a peer that stops reading (a stopped
+//! process, a congested link) would, once the socket's buffers are full, block the robot's or
+//! the controller's loop instead of dropping its messages. Measured on loopback at 500 Hz: see
+//! the README's On-line Timing.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -94,10 +95,6 @@ impl NetArgs {
                 .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))
         };
         set("mode", "\"peer\"".into())?;
-        if self.zenoh_config.is_none() {
-            set("transport/unicast/lowlatency", "true".into())?;
-            set("transport/unicast/qos/enabled", "false".into())?;
-        }
         set("listen/endpoints", json_list(&listen))?;
         set("connect/endpoints", json_list(&self.connect))?;
         set("scouting/multicast/enabled", scouting.into())?;
@@ -145,9 +142,8 @@ pub struct Outbox {
 }
 
 impl Outbox {
-    /// A publisher of `topic` under `prefix`, for real-time traffic: not batched, dropped rather
-    /// than blocking when the link is congested, at the highest priority (which counts only with
-    /// QoS on, when a Zenoh configuration file turns it on).
+    /// A publisher of `topic` under `prefix`, for real-time traffic: highest priority, not
+    /// batched, dropped rather than blocking when the link is congested.
     pub fn new(session: &Session, prefix: &str, topic: Topic, token: u64) -> Result<Self> {
         let publisher = session
             .declare_publisher(topic.key(prefix))
