@@ -148,6 +148,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
         let t = k as f64 * h;
         // The next joint state (of this tick, or of an earlier one from a robot running late:
         // it is used if it is fresh); late, the wait starts now.
+        let waiting_on = again.is_some();
         let (wake_late, deadline, spin_until) = match again.take() {
             Some(waits) => waits,
             None => (
@@ -192,6 +193,11 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
         }
         let taken_ns = unix_ns();
         let Some(state) = state else {
+            if waiting_on {
+                // This tick computed already; its own state, if it comes, is used next tick
+                // (or counted late there).
+                continue;
+            }
             late_ticks += 1;
             if late_ticks == 1 || late_ticks.is_power_of_two() {
                 ctx.events.event(
