@@ -12,7 +12,11 @@
 //! after which every node catches up, ages nothing, while a silent master or camera does. A
 //! reading sampled after the state (a master ahead after a stall) waits for its own tick. After
 //! a stall the waits start from when the loop got there, and a robot ahead is followed from its
-//! tick on.
+//! tick on. A tick that finds the state of the tick before (it came after that tick's wait)
+//! computes with it and then waits on for its own state, so that the loop does not stay a
+//! period behind the robot.
+//!
+//! The wait for the state starts with a bounded spin ([`STATE_SPIN`], see [`crate::arrivals`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -43,6 +47,12 @@ pub struct ControllerArgs {
 
 /// Fraction of the period the controller waits for the joint state of its tick.
 pub const STATE_WAIT: f64 = 0.8;
+/// Fraction of the period, from the tick, during which the controller polls for the joint state
+/// (and then the master reading) instead of sleeping: the state arrives tens of µs after the
+/// tick, and a sleeping thread is woken tens of µs late on a virtual machine (see
+/// [`crate::arrivals`]). 0.15 of the 2 ms period is 300 µs of one core's time in 2 ms at most,
+/// yielding to the other threads of its priority throughout.
+pub const STATE_SPIN: f64 = 0.15;
 /// Fraction of the period it waits, once the state is in, for the master reading sampled at the
 /// same tick (the master and the robot are sampled at the same instants).
 pub const MASTER_WAIT: f64 = 0.3;
@@ -107,6 +117,9 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             "step_ns",
             "latency_ns",
             "wake_late_ns",
+            "state_received_ns",
+            "state_taken_ns",
+            "torque_stamped_ns",
         ] {
             header.push(s.into());
         }
@@ -127,14 +140,23 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
     let mut failed_steps = 0u64;
     let mut last_state_tick: Option<u64> = None;
     let mut next_k = 0u64;
+    // This tick's wake-up lateness and waits, kept when it goes on waiting for its own state.
+    let mut again: Option<(f64, Instant, Instant)> = None;
     while next_k < ctx.ticks {
         let k = next_k;
         next_k = k + 1;
         let t = k as f64 * h;
-        let wake_late = ctx.clock.sleep_until(t);
         // The next joint state (of this tick, or of an earlier one from a robot running late:
         // it is used if it is fresh); late, the wait starts now.
-        let deadline = ctx.clock.wait_deadline(t, STATE_WAIT * h);
+        let waiting_on = again.is_some();
+        let (wake_late, deadline, spin_until) = match again.take() {
+            Some(waits) => waits,
+            None => (
+                ctx.clock.sleep_until(t),
+                ctx.clock.wait_deadline(t, STATE_WAIT * h),
+                ctx.clock.wait_deadline(t, STATE_SPIN * h),
+            ),
+        };
         let is_new = |m: &Message| match m.body {
             Body::JointState { tick, .. } => last_state_tick.is_none_or(|last| tick > last),
             _ => false,
@@ -162,14 +184,20 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             }
         }
         if state.is_none() {
-            while let Some(msg) = state_in.next_before(deadline) {
+            while let Some(msg) = state_in.next_before_spinning(deadline, spin_until) {
                 if is_new(&msg) && fresh(&msg) {
                     state = Some(msg);
                     break;
                 }
             }
         }
+        let taken_ns = unix_ns();
         let Some(state) = state else {
+            if waiting_on {
+                // This tick computed already; its own state, if it comes, is used next tick
+                // (or counted late there).
+                continue;
+            }
             late_ticks += 1;
             if late_ticks == 1 || late_ticks.is_power_of_two() {
                 ctx.events.event(
@@ -183,8 +211,15 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
         let Body::JointState { tick, q, v } = state.body else {
             continue;
         };
-        // A robot ahead of this loop (after a stall) is followed from its tick on.
+        // A robot ahead of this loop (after a stall) is followed from its tick on. A state of an
+        // earlier tick (one that came after its tick's wait) is used, and then this tick waits
+        // on for its own state within the same deadline: else each tick would take the state
+        // of the one before, a period old, from then on.
         next_k = next_k.max(tick + 1);
+        if tick < k {
+            next_k = k;
+            again = Some((wake_late, deadline, spin_until));
+        }
         if last_state_tick.is_some_and(|last| tick > last + 1) {
             late_ticks += tick - last_state_tick.unwrap_or(0) - 1;
         }
@@ -205,7 +240,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             loop {
                 let next = match master_q {
                     Some((_, mt)) if mt + 0.5 * h >= time => master_in.try_next(),
-                    _ => master_in.next_before(master_deadline),
+                    _ => master_in.next_before_spinning(master_deadline, spin_until),
                 };
                 let Some(msg) = next else { break };
                 let Body::MasterJoints { q: mq } = msg.body else {
@@ -281,6 +316,8 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             };
             ctx.events.event(time, &what, &tr.cause);
         }
+        let stamp_ns = state.header.stamp_ns;
+        let received_ns = state_in.received_ns;
         let started = Instant::now();
         let result = controller.step(&ControlInput {
             time,
@@ -341,7 +378,7 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
             push(report.max_abs_sensitivity);
             writeln!(
                 f,
-                "{row},{},{},{},{},{},{},{},{step_ns},{latency_ns},{}",
+                "{row},{},{},{},{},{},{},{},{step_ns},{latency_ns},{},{},{},{}",
                 (report.saturated_joints > 0) as u8,
                 report.sensitivity_clamped as u8,
                 report.obstacles_used,
@@ -349,7 +386,10 @@ pub fn run(args: &ControllerArgs) -> Result<()> {
                 report.tau_o_at_bound,
                 report.optimal_term_resets,
                 report.constraints_relaxed as u8,
-                (wake_late * 1e9) as i64
+                (wake_late * 1e9) as i64,
+                received_ns - stamp_ns,
+                taken_ns - stamp_ns,
+                torque_out.stamp_ns - stamp_ns,
             )?;
         }
     }
