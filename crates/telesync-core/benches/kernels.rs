@@ -71,6 +71,70 @@ fn planar3_forward_dynamics_dual3(bencher: divan::Bencher) {
     bencher.bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
 }
 
+/// The articulated-body algorithm with three dual directions (no kinematics first).
+#[divan::bench]
+fn planar3_articulated_body_dual3(bencher: divan::Bencher) {
+    let model = paper_slave();
+    let mut data = RobotData::<Dual<3>>::new(&model);
+    let (q, v, tau) = state(3);
+    let (q, v, tau) = (
+        dual_state::<3>(&q),
+        dual_state::<3>(&v),
+        dual_state::<3>(&tau),
+    );
+    bencher.bench_local(|| {
+        articulated_body_forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap()
+    });
+}
+
+/// The same kernels and step on the paper's slave by the general (6-D) algorithms
+/// (`RobotModel::without_planar_kernel`): what the planar kernel replaces.
+mod planar3_general {
+    use super::*;
+
+    fn slave() -> RobotModel {
+        paper_slave().without_planar_kernel()
+    }
+
+    #[divan::bench]
+    fn forward_dynamics_f64(bencher: divan::Bencher) {
+        let model = slave();
+        let mut data = RobotData::<f64>::new(&model);
+        let (q, v, tau) = state(3);
+        bencher
+            .bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+    }
+
+    #[divan::bench]
+    fn articulated_body_f64(bencher: divan::Bencher) {
+        let model = slave();
+        let mut data = RobotData::<f64>::new(&model);
+        let (q, v, tau) = state(3);
+        bencher.bench_local(|| {
+            articulated_body_forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap()
+        });
+    }
+
+    #[divan::bench]
+    fn forward_dynamics_dual3(bencher: divan::Bencher) {
+        let model = slave();
+        let mut data = RobotData::<Dual<3>>::new(&model);
+        let (q, v, tau) = state(3);
+        let (q, v, tau) = (
+            dual_state::<3>(&q),
+            dual_state::<3>(&v),
+            dual_state::<3>(&tau),
+        );
+        bencher
+            .bench_local(|| forward_dynamics(&model, &mut data, black_box(&q), &v, &tau).unwrap());
+    }
+
+    #[divan::bench]
+    fn controller_step(bencher: divan::Bencher) {
+        bench_step(bencher, slave(), ControllerParams::paper(3));
+    }
+}
+
 /// All 3n = 9 directions (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ), what Pinocchio's `computeABADerivatives`
 /// returns (see `pinocchio_compare.py`).
 #[divan::bench]

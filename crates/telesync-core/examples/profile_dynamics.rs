@@ -1,6 +1,7 @@
 //! Runs the paper slave's forward dynamics in a loop, for profilers and instruction counts:
-//! `profile_dynamics [ITERATIONS] [crba|aba] [dual]` (mass matrix + Cholesky by default, or the
-//! articulated-body algorithm; f64, or three dual directions along q, q̇ and τ).
+//! `profile_dynamics [ITERATIONS] [crba|aba] [dual] [general]` (mass matrix + Cholesky by default,
+//! or the articulated-body algorithm; f64, or three dual directions along q, q̇ and τ; the planar
+//! kernel, or the general 6-D algorithms).
 use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{seeded, Real};
@@ -8,8 +9,17 @@ use telesync_core::{ModelError, RobotData, RobotModel};
 
 type Dynamics<T> = fn(&RobotModel, &mut RobotData<T>, &[T], &[T], &[T]) -> Result<(), ModelError>;
 
-fn run<T: Real>(iterations: usize, aba: bool, lift: impl Fn(f64, usize) -> T) -> f64 {
-    let model = paper_slave();
+fn run<T: Real>(
+    iterations: usize,
+    aba: bool,
+    general: bool,
+    lift: impl Fn(f64, usize) -> T,
+) -> f64 {
+    let model = if general {
+        paper_slave().without_planar_kernel()
+    } else {
+        paper_slave()
+    };
     let mut data = RobotData::<T>::new(&model);
     let f: Dynamics<T> = if aba {
         articulated_body_forward_dynamics
@@ -37,14 +47,15 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(2_000_000);
     let aba = args.iter().any(|a| a == "aba");
+    let general = args.iter().any(|a| a == "general");
     let sum = if args.iter().any(|a| a == "dual") {
-        run(iterations, aba, |x, k| {
+        run(iterations, aba, general, |x, k| {
             let mut e = [0.0; 3];
             e[k] = 1.0;
             seeded::<3>(x, e)
         })
     } else {
-        run(iterations, aba, |x, _| x)
+        run(iterations, aba, general, |x, _| x)
     };
     println!("{sum}");
 }

@@ -135,7 +135,8 @@ fn to_parent<T: Real>(frame: &JointFrame<'_>, y: &Matrix3<T>, s: T, c: T) -> Mat
 }
 
 /// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd`, by the articulated-body
-/// algorithm (q, v, τ: n each).
+/// algorithm (q, v, τ: n each); in planar spatial algebra for a planar chain
+/// ([`super::planar_chain`]).
 ///
 /// Writes `data.sin_cos` and the algorithm's buffers; M, its factor and `data.tau` are left
 /// alone. Fails, naming the joint, where the articulated inertia along a joint axis is not
@@ -152,6 +153,11 @@ pub fn articulated_body_forward_dynamics<T: Real>(
         q.len() == n && v.len() == n && tau.len() == n,
         "q, v and τ of {n} joints"
     );
+    if let Some(chain) = model.planar_chain() {
+        return super::planar_chain::articulated_body_forward_dynamics(
+            model, chain, data, q, v, tau,
+        );
+    }
     let zero = Vector3::from_element(T::zero());
     // Outward: velocities, velocity products, rigid inertias and bias forces.
     let (mut w_p, mut v_p) = (zero, zero);

@@ -3,6 +3,7 @@
 
 use super::mass_matrix::mass_matrix_at_kinematics;
 use super::newton_euler::{rnea_from_kinematics, MAX_STACK_DOF};
+use super::planar_chain;
 use crate::kinematics::forward_kinematics;
 use crate::{cholesky, ModelError, Real, RobotData, RobotModel};
 
@@ -22,7 +23,8 @@ pub fn forward_dynamics<T: Real>(
 }
 
 /// [`forward_dynamics`] with `data`'s kinematics already at `q` (its rotations, points and the
-/// joints' sines and cosines, as [`forward_kinematics`] leaves them).
+/// joints' sines and cosines, as [`forward_kinematics`] leaves them; a planar chain reads only
+/// the sines and cosines).
 pub fn forward_dynamics_at_kinematics<T: Real>(
     model: &RobotModel,
     data: &mut RobotData<T>,
@@ -32,12 +34,16 @@ pub fn forward_dynamics_at_kinematics<T: Real>(
 ) -> Result<(), ModelError> {
     mass_matrix_at_kinematics(model, data);
     let n = model.dof();
-    assert!(
-        n <= MAX_STACK_DOF,
-        "chains of more than {MAX_STACK_DOF} joints are not supported"
-    );
-    let zeros = [T::zero(); MAX_STACK_DOF];
-    rnea_from_kinematics(model, data, q, v, &zeros[..n], true);
+    if let Some(chain) = model.planar_chain() {
+        planar_chain::inverse_dynamics(model, chain, data, v, None, true);
+    } else {
+        assert!(
+            n <= MAX_STACK_DOF,
+            "chains of more than {MAX_STACK_DOF} joints are not supported"
+        );
+        let zeros = [T::zero(); MAX_STACK_DOF];
+        rnea_from_kinematics(model, data, q, v, &zeros[..n], true);
+    }
     for i in 0..n {
         data.qdd[i] = tau[i] - data.tau[i];
     }

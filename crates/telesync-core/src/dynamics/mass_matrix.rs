@@ -11,8 +11,13 @@ use crate::kinematics::{cross, dot, forward_kinematics, mat_mul, mat_vec};
 use crate::{JointKind, Real, RobotData, RobotModel};
 
 /// The mass matrix M(q) (n × n, rotor inertia on the diagonal) into `data.mass_matrix`, by the
-/// composite-rigid-body algorithm at the last kinematics.
+/// composite-rigid-body algorithm at the last kinematics (its rotations, points and axes; for a
+/// planar chain, which runs [`super::planar_chain`], the joints' sines and cosines).
 pub fn mass_matrix_at_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
+    if let Some(chain) = model.planar_chain() {
+        super::planar_chain::mass_matrix(model, chain, data);
+        return;
+    }
     let n = model.dof();
     // Composite bodies C_j = bodies j..n−1: mass, centre of mass and inertia about it, in W.
     for j in (0..n).rev() {

@@ -7,6 +7,11 @@
 //! - [`articulated_body`]: the same q̈ by the articulated-body algorithm, in O(n) without M
 //!   (the simulated plant's).
 //! - [`energy`]: kinetic and potential energy.
+//! - [`planar_chain`]: the same inverse dynamics, mass matrix and articulated-body forward
+//!   dynamics in planar spatial algebra (3-vectors, 3 × 3 inertias), which the functions above
+//!   run instead of their general (6-D) recursions when the chain is planar
+//!   ([`crate::RobotModel::is_planar`]; [`crate::RobotModel::without_planar_kernel`] keeps the
+//!   general ones).
 //!
 //! The rotor inertia (armature) of each joint adds to the diagonal of M; viscous friction B q̇ is
 //! part of the bias. A second Newton–Euler recursion, in the world frame, checks the first one
@@ -17,6 +22,7 @@ pub mod energy;
 pub mod forward;
 pub mod mass_matrix;
 pub mod newton_euler;
+pub mod planar_chain;
 
 pub use articulated_body::articulated_body_forward_dynamics;
 pub use energy::{kinetic_energy_from_mass_matrix, potential_energy_at_kinematics};

@@ -20,6 +20,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::planar_chain;
 use crate::kinematics::{const_mat_vec, cross, forward_kinematics, lift_vec};
 use crate::{Joint, JointKind, Real, RobotData, RobotModel};
 
@@ -65,9 +66,13 @@ fn zero_acceleration<T: Real>(model: &RobotModel, data: &mut RobotData<T>, v: Op
         "chains of more than {MAX_STACK_DOF} joints are not supported"
     );
     let zeros = [T::zero(); MAX_STACK_DOF];
+    let v = v.unwrap_or(&zeros[..n]);
+    if let Some(chain) = model.planar_chain() {
+        planar_chain::inverse_dynamics(model, chain, data, v, None, true);
+        return;
+    }
     let mut q = [T::zero(); MAX_STACK_DOF];
     slides_at_kinematics(model, data, &mut q);
-    let v = v.unwrap_or(&zeros[..n]);
     rnea_from_kinematics(model, data, &q[..n], v, &zeros[..n], true);
 }
 
@@ -253,7 +258,8 @@ fn const_dot<T: Real>(a: &Vector3<f64>, b: &Vector3<T>) -> T {
 
 /// [`rnea`] with the joints' sines and cosines already in `data.sin_cos` at `q` (as
 /// [`forward_kinematics`] or [`crate::kinematics::lift_kinematics`] leave them); `q` itself is
-/// read only for the slides of prismatic joints.
+/// read only for the slides of prismatic joints. A planar chain runs the planar recursion
+/// ([`super::planar_chain`]).
 pub fn rnea_from_kinematics<T: Real>(
     model: &RobotModel,
     data: &mut RobotData<T>,
@@ -264,6 +270,10 @@ pub fn rnea_from_kinematics<T: Real>(
 ) {
     let n = model.dof();
     debug_assert!(q.len() == n && v.len() == n && a.len() == n);
+    if let Some(chain) = model.planar_chain() {
+        planar_chain::inverse_dynamics(model, chain, data, v, Some(a), with_gravity);
+        return;
+    }
     let zero = Vector3::from_element(T::zero());
     let (mut w_p, mut wd_p) = (zero, zero);
     let mut a_p: Vector3<T> = if with_gravity {

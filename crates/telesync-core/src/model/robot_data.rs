@@ -49,6 +49,8 @@ pub struct RobotData<T: Real> {
     pub(crate) composite_inertia: Vec<Matrix3<T>>,
     /// The articulated-body algorithm's per-body quantities (n).
     pub(crate) articulated: Vec<crate::dynamics::articulated_body::ArticulatedBody<T>>,
+    /// The planar kernel's per-body quantities (n), for planar chains.
+    pub(crate) planar: Vec<crate::dynamics::planar_chain::PlanarBody<T>>,
     /// (sin q_i, cos q_i) of each revolute joint, (0, 1) for a prismatic one (n).
     pub sin_cos: Vec<(T, T)>,
 }
@@ -82,6 +84,7 @@ impl<T: Real> RobotData<T> {
             composite_com: vec![z3; n],
             composite_inertia: vec![z33; n],
             articulated: vec![crate::dynamics::articulated_body::ArticulatedBody::zero(); n],
+            planar: vec![crate::dynamics::planar_chain::PlanarBody::zero(); n],
             sin_cos: vec![(T::zero(), T::zero()); n],
         }
     }

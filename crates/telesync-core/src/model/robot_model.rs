@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::{Joint, JointKind, RobotData};
+use super::{Joint, JointKind, PlanarChain, RobotData};
 use crate::verify::SplitMix64;
 use crate::{cholesky, dynamics, ModelError};
 
@@ -23,6 +23,10 @@ pub struct RobotModel {
     pub tool_offset: Isometry3<f64>,
     /// Gravitational acceleration in W (m/s²).
     pub gravity: Vector3<f64>,
+    /// The in-plane geometry of a planar chain (every joint revolute about ±z, every origin
+    /// rotation about z), found once when the model is built: the dynamics then run in planar
+    /// spatial algebra ([`crate::dynamics::planar_chain`]). `None` for any other chain.
+    planar: Option<PlanarChain>,
 }
 
 impl RobotModel {
@@ -51,6 +55,7 @@ impl RobotModel {
                 max: Self::MAX_DOF,
             });
         }
+        let planar = PlanarChain::detect(&joints);
         let model = Self {
             name: name.into(),
             base,
@@ -58,6 +63,7 @@ impl RobotModel {
             joints,
             tool_offset,
             gravity,
+            planar,
         };
         model.check_gravity(&model.gravity)?;
         Ok(model)
@@ -72,6 +78,24 @@ impl RobotModel {
         self.check_gravity(&gravity)?;
         self.gravity = gravity;
         Ok(self)
+    }
+
+    /// Whether the chain is planar and its dynamics run in planar spatial algebra (see
+    /// [`crate::dynamics::planar_chain`]).
+    pub fn is_planar(&self) -> bool {
+        self.planar.is_some()
+    }
+
+    /// The same model with its dynamics computed by the general (6-D) algorithms even if it is
+    /// planar: the reference the planar kernel is checked and benchmarked against.
+    pub fn without_planar_kernel(mut self) -> Self {
+        self.planar = None;
+        self
+    }
+
+    /// The in-plane geometry of a planar chain (see [`RobotModel::is_planar`]).
+    pub(crate) fn planar_chain(&self) -> Option<&PlanarChain> {
+        self.planar.as_ref()
     }
 
     /// Number of joints n (= nq = nv).
