@@ -146,6 +146,7 @@ struct RigidInertia<T> {
 }
 
 impl RigidInertia<f64> {
+    #[inline(always)]
     fn of(body: &Inertial) -> Self {
         let (m, cx, cy) = (body.mass, body.com.x, body.com.y);
         Self {
@@ -216,6 +217,7 @@ pub(crate) struct PlanarInertia<T> {
 }
 
 impl<T: Real> PlanarInertia<T> {
+    #[inline(always)]
     fn zero() -> Self {
         Self {
             a: T::zero(),
