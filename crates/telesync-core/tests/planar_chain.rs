@@ -372,3 +372,26 @@ fn the_papers_slave_and_uniform_chains_are_planar_and_other_chains_are_not() {
         assert!(!model.is_planar(), "{:?} {:?}", joint.origin, joint.axis);
     }
 }
+
+#[test]
+fn bodies_friction_and_rotor_inertia_edited_after_the_model_is_built_are_used() {
+    // As a scenario scales friction and rotor inertia, and a test empties a body.
+    let mut slave = paper_slave();
+    slave.joints[0].damping *= 3.0;
+    slave.joints[1].armature *= 0.5;
+    slave.joints[2].body.mass = 0.7;
+    slave.joints[2].body.com = Vector3::new(0.01, -0.04, 0.0);
+    let general = slave.clone().without_planar_kernel();
+    let x = [
+        vec![0.3, -0.8, 1.2],
+        vec![0.5, 0.1, -1.0],
+        vec![1.0, -2.0, 0.5],
+        vec![0.2, 0.1, -0.3],
+    ];
+    let ours = dynamics(&slave, &mut RobotData::new(&slave), &x);
+    let theirs = dynamics(&general, &mut RobotData::new(&general), &x);
+    assert_same_dynamics("edited slave", &ours, &theirs, None);
+    let original = paper_slave();
+    let before = dynamics(&original, &mut RobotData::new(&original), &x);
+    assert!(before[0] != ours[0], "the edits change the torques");
+}

@@ -17,7 +17,10 @@ pub struct RobotModel {
     pub base: String,
     /// Name of the tool link (frame E).
     pub tool: String,
-    /// Moving joints from the base to the tool (n).
+    /// Moving joints from the base to the tool (n). Their bodies, limits, friction and rotor
+    /// inertia may be edited after the model is built; their kinds, origins and axes are read
+    /// once, when it is built (by each [`Joint`] and for the planar kernel): build a new model to
+    /// change them.
     pub joints: Vec<Joint>,
     /// Pose of the tool frame in the last joint's body frame, X_BE.
     pub tool_offset: Isometry3<f64>,
