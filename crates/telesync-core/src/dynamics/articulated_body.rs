@@ -6,7 +6,8 @@
 //! planar chains. With rotated joint frames (the Panda) each articulated inertia's rotation costs
 //! more than the mass matrix saves, and with dual numbers the 3 × 3 blocks cost more than the
 //! mass matrix's path (measured on the paper's slave: 4.1 k against 4.7 k instructions a call in
-//! f64, 26 k against 18 k with three dual directions).
+//! f64, 26 k against 18 k with three dual directions). A planar chain runs the planar kernel's
+//! articulated-body algorithm instead ([`super::planar_chain`]: 1.5 k and 4.5 k).
 //!
 //! Spatial vectors are angular first, expressed in the body frame B_i at its origin: a motion
 //! v = [ω; v_O] (v_O the velocity of the origin point), a force f = [n; f] (n the moment about the

@@ -4,8 +4,19 @@
 //! general algorithms carry six.
 //!
 //! A chain is planar when every joint turns about ±z and every joint frame is only turned about
-//! z from its parent's ([`crate::RobotModel::is_planar`]; the model documentation says why the
-//! out-of-plane parts of its geometry, inertias and gravity do not change its joint torques).
+//! z from its parent's ([`crate::RobotModel::is_planar`], found when the model is built). Then
+//! every joint axis is parallel to the base's z, every body turns about z only (ω = ω e_z) and
+//! every point moves in a plane z = const. τ_i is the z component of the moment the outboard
+//! bodies need about joint i's axis. Body k's centre of mass moves in its plane, so its
+//! acceleration is in-plane; its angular momentum about the centre of mass is I_c ω e_z =
+//! ω (I_xz, I_yz, I_zz), whose rate is ω̇ I_c e_z + ω² e_z × I_c e_z, and the z component of
+//! e_z × (anything) is zero; the moment c × f of the body's force about an origin has the z
+//! component c_x f_y − c_y f_x. So the joint torques see only m, the in-plane centre of mass
+//! (c_x, c_y), I_zz and the in-plane components of the joint offsets and of gravity: offsets
+//! along z, c_z, the products I_xz, I_yz (and I_xx, I_yy, I_xy) and gravity's z component change
+//! only the forces along z and the moments about x and y, which the bearings carry. The same
+//! holds for M(q): the kinetic energy ½ Σ (m |v_c|² + I_zz ω²) has only in-plane velocities.
+//! The kernel reads none of them (`tests/planar_chain.rs` checks both statements).
 //! Vectors are in the body frame B_i, at its origin (on joint i's axis): a motion
 //! m = [ω; v_x; v_y] (ω about z, v the velocity of the origin point), a force f = [n; f_x; f_y]
 //! (n the moment about the origin).
@@ -20,7 +31,8 @@
 //!   An articulated inertia keeps the general symmetric form [[a, bᵀ], [b, K]] (b a 2-vector,
 //!   K 2 × 2), and goes to the parent as Xᵀ I X: a + 2 ρ · b' + ρᵀ K' ρ, b' + K' ρ, K', with
 //!   b' = R b, K' = R K Rᵀ.
-//! - Cross products: m₁ ×ₘ m₂ = [0; −ω₁ m₂ᵧ + v₁ᵧ ω₂; ω₁ m₂ₓ − v₁ₓ ω₂] and
+//! - Cross products, for m₁ = [ω₁; v₁], m₂ = [ω₂; v₂], m = [ω; v], f = [n; f]:
+//!   m₁ ×ₘ m₂ = [0; v₁_y ω₂ − ω₁ v₂_y; ω₁ v₂_x − v₁_x ω₂] and
 //!   m ×* f = [v_x f_y − v_y f_x; −ω f_y; ω f_x].
 //!
 //! Inverse dynamics: outward v_i = X v_λ + S q̇_i, a_i = X a_λ + S q̈_i + v_i ×ₘ S q̇_i from

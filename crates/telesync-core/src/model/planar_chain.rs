@@ -1,22 +1,12 @@
 //! Which chains move in a plane, and their in-plane geometry.
 //!
 //! A serial chain is planar when every joint is revolute about ±e_z of its own frame and every
-//! joint frame's origin rotation R_PJ is a rotation about z. Then every joint axis is parallel
-//! to the base's z axis, every body turns about z only (ω_i = ω_i e_z) and every point of a body
-//! moves in a plane z = const. Its dynamics are those of the planar spatial algebra
-//! (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, § 2.16), three numbers where the
-//! general chain needs six (see [`crate::dynamics::planar_chain`]).
-//!
-//! What the joint torques of such a chain do not depend on, and why: τ_i is the z component of
-//! the moment the outboard bodies need about joint i's axis. Body k's centre of mass moves in a
-//! plane, so its acceleration is in-plane; its angular momentum about its centre of mass is
-//! I_c ω e_z = ω (I_xz, I_yz, I_zz), whose rate is ω̇ I_c e_z + ω e_z × I_c e_z, and the z
-//! component of e_z × (anything) is zero. So the z moments see only the mass m, the in-plane
-//! centre of mass (c_x, c_y), I_zz and the in-plane components of gravity and of the joint
-//! offsets: the out-of-plane offsets, c_z, the products I_xz, I_yz (and I_xx, I_yy, I_xy) and
-//! gravity's z component change only the forces along z and the moments about x and y, which
-//! the bearings carry. The same holds for M(q): the kinetic energy ½ Σ (m |v_c|² + I_zz ω²) has
-//! only in-plane velocities.
+//! joint frame's origin rotation R_PJ is a rotation about z: every joint axis is then parallel
+//! to the base's z axis. Its dynamics run in planar spatial algebra
+//! ([`crate::dynamics::planar_chain`], whose documentation says why the out-of-plane parts of
+//! the geometry, the inertias and gravity move no joint). Kept per joint: the origin's in-plane
+//! offset, its angle about z and the axis sign; the bodies, friction and rotor inertia are read
+//! from the joints at each call.
 
 use nalgebra::{Matrix3, Vector3};
 
