@@ -7,11 +7,12 @@ use telesync_core::{ModelError, RobotData, RobotModel};
 
 /// The plant: q̈ = M⁻¹(τ − C q̇ − B q̇ − G) of its URDF model (rotor inertia included),
 /// integrated with classical RK4 over `substeps` steps per control period, τ held constant.
-/// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed) for chains whose
-/// joint frames are only shifted from their parents' (planar arms: measured 13 % fewer
-/// instructions for the paper's slave), from the mass matrix and its Cholesky factor otherwise
-/// (with rotated joint frames, as the Panda's, the articulated inertias' rotations made it slower:
-/// 2.1 µs against 1.4 µs a call).
+/// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed) for planar chains
+/// (in planar spatial algebra: 1.5 k instructions a call for the paper's slave, 2.9 k by the
+/// mass matrix) and for chains whose joint frames are only shifted from their parents' (13 %
+/// fewer instructions than the mass matrix's path), from the mass matrix and its Cholesky factor
+/// otherwise (with rotated joint frames, as the Panda's, the articulated inertias' rotations made
+/// it slower: 2.1 µs against 1.4 µs a call).
 #[derive(Debug, Clone)]
 pub struct Plant {
     model: RobotModel,
@@ -30,10 +31,11 @@ impl Plant {
     pub fn new(model: RobotModel, q0: &[f64]) -> Self {
         let n = model.dof();
         let z = DVector::zeros(n);
-        let articulated = model
-            .joints
-            .iter()
-            .all(|joint| joint.origin_rotation_is_identity());
+        let articulated = model.is_planar()
+            || model
+                .joints
+                .iter()
+                .all(|joint| joint.origin_rotation_is_identity());
         Self {
             data: RobotData::new(&model),
             model,
