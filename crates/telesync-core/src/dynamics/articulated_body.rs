@@ -6,7 +6,8 @@
 //! planar chains. With rotated joint frames (the Panda) each articulated inertia's rotation costs
 //! more than the mass matrix saves, and with dual numbers the 3 × 3 blocks cost more than the
 //! mass matrix's path (measured on the paper's slave: 4.1 k against 4.7 k instructions a call in
-//! f64, 26 k against 18 k with three dual directions).
+//! f64, 26 k against 18 k with three dual directions). A planar chain runs the planar kernel's
+//! articulated-body algorithm instead ([`super::planar_chain`]: 1.5 k and 4.5 k).
 //!
 //! Spatial vectors are angular first, expressed in the body frame B_i at its origin: a motion
 //! v = [ω; v_O] (v_O the velocity of the origin point), a force f = [n; f] (n the moment about the
@@ -135,7 +136,8 @@ fn to_parent<T: Real>(frame: &JointFrame<'_>, y: &Matrix3<T>, s: T, c: T) -> Mat
 }
 
 /// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd`, by the articulated-body
-/// algorithm (q, v, τ: n each).
+/// algorithm (q, v, τ: n each); in planar spatial algebra for a planar chain
+/// ([`super::planar_chain`]).
 ///
 /// Writes `data.sin_cos` and the algorithm's buffers; M, its factor and `data.tau` are left
 /// alone. Fails, naming the joint, where the articulated inertia along a joint axis is not
@@ -152,6 +154,11 @@ pub fn articulated_body_forward_dynamics<T: Real>(
         q.len() == n && v.len() == n && tau.len() == n,
         "q, v and τ of {n} joints"
     );
+    if let Some(chain) = model.planar_chain() {
+        return super::planar_chain::articulated_body_forward_dynamics(
+            model, chain, data, q, v, tau,
+        );
+    }
     let zero = Vector3::from_element(T::zero());
     // Outward: velocities, velocity products, rigid inertias and bias forces.
     let (mut w_p, mut v_p) = (zero, zero);

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::{Joint, JointKind, RobotData};
+use super::{Joint, JointKind, PlanarChain, RobotData};
 use crate::verify::SplitMix64;
 use crate::{cholesky, dynamics, ModelError};
 
@@ -17,12 +17,19 @@ pub struct RobotModel {
     pub base: String,
     /// Name of the tool link (frame E).
     pub tool: String,
-    /// Moving joints from the base to the tool (n).
+    /// Moving joints from the base to the tool (n). Their bodies, limits, friction and rotor
+    /// inertia may be edited after the model is built; their kinds, origins and axes are read
+    /// once, when it is built (by each [`Joint`] and for the planar kernel): build a new model to
+    /// change them.
     pub joints: Vec<Joint>,
     /// Pose of the tool frame in the last joint's body frame, X_BE.
     pub tool_offset: Isometry3<f64>,
     /// Gravitational acceleration in W (m/s²).
     pub gravity: Vector3<f64>,
+    /// The in-plane geometry of a planar chain (every joint revolute about ±z, every origin
+    /// rotation about z), found once when the model is built: the dynamics then run in planar
+    /// spatial algebra ([`crate::dynamics::planar_chain`]). `None` for any other chain.
+    planar: Option<PlanarChain>,
 }
 
 impl RobotModel {
@@ -51,6 +58,7 @@ impl RobotModel {
                 max: Self::MAX_DOF,
             });
         }
+        let planar = PlanarChain::detect(&joints);
         let model = Self {
             name: name.into(),
             base,
@@ -58,6 +66,7 @@ impl RobotModel {
             joints,
             tool_offset,
             gravity,
+            planar,
         };
         model.check_gravity(&model.gravity)?;
         Ok(model)
@@ -72,6 +81,24 @@ impl RobotModel {
         self.check_gravity(&gravity)?;
         self.gravity = gravity;
         Ok(self)
+    }
+
+    /// Whether the chain is planar and its dynamics run in planar spatial algebra (see
+    /// [`crate::dynamics::planar_chain`]).
+    pub fn is_planar(&self) -> bool {
+        self.planar.is_some()
+    }
+
+    /// The same model with its dynamics computed by the general (6-D) algorithms even if it is
+    /// planar: the reference the planar kernel is checked and benchmarked against.
+    pub fn without_planar_kernel(mut self) -> Self {
+        self.planar = None;
+        self
+    }
+
+    /// The in-plane geometry of a planar chain (see [`RobotModel::is_planar`]).
+    pub(crate) fn planar_chain(&self) -> Option<&PlanarChain> {
+        self.planar.as_ref()
     }
 
     /// Number of joints n (= nq = nv).
