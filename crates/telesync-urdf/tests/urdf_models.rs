@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use telesync_core::dynamics::mass_matrix;
+use telesync_core::dynamics::{articulated_body_forward_dynamics, mass_matrix};
 use telesync_core::planar::paper_slave;
 use telesync_core::verify::*;
 use telesync_core::{Kinematics, ModelError, RobotData, RobotModel};
@@ -53,6 +53,34 @@ fn the_slave_urdf_is_the_papers_slave() {
         );
         assert_eq!(joint.damping, 0.05);
         assert_eq!((joint.limits.lower, joint.limits.upper), (-2.618, 2.618));
+    }
+}
+
+#[test]
+fn the_slave_urdf_runs_on_the_planar_kernel_as_the_general_algorithms_would() {
+    // Its joints all turn about parallel axes: the planar kernel takes it, and gives the
+    // accelerations the 6-D articulated-body algorithm gives. The Panda's joints do not.
+    let planar = slave();
+    assert!(planar.is_planar());
+    assert!(!arm7().is_planar());
+    let general = slave().without_planar_kernel();
+    let mut rng = SplitMix64::new(5);
+    let (mut a, mut b) = (
+        RobotData::<f64>::new(&planar),
+        RobotData::<f64>::new(&general),
+    );
+    for _ in 0..10 {
+        let (q, v, tau) = (
+            rng.vector(3, -2.5, 2.5),
+            rng.vector(3, -3.0, 3.0),
+            rng.vector(3, -2.0, 2.0),
+        );
+        articulated_body_forward_dynamics(&planar, &mut a, &q, &v, &tau).unwrap();
+        articulated_body_forward_dynamics(&general, &mut b, &q, &v, &tau).unwrap();
+        let scale = 1.0 + b.qdd.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in a.qdd.iter().zip(&b.qdd) {
+            assert!((x - y).abs() < 1e-12 * scale, "q̈ {x} against {y}");
+        }
     }
 }
 
