@@ -12,7 +12,7 @@
 //! Spatial vectors are angular first, expressed in the body frame B_i at its origin: a motion
 //! v = [ω; v_O] (v_O the velocity of the origin point), a force f = [n; f] (n the moment about the
 //! origin). A body of mass m, centre of mass c and inertia I_c about it has the spatial inertia
-//! [[I_c − m [c]×², m [c]×], [−m [c]×, m 1]]; an articulated inertia keeps the general form
+//! [[I_c − m \[c\]×², m \[c\]×], [−m \[c\]×, m 1]]; an articulated inertia keeps the general form
 //! [[A, B], [Bᵀ, M]] (A, M symmetric). The motion subspace of a revolute joint about the unit
 //! axis a is S = [a; 0], of a prismatic joint S = [0; a]. With E = R_PBᵀ and r the origin of B_i
 //! in its parent frame P:
@@ -21,7 +21,7 @@
 //! - inward: U = I^A S, D = Sᵀ U + armature, u = τ − b q̇ − Sᵀ p^A;
 //!   I^a = I^A − U Uᵀ / D, p^a = p^A + I^a c + U u / D, and the parent gains X_iᵀ I^a X_i and
 //!   X_iᵀ p^a, where, with R = R_PB, the inertia turns to R A Rᵀ, R B Rᵀ, R M Rᵀ and moves to P's
-//!   origin as A − B [r]× + [r]× Bᵀ − [r]× M [r]×, B + [r]× M, M;
+//!   origin as A − B \[r\]× + \[r\]× Bᵀ − \[r\]× M \[r\]×, B + \[r\]× M, M;
 //! - outward: a' = X_i a_λ + c_i, q̈_i = (u − Uᵀ a') / D, a_i = a' + S q̈_i, from the base's
 //!   a_0 = [0; −g] (gravity as the base accelerating upward).
 //!

@@ -2,7 +2,7 @@
 //!
 //! - [`newton_euler`]: inverse dynamics by the recursive Newton–Euler algorithm in body frames,
 //!   and the bias and gravity torques it gives at zero acceleration.
-//! - [`mass_matrix`]: M(q) by the composite-rigid-body algorithm, in the world frame W.
+//! - [`mass_matrix`](mod@mass_matrix): M(q) by the composite-rigid-body algorithm, in the world frame W.
 //! - [`forward`]: q̈ = M⁻¹ (τ − C q̇ − B q̇ − G) through the Cholesky factor of M.
 //! - [`articulated_body`]: the same q̈ by the articulated-body algorithm, in O(n) without M
 //!   (the simulated plant's).
