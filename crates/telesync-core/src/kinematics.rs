@@ -87,6 +87,51 @@ pub(crate) fn lift_vec<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
     Vector3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
 }
 
+/// The coordinate axis k and the sign of a revolute joint that turns about ±e_k with its frame
+/// only shifted from its parent's (R_PB = R(±e_k, q), as every joint of a planar chain).
+#[inline(always)]
+fn coordinate_axis(joint: &crate::Joint) -> Option<(usize, f64)> {
+    if !joint.origin_is_identity {
+        return None;
+    }
+    let a = joint.axis.into_inner();
+    // A unit axis with two zero components has ±1 as its third.
+    (0..3)
+        .find(|&k| a[(k + 1) % 3] == 0.0 && a[(k + 2) % 3] == 0.0)
+        .map(|k| (k, a[k]))
+}
+
+/// R_WB = R_WP R(sign e_k, q) and the joint axis z = sign R_WB e_k (k = `K`), from
+/// (s, c) = (sin q, cos q).
+///
+/// The two columns of R_WP about e_k turn in their plane and the third is kept: what the full
+/// product R_WP (a aᵀ + c (I − a aᵀ) + s [a]×) gives, whose other terms are exact zeros and
+/// ones here, with a fifth of its multiplications (the same numbers up to the sign of a zero).
+#[inline(always)]
+fn turned_about_axis<const K: usize, T: Real>(
+    r_parent: &Matrix3<T>,
+    sign: f64,
+    s: T,
+    c: T,
+) -> (Matrix3<T>, Vector3<T>) {
+    let s = if sign < 0.0 { -s } else { s };
+    // Columns (u, w) = (e_{k+1}, e_{k+2}) of the turn: R(e_k, q) u = c u + s w, w ↦ −s u + c w.
+    let (k, u, w) = (K, (K + 1) % 3, (K + 2) % 3);
+    let mut rotation = *r_parent;
+    for r in 0..3 {
+        let (pu, pw) = (r_parent[(r, u)], r_parent[(r, w)]);
+        rotation[(r, u)] = pu * c + pw * s;
+        rotation[(r, w)] = pu * -s + pw * c;
+    }
+    let column = rotation.column(k);
+    let axis = if sign < 0.0 {
+        -column
+    } else {
+        column.into_owned()
+    };
+    (rotation, axis)
+}
+
 /// Forward kinematics at joint positions `q` (n).
 ///
 /// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
@@ -97,21 +142,31 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for (i, joint) in model.joints.iter().enumerate() {
         let joint_point = p_parent + mat_const_vec(&r_parent, &joint.origin.translation.vector);
-        let local: Matrix3<T> = match joint.kind {
+        let (rotation, axis) = match joint.kind {
             JointKind::Revolute { .. } => {
                 let (s, c) = q[i].sin_cos();
                 data.sin_cos[i] = (s, c);
-                Matrix3::from_fn(|r, k| {
-                    c * joint.rot_cos[(r, k)] + s * joint.rot_sin[(r, k)] + joint.rot_const[(r, k)]
-                })
+                match coordinate_axis(joint) {
+                    Some((0, sign)) => turned_about_axis::<0, T>(&r_parent, sign, s, c),
+                    Some((1, sign)) => turned_about_axis::<1, T>(&r_parent, sign, s, c),
+                    Some((_, sign)) => turned_about_axis::<2, T>(&r_parent, sign, s, c),
+                    None => {
+                        let local = Matrix3::from_fn(|r, k| {
+                            c * joint.rot_cos[(r, k)]
+                                + s * joint.rot_sin[(r, k)]
+                                + joint.rot_const[(r, k)]
+                        });
+                        let rotation = mat_mul(&r_parent, &local);
+                        (rotation, mat_const_vec(&rotation, &joint.axis))
+                    }
+                }
             }
             JointKind::Prismatic => {
                 data.sin_cos[i] = (T::zero(), T::one());
-                joint.rot_const.map(T::cst)
+                let rotation = mat_mul(&r_parent, &joint.rot_const.map(T::cst));
+                (rotation, mat_const_vec(&rotation, &joint.axis))
             }
         };
-        let rotation = mat_mul(&r_parent, &local);
-        let axis = mat_const_vec(&rotation, &joint.axis);
         let position = match joint.kind {
             JointKind::Revolute { .. } => joint_point,
             JointKind::Prismatic => joint_point + axis * q[i],
@@ -206,9 +261,9 @@ pub fn lift_kinematics<const N: usize>(
     parts: Lift,
     out: &mut RobotData<crate::scalar::Dual<N>>,
 ) {
+    use crate::scalar::Dual;
     let points_only = parts == Lift::Points;
     let full = parts == Lift::Full;
-    use crate::scalar::Dual;
     let n = model.dof();
     let jet3 = |p: &Vector3<f64>| {
         Vector3::new(
@@ -217,84 +272,142 @@ pub fn lift_kinematics<const N: usize>(
             Dual::constant(p.z),
         )
     };
-    for i in 0..n {
-        out.position[i] = jet3(&data.position[i]);
-        out.link_start[i] = jet3(&data.link_start[i]);
-        if !points_only {
-            out.axis[i] = jet3(&data.axis[i]);
-        }
-        if full {
-            out.com[i] = jet3(&data.com[i]);
-            out.rotation[i] = data.rotation[i].map(Dual::constant);
-        }
-    }
+    let set = |v: &mut Vector3<Dual<N>>, k: usize, d: Vector3<f64>| {
+        v.x.eps[k] = d.x;
+        v.y.eps[k] = d.y;
+        v.z.eps[k] = d.z;
+    };
+    // The velocity kinematics of each direction k, joint by joint: ω_k and v_k of the body.
+    let mut omega = [Vector3::zeros(); N];
+    let mut velocity = [Vector3::zeros(); N];
+    let mut previous = Vector3::zeros();
     for (i, joint) in model.joints.iter().enumerate() {
+        let p = data.position[i];
+        let z = data.axis[i];
+        let to_start = data.link_start[i] - previous;
+        let to_origin = p - previous;
+        let revolute = joint.is_revolute();
         let (sn, cs) = data.sin_cos[i];
         let (mut s_jet, mut c_jet) = (Dual::<N>::constant(sn), Dual::<N>::constant(cs));
-        if joint.is_revolute() {
-            for k in 0..N {
-                let dq = direction(k, i);
+        let mut position = jet3(&p);
+        let mut link_start = jet3(&data.link_start[i]);
+        for k in 0..N {
+            let dq = direction(k, i);
+            if revolute {
                 s_jet.eps[k] = cs * dq;
                 c_jet.eps[k] = -sn * dq;
             }
+            let (w, v) = (&mut omega[k], &mut velocity[k]);
+            let start_velocity = *v + w.cross(&to_start);
+            *v += w.cross(&to_origin);
+            if revolute {
+                *w += z * dq;
+            } else {
+                *v += z * dq;
+            }
+            set(&mut position, k, *v);
+            set(&mut link_start, k, start_velocity);
         }
         out.sin_cos[i] = (s_jet, c_jet);
-    }
-    out.tool_position = jet3(&data.tool_position);
-    if full {
-        out.tool_rotation = data.tool_rotation.map(Dual::constant);
-    }
-    for k in 0..N {
-        let mut omega = Vector3::zeros();
-        let mut velocity = Vector3::zeros();
-        let mut previous = Vector3::zeros();
-        for (i, joint) in model.joints.iter().enumerate() {
-            let dq = direction(k, i);
-            let p = data.position[i];
-            let start_velocity = velocity + omega.cross(&(data.link_start[i] - previous));
-            velocity += omega.cross(&(p - previous));
-            match joint.kind {
-                JointKind::Revolute { .. } => omega += data.axis[i] * dq,
-                JointKind::Prismatic => velocity += data.axis[i] * dq,
+        out.position[i] = position;
+        out.link_start[i] = link_start;
+        if !points_only {
+            let mut axis = jet3(&z);
+            for (k, w) in omega.iter().enumerate() {
+                set(&mut axis, k, w.cross(&z));
             }
-            let set = |v: &mut Vector3<Dual<N>>, d: Vector3<f64>| {
-                v.x.eps[k] = d.x;
-                v.y.eps[k] = d.y;
-                v.z.eps[k] = d.z;
-            };
-            set(&mut out.position[i], velocity);
-            set(&mut out.link_start[i], start_velocity);
-            if !points_only {
-                set(&mut out.axis[i], omega.cross(&data.axis[i]));
-            }
-            if full {
-                set(&mut out.com[i], velocity + omega.cross(&(data.com[i] - p)));
-                let r = &data.rotation[i];
+            out.axis[i] = axis;
+        }
+        if full {
+            let (mut com, r) = (jet3(&data.com[i]), &data.rotation[i]);
+            let mut rotation = r.map(Dual::constant);
+            for (k, (w, v)) in omega.iter().zip(&velocity).enumerate() {
+                set(&mut com, k, *v + w.cross(&(data.com[i] - p)));
                 for c in 0..3 {
-                    let d = omega.cross(&r.column(c).into_owned());
+                    let d = w.cross(&r.column(c).into_owned());
                     for row in 0..3 {
-                        out.rotation[i][(row, c)].eps[k] = d[row];
+                        rotation[(row, c)].eps[k] = d[row];
                     }
                 }
             }
-            previous = p;
-            if i + 1 == n {
-                let tool = velocity + omega.cross(&(data.tool_position - p));
-                set(&mut out.tool_position, tool);
-                for c in 0..3 {
-                    if !full {
-                        break;
-                    }
-                    let d = omega.cross(&data.tool_rotation.column(c).into_owned());
-                    for row in 0..3 {
-                        out.tool_rotation[(row, c)].eps[k] = d[row];
-                    }
+            out.com[i] = com;
+            out.rotation[i] = rotation;
+        }
+        previous = p;
+    }
+    // The tool, carried by the last body.
+    let mut tool = jet3(&data.tool_position);
+    for (k, (w, v)) in omega.iter().zip(&velocity).enumerate() {
+        set(&mut tool, k, *v + w.cross(&(data.tool_position - previous)));
+    }
+    out.tool_position = tool;
+    if full {
+        let mut tool_rotation = data.tool_rotation.map(Dual::constant);
+        for (k, w) in omega.iter().enumerate() {
+            for c in 0..3 {
+                let d = w.cross(&data.tool_rotation.column(c).into_owned());
+                for row in 0..3 {
+                    tool_rotation[(row, c)].eps[k] = d[row];
                 }
             }
         }
+        out.tool_rotation = tool_rotation;
     }
     for i in 0..n - 1 {
         out.link_end[i] = out.link_start[i + 1];
     }
     out.link_end[n - 1] = out.tool_position;
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, UnitQuaternion};
+
+    use super::*;
+    use crate::{Inertial, Joint};
+
+    /// The turn about ±e_k is the general product R_WP (a aᵀ + c (I − a aᵀ) + s [a]×), entry for
+    /// entry, and its axis is R_WB a; a joint with a rotated origin takes the general product.
+    #[test]
+    fn the_turn_about_a_coordinate_axis_is_the_general_product() {
+        let parent = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0)
+            .to_rotation_matrix()
+            .into_inner();
+        for k in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut axis = Vector3::zeros();
+                axis[k] = 2.0 * sign;
+                let joint = Joint::revolute("j", Isometry3::identity(), axis, Inertial::massless())
+                    .unwrap();
+                assert_eq!(coordinate_axis(&joint), Some((k, sign)));
+                for q in [0.0, 0.7, -2.9, 3.5] {
+                    let (s, c) = f64::sin_cos(q);
+                    let local = Matrix3::from_fn(|r, j| {
+                        c * joint.rot_cos[(r, j)]
+                            + s * joint.rot_sin[(r, j)]
+                            + joint.rot_const[(r, j)]
+                    });
+                    let general = mat_mul(&parent, &local);
+                    let (turned, z) = match k {
+                        0 => turned_about_axis::<0, f64>(&parent, sign, s, c),
+                        1 => turned_about_axis::<1, f64>(&parent, sign, s, c),
+                        _ => turned_about_axis::<2, f64>(&parent, sign, s, c),
+                    };
+                    assert_eq!(turned, general, "axis {k}, sign {sign}, q = {q}");
+                    assert_eq!(z, mat_const_vec(&general, &joint.axis), "axis {k}, q = {q}");
+                }
+            }
+        }
+        let tilted = Isometry3::rotation(Vector3::new(0.0, 0.2, 0.0));
+        let joint = Joint::revolute("j", tilted, Vector3::z(), Inertial::massless()).unwrap();
+        assert_eq!(coordinate_axis(&joint), None);
+        let skew = Joint::revolute(
+            "j",
+            Isometry3::identity(),
+            Vector3::new(0.0, 1.0, 1.0),
+            Inertial::massless(),
+        )
+        .unwrap();
+        assert_eq!(coordinate_axis(&skew), None);
+    }
 }

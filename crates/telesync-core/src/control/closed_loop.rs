@@ -117,9 +117,12 @@ pub struct ClosedLoop {
 
 /// Rows of the tool Jacobian on the task axes (m × n).
 fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mut DMatrix<f64>) {
-    for (k, &axis) in params.task_axes.iter().enumerate() {
-        for j in 0..data.dof() {
-            out[(k, j)] = data.jacobian[(axis, j)];
+    let m = params.task_axes.len();
+    let jacobian = data.jacobian.as_slice();
+    // Column-major storage: entry (k, j) of the m × n task Jacobian, (axis, j) of the 3 × n one.
+    for (j, column) in out.as_mut_slice().chunks_exact_mut(m).enumerate() {
+        for (entry, &axis) in column.iter_mut().zip(&params.task_axes) {
+            *entry = jacobian[axis + 3 * j];
         }
     }
 }
@@ -298,10 +301,30 @@ impl ClosedLoop {
         q_i: &[f64],
         tau_o: &[f64],
     ) -> Result<&Linearization, ModelError> {
+        self.dynamics_at_torque(q, v)?;
+        Ok(self.linearize_at_dynamics(target, target_velocity, q, v, q_i, tau_o))
+    }
+
+    /// The f64 closed loop at the kinematics and torque of the last [`ClosedLoop::kinematics`]
+    /// and [`ClosedLoop::torque_at_kinematics`] calls: M, its Cholesky factor, the bias
+    /// N = C q̇ + B q̇ + G and q̈ = M⁻¹ (τ_c − N), into [`ClosedLoop::data`].
+    pub(crate) fn dynamics_at_torque(&mut self, q: &[f64], v: &[f64]) -> Result<(), ModelError> {
+        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())
+    }
+
+    /// [`ClosedLoop::linearize_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at the same
+    /// arguments, which it then does not repeat.
+    pub(crate) fn linearize_at_dynamics(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+    ) -> &Linearization {
         let n = self.model.dof();
         let m = self.params.task_dim();
-        // The f64 closed loop: M, its Cholesky factor and q̈ under τ_c.
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let lin = &mut self.linearization;
         lin.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut lin.task_jacobian);
@@ -361,7 +384,7 @@ impl ClosedLoop {
         cholesky::solve_columns_in_place(l, &mut lin.dqdd_dqi);
         lin.dqdd_dtau.fill_with_identity();
         cholesky::solve_columns_in_place(l, &mut lin.dqdd_dtau);
-        Ok(&self.linearization)
+        &self.linearization
     }
 
     /// The stiff part of A, the velocity rows of Ṡ = A S + B, and ∇_τO I_a, at the state of the
@@ -384,30 +407,65 @@ impl ClosedLoop {
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> Result<&SensitivityRates, ModelError> {
+        self.dynamics_at_torque(q, v)?;
+        Ok(self.sensitivity_rates_at_dynamics(
+            target,
+            target_velocity,
+            q,
+            v,
+            q_i,
+            tau_o,
+            s,
+            obstacles,
+        ))
+    }
+
+    /// [`ClosedLoop::sensitivity_rates_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at
+    /// the same arguments, which it then does not repeat.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sensitivity_rates_at_dynamics(
+        &mut self,
+        target: &[f64; 3],
+        target_velocity: &[f64; 3],
+        q: &[f64],
+        v: &[f64],
+        q_i: &[f64],
+        tau_o: &[f64],
+        s: &DMatrix<f64>,
+        obstacles: &[super::ObstacleObservation],
+    ) -> &SensitivityRates {
         let n = self.model.dof();
         let m = self.params.task_dim();
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         let rates = &mut self.rates;
         let stiff = &mut rates.stiff;
         stiff.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut stiff.task_jacobian);
         // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B + K_N N), M⁻¹ Jᵀ K_I.
-        let jac = &stiff.task_jacobian;
-        for i in 0..n {
-            for j in 0..n {
+        // On the column-major storage: J's column i at i m, entry (i, j) of an n-row block at
+        // i + j n.
+        let jac = stiff.task_jacobian.as_slice();
+        let (kp, kd, ki) = (&self.params.kp, &self.params.kd, &self.params.ki);
+        let (l_qq, l_qv) = (stiff.dqdd_dq.as_mut_slice(), stiff.dqdd_dv.as_mut_slice());
+        for j in 0..n {
+            let jac_j = &jac[j * m..(j + 1) * m];
+            for i in 0..n {
+                let jac_i = &jac[i * m..(i + 1) * m];
                 let (mut p, mut d) = (0.0, 0.0);
                 for k in 0..m {
-                    p += jac[(k, i)] * self.params.kp[k] * jac[(k, j)];
-                    d += jac[(k, i)] * self.params.kd[k] * jac[(k, j)];
+                    p += jac_i[k] * kp[k] * jac_j[k];
+                    d += jac_i[k] * kd[k] * jac_j[k];
                 }
                 if i == j {
                     d += self.model.joints[i].damping;
                 }
-                stiff.dqdd_dq[(i, j)] = -p;
-                stiff.dqdd_dv[(i, j)] = -d;
+                l_qq[i + j * n] = -p;
+                l_qv[i + j * n] = -d;
             }
-            for k in 0..m {
-                stiff.dqdd_dqi[(i, k)] = jac[(k, i)] * self.params.ki[k];
+        }
+        let l_qi = stiff.dqdd_dqi.as_mut_slice();
+        for k in 0..m {
+            for i in 0..n {
+                l_qi[i + k * n] = jac[k + i * m] * ki[k];
             }
         }
         // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
@@ -432,6 +490,6 @@ impl ClosedLoop {
         };
         self.s_pass.run(&along, rates);
         cholesky::solve_columns_in_place(l, &mut rates.rate_v);
-        Ok(&self.rates)
+        &self.rates
     }
 }
