@@ -80,7 +80,7 @@ impl Linearization {
 }
 
 /// Columns of S carried by one dual-number pass along S for chains of up to this many joints;
-/// longer chains take [`DERIVATIVE_CHUNK`] columns a pass (fewer, wider passes).
+/// longer chains take `DERIVATIVE_CHUNK` (8) columns a pass (fewer, wider passes).
 pub const SENSITIVITY_CHUNK: usize = 4;
 
 /// What one dual-number pass along the columns of S gives (for the implicit–explicit step).
@@ -391,7 +391,7 @@ impl ClosedLoop {
     /// last [`ClosedLoop::kinematics`] and [`ClosedLoop::torque_at_kinematics`] calls (made with
     /// the same arguments), for the sensitivities `s` ((2n + m) × n).
     ///
-    /// One dual-number pass (per [`SENSITIVITY_CHUNK`] or [`DERIVATIVE_CHUNK`] columns) seeded with ξ along the columns
+    /// One dual-number pass (per [`SENSITIVITY_CHUNK`] or `DERIVATIVE_CHUNK` (8) columns) seeded with ξ along the columns
     /// of S and τ_O along the unit directions differentiates the inverse-dynamics residual
     /// r = ID(q, q̇, q̈) − τ_c and the objective together: the derivative of q̈ along (S_j, e_j)
     /// is −M⁻¹ ∂r·(S_j, e_j), and I_a's derivative part is ∇_τO I_a. The stiff part is analytic.

@@ -136,7 +136,7 @@ pub struct LimitGuardParams {
 pub const UNLIMITED_JOINT_BRAKE_ACCELERATION: f64 = 50.0;
 
 /// The torque τ_b,i each joint can brake with (n, N·m or N): its effort limit, or, where the model
-/// has none, Ḡ_i + M̄_ii · [`UNLIMITED_JOINT_BRAKE_ACCELERATION`] (see [`diagonal_inertia_bound`]).
+/// has none, Ḡ_i + M̄_ii · `UNLIMITED_JOINT_BRAKE_ACCELERATION` (50 rad/s²; see [`diagonal_inertia_bound`]).
 pub fn brake_torques(model: &RobotModel) -> Vec<f64> {
     model
         .joints

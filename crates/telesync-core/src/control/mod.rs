@@ -47,8 +47,8 @@ mod target;
 
 /// The closed-loop model's building blocks, for tests and studies: the closed loop f(ξ, τ_O), its
 /// linearization, the sensitivity integrator. The `*_at_kinematics` and `*_at_torque` methods of
-/// [`ClosedLoop`](analysis::ClosedLoop) read the kinematics and torque of the last call before
-/// them: call them in the order their docs give, or use [`super::Controller`].
+/// [`ClosedLoop`] read the kinematics and torque of the last call before
+/// them: call them in the order their docs give, or use [`Controller`].
 pub mod analysis {
     pub use super::closed_loop::{ClosedLoop, Linearization, SensitivityRates};
     pub use super::guard::diagonal_inertia_bound;
