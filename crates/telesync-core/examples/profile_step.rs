@@ -2,7 +2,7 @@
 //! `profile_step [ITERATIONS] [imex]`.
 use nalgebra::Vector3;
 use telesync_core::control::{
-    ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
+    ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, TaskTarget,
 };
 use telesync_core::planar::paper_slave;
 
@@ -15,7 +15,11 @@ fn main() {
     if std::env::args().nth(2).as_deref() == Some("imex") {
         params.sensitivity_scheme = telesync_core::control::SensitivityScheme::ImplicitExplicit;
     }
-    let mut ctrl = Controller::new(paper_slave(), params).unwrap();
+    // The state is held still, which the divergence monitor would read as a runaway and answer
+    // by holding the optimal term off: off, so that every step runs the sensitivities.
+    let mut safety = SafetyParams::for_model(&paper_slave(), &params);
+    safety.monitor.enabled = false;
+    let mut ctrl = Controller::with_safety(paper_slave(), params, safety).unwrap();
     let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
     let obstacles = [ObstacleObservation {
         position: Vector3::new(0.05, -0.2, 0.0),
