@@ -1,4 +1,14 @@
-//! Forward kinematics and the tool-position Jacobian.
+//! Forward kinematics, the tool-position Jacobian and their tangents along joint-space
+//! directions.
+//!
+//! The functions here run the general 3-D kinematics, in which each joint's rotation is a
+//! product with its parent's (a joint about ±x, ±y, ±z with an unrotated origin turns two
+//! columns of its parent's rotation in place instead). On a planar chain
+//! ([`crate::RobotModel::is_planar`]) they run [`planar`] instead: the rotations are turns about
+//! z whose angles add up, with the same numbers in every field they fill;
+//! [`crate::RobotModel::without_planar_kernel`] keeps the general path.
+
+pub mod planar;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -138,6 +148,9 @@ fn turned_about_axis<const K: usize, T: Real>(
 /// `data.link_end`, `data.tool_rotation` and `data.tool_position`.
 pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
     debug_assert_eq!(q.len(), model.dof());
+    if let Some(chain) = model.planar_chain() {
+        return planar::forward_kinematics(model, chain, data, q);
+    }
     let mut r_parent: Matrix3<T> = Matrix3::identity();
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for (i, joint) in model.joints.iter().enumerate() {
@@ -194,6 +207,9 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
 /// Needs `data` filled by [`forward_kinematics`] at the same q. Column i is z_i × (p_WE − p_WBi)
 /// for a revolute joint and z_i for a prismatic one.
 pub fn tool_jacobian<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
+    if let Some(chain) = model.planar_chain() {
+        return planar::tool_jacobian(chain, data);
+    }
     for (i, joint) in model.joints.iter().enumerate() {
         let z = data.axis[i];
         let column = match joint.kind {
@@ -261,6 +277,9 @@ pub fn lift_kinematics<const N: usize>(
     parts: Lift,
     out: &mut RobotData<crate::scalar::Dual<N>>,
 ) {
+    if let Some(chain) = model.planar_chain() {
+        return planar::lift_kinematics(chain, data, direction, parts, out);
+    }
     use crate::scalar::Dual;
     let points_only = parts == Lift::Points;
     let full = parts == Lift::Full;

@@ -1,0 +1,236 @@
+//! The kinematics of a planar chain: its forward kinematics, tool Jacobian and their tangents
+//! along joint-space directions, in plane geometry.
+//!
+//! On a planar chain ([`crate::RobotModel::is_planar`]) every joint turns about ±e_z of its
+//! frame and every joint frame is only turned about z from its parent's, so every body turns
+//! about the base's z axis. With θ_i the angle of body i about z (θ_0 = 0 for the base) and
+//! σ_i = ±1 the sign of joint i's axis σ_i e_z, θ₀ᵢ the angle of its origin rotation and
+//! t_i = (t_x, t_y, t_z) its origin offset in the parent frame:
+//!
+//! - θ_i = θ_{i−1} + θ₀ᵢ + σ_i q_i, carried as (cos θ_i, sin θ_i) by the angle-sum formulas from
+//!   (sin q_i, cos q_i), the one sine and cosine each joint needs;
+//! - R_WBi = R_z(θ_i) = [[cos θ_i, −sin θ_i, 0], [sin θ_i, cos θ_i, 0], [0, 0, 1]] and the joint
+//!   axis z_i = σ_i e_z;
+//! - p_i = p_{i−1} + R_z(θ_{i−1}) t_i: the points move in the plane, each body at its constant
+//!   height Σ_{j≤i} t_jz; a body point c (centre of mass, tool offset) is at p_i + R_z(θ_i) c;
+//!   R_WE = R_z(θ_n) R_BE;
+//! - the Jacobian's column i, z_i × (p_E − p_i) = σ_i (−(p_E − p_i)_y, (p_E − p_i)_x, 0): in the
+//!   plane, nothing along z.
+//!
+//! The tangents along a joint-space direction δq are the velocity kinematics at q̇ = δq, as in
+//! [`super::lift_kinematics`], with every angular velocity a number about z: ω_i = Σ_{j≤i} σ_j
+//! δq_j, v_i = v_{i−1} + ω_{i−1} e_z × (p_i − p_{i−1}), and a point c of body i moves at
+//! v_i + ω_i e_z × (c − p_i), where e_z × d = (−d_y, d_x, 0). The joint axes keep their
+//! direction (dz_i = ω_i e_z × σ_i e_z = 0) and the rotations' columns move as
+//! dR e_k = ω_i e_z × R e_k.
+//!
+//! Every product is the general path's with its exact zeros and ones left out, in the same
+//! order, so the numbers agree with it to the rounding of a turned origin
+//! (`tests/planar_kinematics.rs`).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{PlanarChain, PlanarJoint};
+use crate::scalar::Dual;
+use crate::{Real, RobotData, RobotModel};
+
+use super::Lift;
+
+/// σ x for σ = ±1.
+#[inline(always)]
+fn signed<T: Real>(sign: f64, x: T) -> T {
+    if sign < 0.0 {
+        -x
+    } else {
+        x
+    }
+}
+
+/// R_z(θ) u for (c, s) = (cos θ, sin θ) and a constant u: the in-plane part turned, u_z kept.
+#[inline(always)]
+fn turn<T: Real>(c: T, s: T, u: &Vector3<f64>) -> (T, T) {
+    (c * u.x - s * u.y, s * u.x + c * u.y)
+}
+
+/// p + R_z(θ) u, for a point p of scalars `T` and a constant offset u.
+#[inline(always)]
+fn displaced<T: Real>(p: &Vector3<T>, c: T, s: T, u: &Vector3<f64>) -> Vector3<T> {
+    let (x, y) = turn(c, s, u);
+    Vector3::new(p.x + x, p.y + y, p.z + u.z)
+}
+
+/// (cos, sin) of body i's angle θ_i = θ_{i−1} + θ₀ + σ q from its parent's (c, s) and the
+/// joint's (sin q, cos q).
+#[inline(always)]
+fn child_angle<T: Real>(joint: &PlanarJoint, (c, s): (T, T), (sq, cq): (T, T)) -> (T, T) {
+    let sq = signed(joint.sign, sq);
+    let (cl, sl) = if joint.origin_turned {
+        let (c0, s0) = joint.origin_cos_sin;
+        (cq * c0 - sq * s0, cq * s0 + sq * c0)
+    } else {
+        (cq, sq)
+    };
+    (c * cl - s * sl, s * cl + c * sl)
+}
+
+/// R_z(θ) from (cos θ, sin θ).
+#[inline(always)]
+fn rotation_about_z<T: Real>(c: T, s: T) -> Matrix3<T> {
+    let (zero, one) = (T::zero(), T::one());
+    Matrix3::new(c, -s, zero, s, c, zero, zero, zero, one)
+}
+
+/// R_z(θ) B for (cos θ, sin θ) and a constant matrix B.
+#[inline(always)]
+fn turned_matrix<T: Real>(c: T, s: T, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, k| match r {
+        0 => c * b[(0, k)] - s * b[(1, k)],
+        1 => s * b[(0, k)] + c * b[(1, k)],
+        _ => T::cst(b[(2, k)]),
+    })
+}
+
+/// [`super::forward_kinematics`] for a planar chain: fills the same fields with the same
+/// numbers (see the module documentation).
+pub(crate) fn forward_kinematics<T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+    q: &[T],
+) {
+    let (mut c, mut s) = (T::one(), T::zero());
+    let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
+    for (i, (joint, planar)) in model.joints.iter().zip(&chain.joints).enumerate() {
+        let point = displaced(&p_parent, c, s, &joint.origin.translation.vector);
+        let sin_cos = q[i].sin_cos();
+        data.sin_cos[i] = sin_cos;
+        (c, s) = child_angle(planar, (c, s), sin_cos);
+        data.com[i] = displaced(&point, c, s, &joint.body.com);
+        data.link_start[i] = point;
+        data.position[i] = point;
+        data.rotation[i] = rotation_about_z(c, s);
+        data.axis[i] = Vector3::new(T::zero(), T::zero(), T::cst(planar.sign));
+        p_parent = point;
+    }
+    let tool_rotation = model.tool_offset.rotation.to_rotation_matrix().into_inner();
+    data.tool_position = displaced(&p_parent, c, s, &model.tool_offset.translation.vector);
+    data.tool_rotation = turned_matrix(c, s, &tool_rotation);
+    let n = model.dof();
+    for i in 0..n - 1 {
+        data.link_end[i] = data.link_start[i + 1];
+    }
+    data.link_end[n - 1] = data.tool_position;
+}
+
+/// [`super::tool_jacobian`] for a planar chain: column i is σ_i e_z × (p_WE − p_WBi).
+pub(crate) fn tool_jacobian<T: Real>(chain: &PlanarChain, data: &mut RobotData<T>) {
+    let tool = data.tool_position;
+    for (i, joint) in chain.joints.iter().enumerate() {
+        let d = tool - data.position[i];
+        let mut column = data.jacobian.column_mut(i);
+        column[0] = signed(joint.sign, -d.y);
+        column[1] = signed(joint.sign, d.x);
+        column[2] = T::zero();
+    }
+}
+
+/// ω e_z × d in the plane: (−ω d_y, ω d_x).
+#[inline(always)]
+fn turning(omega: f64, d: &Vector3<f64>) -> [f64; 2] {
+    [-(omega * d.y), omega * d.x]
+}
+
+/// A constant point lifted, its derivative along direction k the in-plane velocity
+/// `velocity(k)` (none along z).
+#[inline(always)]
+fn lifted_point<const N: usize>(
+    p: &Vector3<f64>,
+    velocity: impl Fn(usize) -> [f64; 2],
+) -> Vector3<Dual<N>> {
+    let mut lifted = Vector3::new(
+        Dual::<N>::constant(p.x),
+        Dual::constant(p.y),
+        Dual::constant(p.z),
+    );
+    for k in 0..N {
+        let [vx, vy] = velocity(k);
+        lifted.x.eps[k] = vx;
+        lifted.y.eps[k] = vy;
+    }
+    lifted
+}
+
+/// A constant rotation R lifted, column c's derivative along direction k ω_k e_z × R e_c.
+#[inline(always)]
+fn lifted_rotation<const N: usize>(r: &Matrix3<f64>, omega: &[f64; N]) -> Matrix3<Dual<N>> {
+    let mut lifted = r.map(Dual::<N>::constant);
+    for (k, &w) in omega.iter().enumerate() {
+        for c in 0..3 {
+            let [dx, dy] = turning(w, &r.column(c).into_owned());
+            lifted[(0, c)].eps[k] = dx;
+            lifted[(1, c)].eps[k] = dy;
+        }
+    }
+    lifted
+}
+
+/// [`super::lift_kinematics`] for a planar chain: fills the same fields with the same numbers
+/// (see the module documentation).
+pub(crate) fn lift_kinematics<const N: usize>(
+    chain: &PlanarChain,
+    data: &RobotData<f64>,
+    direction: impl Fn(usize, usize) -> f64,
+    parts: Lift,
+    out: &mut RobotData<Dual<N>>,
+) {
+    let n = chain.joints.len();
+    // Each direction k's angular velocity about z and its body origin's in-plane velocity.
+    let mut omega = [0.0; N];
+    let mut velocity = [[0.0; 2]; N];
+    let mut previous = Vector3::zeros();
+    for (i, joint) in chain.joints.iter().enumerate() {
+        let p = data.position[i];
+        let to_origin = p - previous;
+        let (sn, cs) = data.sin_cos[i];
+        let (mut s_jet, mut c_jet) = (Dual::<N>::constant(sn), Dual::<N>::constant(cs));
+        for k in 0..N {
+            let dq = direction(k, i);
+            s_jet.eps[k] = cs * dq;
+            c_jet.eps[k] = -sn * dq;
+            let [dx, dy] = turning(omega[k], &to_origin);
+            velocity[k][0] += dx;
+            velocity[k][1] += dy;
+            omega[k] += signed(joint.sign, dq);
+        }
+        out.sin_cos[i] = (s_jet, c_jet);
+        // A revolute joint's point is its body's origin: the link starts there.
+        let position = lifted_point(&p, |k| velocity[k]);
+        out.position[i] = position;
+        out.link_start[i] = position;
+        if parts != Lift::Points {
+            out.axis[i] = data.axis[i].map(Dual::constant);
+        }
+        if parts == Lift::Full {
+            let to_com = data.com[i] - p;
+            out.com[i] = lifted_point(&data.com[i], |k| {
+                let [dx, dy] = turning(omega[k], &to_com);
+                [velocity[k][0] + dx, velocity[k][1] + dy]
+            });
+            out.rotation[i] = lifted_rotation(&data.rotation[i], &omega);
+        }
+        previous = p;
+    }
+    // The tool, carried by the last body.
+    let to_tool = data.tool_position - previous;
+    out.tool_position = lifted_point(&data.tool_position, |k| {
+        let [dx, dy] = turning(omega[k], &to_tool);
+        [velocity[k][0] + dx, velocity[k][1] + dy]
+    });
+    if parts == Lift::Full {
+        out.tool_rotation = lifted_rotation(&data.tool_rotation, &omega);
+    }
+    for i in 0..n - 1 {
+        out.link_end[i] = out.link_start[i + 1];
+    }
+    out.link_end[n - 1] = out.tool_position;
+}
