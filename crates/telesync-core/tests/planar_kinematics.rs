@@ -289,32 +289,60 @@ proptest! {
     }
 }
 
-/// On the paper's slave (frames only shifted, axes exactly ±z) the planar path leaves out only
-/// exact zeros and ones of the general products, in the same order: the same numbers to the
-/// last bit, so that switching paths changes no run.
+/// Every field and every lift of `planar` and of its general twin equal to the last bit (in
+/// f64 and dual numbers, values and derivative parts).
+fn assert_same_bits(planar: &RobotModel, joints: &[[f64; 4]]) {
+    let general = planar.clone().without_planar_kernel();
+    let (q, qd) = positions(joints);
+    let (ours, theirs) = (kinematics(planar, &q), kinematics(&general, &q));
+    for ((name, a), (_, b)) in kinematic_fields(&ours)
+        .iter()
+        .zip(&kinematic_fields(&theirs))
+    {
+        assert_eq!(a, b, "f64 {name}");
+    }
+    let (ours, theirs) = (kinematics(planar, &qd), kinematics(&general, &qd));
+    for ((name, a), (_, b)) in kinematic_fields(&ours)
+        .iter()
+        .zip(&kinematic_fields(&theirs))
+    {
+        assert_eq!(a, b, "dual {name}");
+    }
+    for parts in PARTS {
+        let ours = lifted_fields(&lifted(planar, &q, joints, parts), parts);
+        let theirs = lifted_fields(&lifted(&general, &q, joints, parts), parts);
+        for ((name, a), (_, b)) in ours.iter().zip(&theirs) {
+            assert_eq!(a, b, "{parts:?} lift: {name}");
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Where no joint frame is turned (offsets along z, c_z and any tool offset allowed) the
+    /// planar path leaves out only exact zeros and ones of the general products, in the same
+    /// order: the same numbers to the last bit.
+    #[test]
+    fn with_unturned_origins_the_planar_kinematics_are_the_general_ones_to_the_bit(
+        (mut links, tool, joints) in chain_and_directions()
+    ) {
+        for link in &mut links {
+            link.turn = None;
+        }
+        assert_same_bits(&chain_of(&links, tool), &joints);
+    }
+}
+
+/// The paper's slave is such a chain: switching paths changes no run.
 #[test]
 fn on_the_papers_slave_the_planar_kinematics_are_the_general_ones_to_the_bit() {
-    let planar = paper_slave();
-    assert!(planar.is_planar());
-    let general = planar.clone().without_planar_kernel();
+    let slave = paper_slave();
+    assert!(slave.is_planar());
     let joints = [
         [0.3, 0.5, -0.2, 1.0],
         [-1.4, 0.1, 0.9, -0.3],
         [2.6, -0.7, 0.4, 0.2],
     ];
-    let (q, _) = positions(&joints);
-    let (ours, theirs) = (kinematics(&planar, &q), kinematics(&general, &q));
-    for ((name, a), (_, b)) in kinematic_fields(&ours)
-        .iter()
-        .zip(&kinematic_fields(&theirs))
-    {
-        assert_eq!(a, b, "{name}");
-    }
-    for parts in PARTS {
-        let ours = lifted_fields(&lifted(&planar, &q, &joints, parts), parts);
-        let theirs = lifted_fields(&lifted(&general, &q, &joints, parts), parts);
-        for ((name, a), (_, b)) in ours.iter().zip(&theirs) {
-            assert_eq!(a, b, "{parts:?} lift: {name}");
-        }
-    }
+    assert_same_bits(&slave, &joints);
 }

@@ -98,28 +98,33 @@ pub(crate) fn forward_kinematics<T: Real>(
     data: &mut RobotData<T>,
     q: &[T],
 ) {
+    // Every buffer cut to n, so that the loop indexes without bounds checks.
+    let n = model.dof();
+    let (joints, planar, q) = (&model.joints[..n], &chain.joints[..n], &q[..n]);
+    let sin_cos = &mut data.sin_cos[..n];
+    let (rotation, axis) = (&mut data.rotation[..n], &mut data.axis[..n]);
+    let (position, com) = (&mut data.position[..n], &mut data.com[..n]);
+    let (link_start, link_end) = (&mut data.link_start[..n], &mut data.link_end[..n]);
     let (mut c, mut s) = (T::one(), T::zero());
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
-    for (i, (joint, planar)) in model.joints.iter().zip(&chain.joints).enumerate() {
-        let point = displaced(&p_parent, c, s, &joint.origin.translation.vector);
-        let sin_cos = q[i].sin_cos();
-        data.sin_cos[i] = sin_cos;
-        (c, s) = child_angle(planar, (c, s), sin_cos);
-        data.com[i] = displaced(&point, c, s, &joint.body.com);
-        data.link_start[i] = point;
-        data.position[i] = point;
-        data.rotation[i] = rotation_about_z(c, s);
-        data.axis[i] = Vector3::new(T::zero(), T::zero(), T::cst(planar.sign));
+    for i in 0..n {
+        let point = displaced(&p_parent, c, s, &joints[i].origin.translation.vector);
+        sin_cos[i] = q[i].sin_cos();
+        (c, s) = child_angle(&planar[i], (c, s), sin_cos[i]);
+        com[i] = displaced(&point, c, s, &joints[i].body.com);
+        link_start[i] = point;
+        if i > 0 {
+            link_end[i - 1] = point;
+        }
+        position[i] = point;
+        rotation[i] = rotation_about_z(c, s);
+        axis[i] = Vector3::new(T::zero(), T::zero(), T::cst(planar[i].sign));
         p_parent = point;
     }
     let tool_rotation = model.tool_offset.rotation.to_rotation_matrix().into_inner();
     data.tool_position = displaced(&p_parent, c, s, &model.tool_offset.translation.vector);
     data.tool_rotation = turned_matrix(c, s, &tool_rotation);
-    let n = model.dof();
-    for i in 0..n - 1 {
-        data.link_end[i] = data.link_start[i + 1];
-    }
-    data.link_end[n - 1] = data.tool_position;
+    link_end[n - 1] = data.tool_position;
 }
 
 /// [`super::tool_jacobian`] for a planar chain: column i is σ_i e_z × (p_WE − p_WBi).
@@ -183,15 +188,24 @@ pub(crate) fn lift_kinematics<const N: usize>(
     parts: Lift,
     out: &mut RobotData<Dual<N>>,
 ) {
+    // The f64 kinematics and the lifted buffers cut to n, so that the loop indexes without
+    // bounds checks.
     let n = chain.joints.len();
+    let (joints, sin_cos) = (&chain.joints[..n], &data.sin_cos[..n]);
+    let (position, axis) = (&data.position[..n], &data.axis[..n]);
+    let (com, rotation) = (&data.com[..n], &data.rotation[..n]);
+    let out_sin_cos = &mut out.sin_cos[..n];
+    let (out_position, out_axis) = (&mut out.position[..n], &mut out.axis[..n]);
+    let (out_com, out_rotation) = (&mut out.com[..n], &mut out.rotation[..n]);
+    let (link_start, link_end) = (&mut out.link_start[..n], &mut out.link_end[..n]);
     // Each direction k's angular velocity about z and its body origin's in-plane velocity.
     let mut omega = [0.0; N];
     let mut velocity = [[0.0; 2]; N];
     let mut previous = Vector3::zeros();
-    for (i, joint) in chain.joints.iter().enumerate() {
-        let p = data.position[i];
+    for i in 0..n {
+        let p = position[i];
         let to_origin = p - previous;
-        let (sn, cs) = data.sin_cos[i];
+        let (sn, cs) = sin_cos[i];
         let (mut s_jet, mut c_jet) = (Dual::<N>::constant(sn), Dual::<N>::constant(cs));
         for k in 0..N {
             let dq = direction(k, i);
@@ -200,23 +214,27 @@ pub(crate) fn lift_kinematics<const N: usize>(
             let [dx, dy] = turning(omega[k], &to_origin);
             velocity[k][0] += dx;
             velocity[k][1] += dy;
-            omega[k] += signed(joint.sign, dq);
+            omega[k] += signed(joints[i].sign, dq);
         }
-        out.sin_cos[i] = (s_jet, c_jet);
-        // A revolute joint's point is its body's origin: the link starts there.
-        let position = lifted_point(&p, |k| velocity[k]);
-        out.position[i] = position;
-        out.link_start[i] = position;
+        out_sin_cos[i] = (s_jet, c_jet);
+        // A revolute joint's point is its body's origin: the link starts there, and the
+        // previous link ends there.
+        let lifted = lifted_point(&p, |k| velocity[k]);
+        out_position[i] = lifted;
+        link_start[i] = lifted;
+        if i > 0 {
+            link_end[i - 1] = lifted;
+        }
         if parts != Lift::Points {
-            out.axis[i] = data.axis[i].map(Dual::constant);
+            out_axis[i] = axis[i].map(Dual::constant);
         }
         if parts == Lift::Full {
-            let to_com = data.com[i] - p;
-            out.com[i] = lifted_point(&data.com[i], |k| {
+            let to_com = com[i] - p;
+            out_com[i] = lifted_point(&com[i], |k| {
                 let [dx, dy] = turning(omega[k], &to_com);
                 [velocity[k][0] + dx, velocity[k][1] + dy]
             });
-            out.rotation[i] = lifted_rotation(&data.rotation[i], &omega);
+            out_rotation[i] = lifted_rotation(&rotation[i], &omega);
         }
         previous = p;
     }
@@ -226,11 +244,8 @@ pub(crate) fn lift_kinematics<const N: usize>(
         let [dx, dy] = turning(omega[k], &to_tool);
         [velocity[k][0] + dx, velocity[k][1] + dy]
     });
+    link_end[n - 1] = out.tool_position;
     if parts == Lift::Full {
         out.tool_rotation = lifted_rotation(&data.tool_rotation, &omega);
     }
-    for i in 0..n - 1 {
-        out.link_end[i] = out.link_start[i + 1];
-    }
-    out.link_end[n - 1] = out.tool_position;
 }

@@ -4,9 +4,11 @@
 //! joint frame's origin rotation R_PJ is a rotation about z: every joint axis is then parallel
 //! to the base's z axis. Its dynamics run in planar spatial algebra
 //! ([`crate::dynamics::planar_chain`], whose documentation says why the out-of-plane parts of
-//! the geometry, the inertias and gravity move no joint). Kept per joint: the origin's in-plane
-//! offset, its angle about z and the axis sign; the bodies, friction and rotor inertia are read
-//! from the joints at each call.
+//! the geometry, the inertias and gravity move no joint), and its kinematics in plane geometry
+//! ([`crate::kinematics::planar`]: every body turns about z by the sum of the joint angles).
+//! Kept per joint: the origin's in-plane offset, its angle about z and the axis sign; the
+//! bodies, friction and rotor inertia, and for the kinematics the origin's offset along z, are
+//! read from the joints at each call.
 
 use nalgebra::{Matrix3, Vector3};
 

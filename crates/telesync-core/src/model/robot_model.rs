@@ -84,13 +84,15 @@ impl RobotModel {
     }
 
     /// Whether the chain is planar and its dynamics run in planar spatial algebra (see
-    /// [`crate::dynamics::planar_chain`]).
+    /// [`crate::dynamics::planar_chain`]), its kinematics in plane geometry (see
+    /// [`crate::kinematics::planar`]).
     pub fn is_planar(&self) -> bool {
         self.planar.is_some()
     }
 
-    /// The same model with its dynamics computed by the general (6-D) algorithms even if it is
-    /// planar: the reference the planar kernel is checked and benchmarked against.
+    /// The same model with its dynamics and kinematics computed by the general (6-D, 3-D)
+    /// algorithms even if it is planar: the reference the planar kernel and the planar
+    /// kinematics are checked and benchmarked against.
     pub fn without_planar_kernel(mut self) -> Self {
         self.planar = None;
         self
