@@ -144,8 +144,9 @@ fn turned_about_axis<const K: usize, T: Real>(
 
 /// Forward kinematics at joint positions `q` (n).
 ///
-/// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`, `data.axis`, `data.com`, `data.link_start`,
-/// `data.link_end`, `data.tool_rotation` and `data.tool_position`.
+/// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`,
+/// `data.axis`, `data.com`, `data.link_start`, `data.link_end`, `data.tool_rotation` and
+/// `data.tool_position`. A planar chain runs [`planar`], which fills the same fields.
 pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
     debug_assert_eq!(q.len(), model.dof());
     if let Some(chain) = model.planar_chain() {
@@ -205,7 +206,7 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
 /// The tool-position Jacobian ∂p_WE/∂q (3 × n) into `data.jacobian`.
 ///
 /// Needs `data` filled by [`forward_kinematics`] at the same q. Column i is z_i × (p_WE − p_WBi)
-/// for a revolute joint and z_i for a prismatic one.
+/// for a revolute joint and z_i for a prismatic one ([`planar`] on a planar chain).
 pub fn tool_jacobian<T: Real>(model: &RobotModel, data: &mut RobotData<T>) {
     if let Some(chain) = model.planar_chain() {
         return planar::tool_jacobian(chain, data);
@@ -269,7 +270,8 @@ pub enum Lift {
 ///
 /// `parts` says how much is lifted: the link points and tool position (what the objective
 /// needs), also the joint axes (the Jacobian), or everything. The joints' sines and cosines are
-/// always lifted: [`crate::dynamics::rnea_from_kinematics`] reads q through them.
+/// always lifted: [`crate::dynamics::rnea_from_kinematics`] reads q through them. A planar chain
+/// runs [`planar`], which lifts the same fields.
 pub fn lift_kinematics<const N: usize>(
     model: &RobotModel,
     data: &RobotData<f64>,

@@ -25,8 +25,11 @@
 //! dR e_k = ω_i e_z × R e_k.
 //!
 //! Every product is the general path's with its exact zeros and ones left out, in the same
-//! order, so the numbers agree with it to the rounding of a turned origin
-//! (`tests/planar_kinematics.rs`).
+//! order: where no joint frame is turned the numbers are the general path's to the last bit
+//! (the paper's slave), and otherwise to the rounding of the origin rotations' products. An
+//! axis or origin rotation found planar with components off z within the detection's tolerance
+//! (1e-12) is read as exactly ±e_z or exactly about z. `tests/planar_kinematics.rs` compares
+//! both paths on random chains.
 
 use nalgebra::{Matrix3, Vector3};
 
