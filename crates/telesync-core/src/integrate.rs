@@ -72,6 +72,40 @@ pub fn rk4_step<E>(
     Ok(())
 }
 
+/// [`rk4_step`] for N joints known when compiled, the stages on the stack: the same
+/// operations in the same order, so the same numbers to the last bit. `accel(q, v)` returns q̈.
+/// On an error from `accel`, q and v are left as they were.
+#[inline]
+pub fn rk4_step_fixed<const N: usize, E>(
+    q: &mut [f64; N],
+    v: &mut [f64; N],
+    h: f64,
+    mut accel: impl FnMut(&[f64; N], &[f64; N]) -> Result<[f64; N], E>,
+) -> Result<(), E> {
+    let (mut q_s, mut v2, mut v3, mut v4) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+    let a1 = accel(q, v)?;
+    for i in 0..N {
+        q_s[i] = q[i] + 0.5 * h * v[i];
+        v2[i] = v[i] + 0.5 * h * a1[i];
+    }
+    let a2 = accel(&q_s, &v2)?;
+    for i in 0..N {
+        q_s[i] = q[i] + 0.5 * h * v2[i];
+        v3[i] = v[i] + 0.5 * h * a2[i];
+    }
+    let a3 = accel(&q_s, &v3)?;
+    for i in 0..N {
+        q_s[i] = q[i] + h * v3[i];
+        v4[i] = v[i] + h * a3[i];
+    }
+    let a4 = accel(&q_s, &v4)?;
+    for i in 0..N {
+        q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+        v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+    }
+    Ok(())
+}
+
 /// The stages of one RK4 step of a first-order system of n states.
 #[derive(Debug, Clone)]
 pub struct Rk4FirstOrderStages {
@@ -160,6 +194,48 @@ mod tests {
 
     /// ẋ = λ x over 1 s in steps of h: the error of a fourth-order method falls 16-fold when h
     /// halves.
+    /// The fixed-size step against the slice one on a two-joint system whose joints interact.
+    #[test]
+    fn the_fixed_size_step_is_the_slice_step() {
+        let accel = |q: &[f64], v: &[f64], a: &mut [f64]| {
+            a[0] = pendulum(q[0], v[0]) + 0.2 * (q[1] - q[0]);
+            a[1] = pendulum(q[1], v[1]) - 0.7 * v[0] * v[1];
+        };
+        let (mut q, mut v) = ([0.9, -0.3], [-0.4, 1.1]);
+        let (mut qf, mut vf) = (q, v);
+        let mut stages = Rk4Stages::new(2);
+        for _ in 0..1000 {
+            rk4_step::<()>(&mut q, &mut v, &mut stages, 0.01, |q, v, a| {
+                accel(q, v, a);
+                Ok(())
+            })
+            .unwrap();
+            rk4_step_fixed::<2, ()>(&mut qf, &mut vf, 0.01, |q, v| {
+                let mut a = [0.0; 2];
+                accel(q, v, &mut a);
+                Ok(a)
+            })
+            .unwrap();
+        }
+        assert_eq!((qf, vf), (q, v), "the same numbers, bit for bit");
+    }
+
+    #[test]
+    fn a_failed_fixed_size_step_leaves_the_state_unchanged() {
+        let (mut q, mut v) = ([1.0, 2.0], [3.0, 4.0]);
+        let mut calls = 0;
+        let result = rk4_step_fixed(&mut q, &mut v, 0.1, |_, _| {
+            calls += 1;
+            if calls == 4 {
+                Err("singular")
+            } else {
+                Ok([1.0; 2])
+            }
+        });
+        assert_eq!(result, Err("singular"));
+        assert_eq!((q, v), ([1.0, 2.0], [3.0, 4.0]));
+    }
+
     #[test]
     fn the_first_order_step_is_fourth_order() {
         let lambda = -2.0;

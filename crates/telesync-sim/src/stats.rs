@@ -9,6 +9,57 @@ pub fn percentile(values: &mut [f64], p: f64) -> f64 {
         return f64::NAN;
     }
     values.sort_by(|a, b| a.total_cmp(b));
-    let rank = ((p / 100.0) * values.len() as f64).ceil() as usize;
-    values[rank.clamp(1, values.len()) - 1]
+    values[nearest_rank(values.len(), p)]
+}
+
+/// [`percentile`] without the sort: the same value, found by selection in O(len) (a run's
+/// summary takes two percentiles of one step time per tick). Reorders `values`.
+pub fn percentile_unsorted(values: &mut [f64], p: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let rank = nearest_rank(values.len(), p);
+    *values.select_nth_unstable_by(rank, |a, b| a.total_cmp(b)).1
+}
+
+/// The index, in sorted order, of the p-th percentile of `len` values by nearest rank.
+fn nearest_rank(len: usize, p: f64) -> usize {
+    let rank = ((p / 100.0) * len as f64).ceil() as usize;
+    rank.clamp(1, len) - 1
+}
+
+/// The largest of `values` in the order of [`f64::total_cmp`] (the last one sorted), NaN for
+/// none.
+pub fn largest(values: &[f64]) -> f64 {
+    values
+        .iter()
+        .copied()
+        .max_by(|a, b| a.total_cmp(b))
+        .unwrap_or(f64::NAN)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_by_selection_are_those_of_the_sorted_values() {
+        let mut noise = Gaussian::new(7);
+        for len in [1, 2, 3, 10, 99, 100, 101, 1000] {
+            // Repeated values, as timings rounded to the clock's resolution are.
+            let values: Vec<f64> = (0..len).map(|_| (noise.sample() * 4.0).round()).collect();
+            let mut sorted = values.clone();
+            for p in [0.0, 1.0, 50.0, 99.0, 100.0] {
+                let mut unsorted = values.clone();
+                assert_eq!(
+                    percentile_unsorted(&mut unsorted, p).to_bits(),
+                    percentile(&mut sorted, p).to_bits(),
+                    "p{p} of {len} values"
+                );
+            }
+            assert_eq!(largest(&values), *sorted.last().unwrap());
+        }
+        assert!(percentile_unsorted(&mut [], 50.0).is_nan());
+        assert!(largest(&[]).is_nan());
+    }
 }

@@ -450,6 +450,9 @@ pub(crate) fn mass_matrix<T: Real>(
     }
 }
 
+mod fixed_size;
+pub use fixed_size::PlanarArticulatedBody;
+
 /// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd` by the articulated-body
 /// algorithm, from q directly: writes `data.sin_cos`; M, its factor and `data.tau` are left
 /// alone. Fails, naming the joint, where the articulated inertia about a joint axis is not

@@ -1,0 +1,150 @@
+//! The planar articulated-body kernel on the stack ([`PlanarArticulatedBody`], the simulated
+//! plant's) gives the q̈ of the articulated-body algorithm on `RobotData` that it replaces, to the
+//! last bit, on random planar chains (joint frames shifted, turned and with either axis sign;
+//! friction, rotor inertia and gravity in the plane and out of it), fails where that one fails,
+//! and is made only for planar chains of its size.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+use telesync_core::dynamics::articulated_body_forward_dynamics;
+use telesync_core::dynamics::planar_chain::PlanarArticulatedBody;
+use telesync_core::planar::paper_slave;
+use telesync_core::{Inertial, Joint, ModelError, RobotData, RobotModel};
+
+/// One random link: offset (x, y, z) and turn about z of its joint frame, axis sign, mass,
+/// centre of mass, I_zz, friction and rotor inertia.
+type Link = ([f64; 3], f64, bool, f64, [f64; 3], f64, f64, f64);
+
+fn link() -> impl Strategy<Value = Link> {
+    (
+        prop::array::uniform3(-0.3..0.3f64),
+        prop_oneof![Just(0.0), -3.1..3.1f64],
+        any::<bool>(),
+        0.05..2.0f64,
+        prop::array::uniform3(-0.2..0.2f64),
+        0.001..0.05f64,
+        0.0..0.5f64,
+        0.0..0.1f64,
+    )
+}
+
+fn chain_of(links: &[Link], gravity: [f64; 3]) -> RobotModel {
+    let joints = links
+        .iter()
+        .enumerate()
+        .map(
+            |(i, &(offset, turn, up, mass, com, izz, damping, armature))| {
+                let origin = Isometry3::from_parts(
+                    Translation3::from(offset),
+                    UnitQuaternion::from_euler_angles(0.0, 0.0, turn),
+                );
+                let axis = if up { Vector3::z() } else { -Vector3::z() };
+                let body = Inertial {
+                    mass,
+                    com: Vector3::from(com),
+                    inertia: nalgebra::Matrix3::from_diagonal(&Vector3::new(izz, izz, izz)),
+                };
+                Joint::revolute(format!("joint{i}"), origin, axis, body)
+                    .unwrap()
+                    .with_damping(damping)
+                    .unwrap()
+                    .with_armature(armature)
+                    .unwrap()
+            },
+        )
+        .collect();
+    RobotModel::new(
+        "random_planar",
+        "base",
+        "tool",
+        joints,
+        Isometry3::translation(0.1, 0.0, 0.0),
+        Vector3::from(gravity),
+    )
+    .unwrap()
+}
+
+/// q̈ by the articulated-body algorithm on `RobotData`.
+fn on_robot_data(model: &RobotModel, q: &[f64], v: &[f64], tau: &[f64]) -> Vec<f64> {
+    let mut data = RobotData::new(model);
+    articulated_body_forward_dynamics(model, &mut data, q, v, tau).unwrap();
+    data.qdd.as_slice().to_vec()
+}
+
+/// The stack kernel of N joints against the kernel on `RobotData` at (q, v, τ).
+fn assert_same_qdd<const N: usize>(model: &RobotModel, q: [f64; N], v: [f64; N], tau: [f64; N]) {
+    assert!(model.is_planar());
+    let kernel = PlanarArticulatedBody::<N>::of(model).expect("a planar chain of N joints");
+    let ours = kernel.forward_dynamics(&q, &v, &tau).unwrap();
+    let theirs = on_robot_data(model, &q, &v, &tau);
+    assert_eq!(ours.as_slice(), theirs, "q̈ at q {q:?}, v {v:?}, τ {tau:?}");
+}
+
+fn state<const N: usize>() -> impl Strategy<Value = ([f64; N], [f64; N], [f64; N])> {
+    let vector = |r: f64| prop::array::uniform::<_, N>(-r..r);
+    (vector(3.1), vector(2.0), vector(3.0))
+}
+
+proptest! {
+    #[test]
+    fn two_joints_give_the_same_qdd(
+        links in prop::collection::vec(link(), 2),
+        gravity in prop::array::uniform3(-10.0..10.0f64),
+        (q, v, tau) in state::<2>(),
+    ) {
+        assert_same_qdd(&chain_of(&links, gravity), q, v, tau);
+    }
+
+    #[test]
+    fn three_joints_give_the_same_qdd(
+        links in prop::collection::vec(link(), 3),
+        gravity in prop::array::uniform3(-10.0..10.0f64),
+        (q, v, tau) in state::<3>(),
+    ) {
+        assert_same_qdd(&chain_of(&links, gravity), q, v, tau);
+    }
+
+    #[test]
+    fn four_joints_give_the_same_qdd(
+        links in prop::collection::vec(link(), 4),
+        gravity in prop::array::uniform3(-10.0..10.0f64),
+        (q, v, tau) in state::<4>(),
+    ) {
+        assert_same_qdd(&chain_of(&links, gravity), q, v, tau);
+    }
+
+    #[test]
+    fn the_papers_slave_gives_the_same_qdd((q, v, tau) in state::<3>()) {
+        assert_same_qdd(&paper_slave(), q, v, tau);
+    }
+}
+
+#[test]
+fn a_chain_with_no_inertia_about_a_joint_fails_as_on_robot_data() {
+    let mut slave = paper_slave();
+    slave.joints[2].body = Inertial {
+        mass: 0.0,
+        com: Vector3::zeros(),
+        inertia: nalgebra::Matrix3::zeros(),
+    };
+    slave.joints[2].armature = 0.0;
+    let kernel = PlanarArticulatedBody::<3>::of(&slave).unwrap();
+    let (q, v, tau) = ([0.3, -0.2, 0.1], [0.0; 3], [0.0; 3]);
+    let ours = kernel.forward_dynamics(&q, &v, &tau);
+    let mut data = RobotData::new(&slave);
+    let theirs = articulated_body_forward_dynamics(&slave, &mut data, &q, &v, &tau);
+    assert!(
+        matches!(ours, Err(ModelError::NotPositiveDefinite { index: 2, .. })),
+        "{ours:?}"
+    );
+    assert_eq!(ours.map(|_| ()), theirs);
+}
+
+#[test]
+fn the_kernel_is_made_for_planar_chains_of_its_size_only() {
+    let slave = paper_slave();
+    assert!(PlanarArticulatedBody::<3>::of(&slave).is_some());
+    assert!(PlanarArticulatedBody::<2>::of(&slave).is_none());
+    assert!(PlanarArticulatedBody::<4>::of(&slave).is_none());
+    assert!(PlanarArticulatedBody::<3>::of(&slave.clone().without_planar_kernel()).is_none());
+}
