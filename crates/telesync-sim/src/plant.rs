@@ -176,3 +176,79 @@ fn advance_on_stack<const N: usize>(
     v.copy_from_slice(&v_n);
     result
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Scenario;
+
+    /// The paper's simulated slave (its URDF, rotor inertia and friction included).
+    fn paper_plant() -> Plant {
+        let setup = Scenario::paper().build().unwrap();
+        Plant::new(setup.simulated_slave().clone(), &setup.slave_q0)
+    }
+
+    /// The state after `ticks` periods of 2 ms in 2 substeps under a torque that swings every
+    /// joint, and the first error.
+    fn swing(mut plant: Plant, ticks: usize) -> (Vec<f64>, Vec<f64>, Option<ModelError>) {
+        for k in 0..ticks {
+            let t = k as f64 * 0.002;
+            let tau = [
+                3.0 * (2.0 * t).sin(),
+                -1.5 * (3.1 * t).cos(),
+                0.4 * (5.3 * t).sin(),
+            ];
+            if let Err(e) = plant.advance(&tau, 0.002, 2) {
+                return (
+                    plant.q.as_slice().to_vec(),
+                    plant.v.as_slice().to_vec(),
+                    Some(e),
+                );
+            }
+        }
+        (
+            plant.q.as_slice().to_vec(),
+            plant.v.as_slice().to_vec(),
+            None,
+        )
+    }
+
+    #[test]
+    fn the_stack_kernel_moves_the_papers_slave_as_the_kernel_on_robot_data() {
+        let plant = paper_plant();
+        assert!(
+            matches!(plant.kernel, Kernel::Planar3(_)),
+            "{:?}",
+            plant.kernel
+        );
+        let reference = plant.clone().on_robot_data();
+        assert!(matches!(reference.kernel, Kernel::Articulated));
+        let (q, v, error) = swing(plant, 5000);
+        let (q_ref, v_ref, error_ref) = swing(reference, 5000);
+        assert!(error.is_none() && error_ref.is_none());
+        assert!(q.iter().any(|q| q.abs() > 0.5), "the arm moved: {q:?}");
+        assert_eq!((q, v), (q_ref, v_ref), "the same state, bit for bit");
+    }
+
+    #[test]
+    fn a_singular_slave_fails_on_the_stack_as_on_robot_data() {
+        let mut model = paper_plant().model;
+        let tip = model.joints.len() - 1;
+        model.joints[tip].body.mass = 0.0;
+        model.joints[tip].body.inertia = nalgebra::Matrix3::zeros();
+        model.joints[tip].armature = 0.0;
+        let plant = Plant::new(model, &[0.1, 0.2, 0.3]);
+        assert!(matches!(plant.kernel, Kernel::Planar3(_)));
+        let reference = plant.clone().on_robot_data();
+        let (q, v, error) = swing(plant, 3);
+        let (q_ref, v_ref, error_ref) = swing(reference, 3);
+        assert!(
+            matches!(
+                error,
+                Some(ModelError::NotPositiveDefinite { index: 2, .. })
+            ),
+            "{error:?}"
+        );
+        assert_eq!((q, v, error), (q_ref, v_ref, error_ref));
+    }
+}

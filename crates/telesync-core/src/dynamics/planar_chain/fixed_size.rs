@@ -2,16 +2,24 @@
 //! for a chain of N joints known when compiled, in f64 on the stack: the simulated plant's
 //! kernel, called four times per RK4 step.
 //!
-//! The recursion and its operations are the general kernel's, in the same order, so q̈ is the
-//! same to the last bit (`tests/planar_chain.rs` checks it). What differs is where the numbers
-//! live: the model's constants that every call reads (each body's rigid inertia m, h = m c,
-//! Î = I_zz + m |c|²; the joints' geometry, friction and rotor inertia; gravity) are gathered
-//! once into [`PlanarArticulatedBody`], and the per-body scratch is a fixed-size array instead
-//! of `RobotData`'s vectors, so that the loops unroll and carry no index checks. The inward
-//! pass carries each body's contribution to its parent in locals rather than in the parent's
-//! slot.
+//! The recursion and its floating-point operations are the general kernel's, in the same
+//! order, so q̈ is the same to the last bit (`tests/planar_fixed_size.rs` checks it). What
+//! differs is where the numbers live and what is done once:
+//! - the model's constants that every call reads (each body's rigid inertia m, h = m c,
+//!   Î = I_zz + m |c|²; the joints' geometry, friction and rotor inertia; gravity) are gathered
+//!   when the kernel is made;
+//! - so is what the last body contributes that depends on them only: its articulated inertia
+//!   is its rigid one, so U, D, 1 / D and I^a = I^A − U Uᵀ / D are constants;
+//! - σ x is the product by σ = ±1 (exact: the same bits as the negation or x itself) rather
+//!   than a branch;
+//! - the per-body quantities live in fixed-size arrays rather than `RobotData`'s vectors, so
+//!   that the loops unroll and carry no index checks, and the inward pass carries each body's
+//!   share to its parent in locals.
+//!
+//! It reads the model's bodies, friction and rotor inertia when made: a model edited after
+//! that needs a new kernel.
 
-use super::{signed, Planar, PlanarInertia, PlanarTransform, RigidInertia};
+use super::{Planar, PlanarInertia, PlanarTransform, RigidInertia};
 use crate::model::PlanarJoint;
 use crate::{ModelError, RobotModel};
 
@@ -26,6 +34,60 @@ pub struct PlanarArticulatedBody<const N: usize> {
     damping: [f64; N],
     /// The base's acceleration [0; −g_x; −g_y] (m/s²).
     base: Planar<f64>,
+    /// The last body's U / σ, D, 1 / D, U / (σ D) and I^a.
+    tip: Tip,
+}
+
+/// What the last body's articulated inertia (its rigid one) gives.
+#[derive(Debug, Clone, Copy)]
+struct Tip {
+    column: Planar<f64>,
+    d: f64,
+    inv_d: f64,
+    scaled: Planar<f64>,
+    reduced: PlanarInertia<f64>,
+}
+
+impl Tip {
+    fn of(body: &RigidInertia<f64>, armature: f64) -> Self {
+        let ia = PlanarInertia::<f64>::rigid(body);
+        let column = Planar {
+            z: ia.a,
+            x: ia.bx,
+            y: ia.by,
+        };
+        let d = ia.a + armature;
+        let inv_d = d.recip();
+        let scaled = Planar {
+            z: column.z * inv_d,
+            x: column.x * inv_d,
+            y: column.y * inv_d,
+        };
+        Self {
+            column,
+            d,
+            inv_d,
+            scaled,
+            reduced: reduce(&ia, &column, &scaled),
+        }
+    }
+}
+
+/// I^a = I^A − U Uᵀ / D, with column = U / σ and scaled = U / (σ D) (σ² = 1).
+#[inline(always)]
+fn reduce(
+    ia: &PlanarInertia<f64>,
+    column: &Planar<f64>,
+    scaled: &Planar<f64>,
+) -> PlanarInertia<f64> {
+    PlanarInertia {
+        a: ia.a - column.z * scaled.z,
+        bx: ia.bx - column.x * scaled.z,
+        by: ia.by - column.y * scaled.z,
+        kxx: ia.kxx - column.x * scaled.x,
+        kxy: ia.kxy - column.x * scaled.y,
+        kyy: ia.kyy - column.y * scaled.y,
+    }
 }
 
 impl Planar<f64> {
@@ -41,16 +103,36 @@ impl<const N: usize> PlanarArticulatedBody<N> {
     /// ([`RobotModel::is_planar`]) of N joints.
     pub fn of(model: &RobotModel) -> Option<Self> {
         let chain = model.planar_chain()?;
-        if model.dof() != N || chain.joints.len() != N {
+        if N == 0 || model.dof() != N || chain.joints.len() != N {
             return None;
         }
+        let bodies = std::array::from_fn(|i| RigidInertia::of(&model.joints[i].body));
         Some(Self {
             joints: std::array::from_fn(|i| chain.joints[i]),
-            bodies: std::array::from_fn(|i| RigidInertia::of(&model.joints[i].body)),
+            tip: Tip::of(&bodies[N - 1], model.joints[N - 1].armature),
+            bodies,
             armature: std::array::from_fn(|i| model.joints[i].armature),
             damping: std::array::from_fn(|i| model.joints[i].damping),
             base: super::base_acceleration(model, true),
         })
+    }
+
+    /// Joint i's transform at its (sin q, cos q): [`PlanarTransform::of`] with σ s a product.
+    #[inline(always)]
+    fn transform(&self, i: usize, (s, c): (f64, f64)) -> PlanarTransform<f64> {
+        let joint = &self.joints[i];
+        let s = joint.sign * s;
+        let (cos, sin) = if joint.origin_turned {
+            let (c0, s0) = joint.origin_cos_sin;
+            (c * c0 - s * s0, c * s0 + s * c0)
+        } else {
+            (c, s)
+        };
+        PlanarTransform {
+            cos,
+            sin,
+            offset: joint.offset,
+        }
     }
 
     /// q̈ = M⁻¹ (τ − C v − B v − G) (rad/s², N) at joint positions q (rad), velocities v (rad/s)
@@ -72,9 +154,8 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut bias_force = [Planar::ZERO; N];
         let mut vel_p = Planar::ZERO;
         for i in 0..N {
-            let planar = &self.joints[i];
-            let x = PlanarTransform::of(planar, q[i].sin_cos());
-            let rate = signed(planar.sign, v[i]);
+            let x = self.transform(i, q[i].sin_cos());
+            let rate = self.joints[i].sign * v[i];
             let mut vel = x.motion_to_child(&vel_p);
             vel.z += rate;
             bias_acceleration[i] = Planar {
@@ -93,46 +174,48 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut u = [0.0; N];
         let (mut inertia_in, mut force_in) = (PlanarInertia::zero(), Planar::ZERO);
         for i in (0..N).rev() {
-            let planar = &self.joints[i];
-            let mut ia = PlanarInertia::rigid(&self.bodies[i]);
+            let sign = self.joints[i].sign;
+            let tip = i + 1 == N;
             let mut pa = bias_force[i];
-            if i + 1 < N {
+            // U = I^A S = σ [a; b]; D = Sᵀ U + J = a + J (σ² = 1).
+            let (ia, column, d) = if tip {
+                let rigid = PlanarInertia::rigid(&self.bodies[i]);
+                (rigid, self.tip.column, self.tip.d)
+            } else {
+                let mut ia = PlanarInertia::rigid(&self.bodies[i]);
                 ia.add_assign(&inertia_in);
                 pa = pa.add(force_in);
-            }
-            // U = I^A S = σ [a; b]; D = Sᵀ U + J = a + J (σ² = 1); u = τ − b q̇ − Sᵀ p^A.
-            let column = Planar {
-                z: ia.a,
-                x: ia.bx,
-                y: ia.by,
+                let column = Planar {
+                    z: ia.a,
+                    x: ia.bx,
+                    y: ia.by,
+                };
+                (ia, column, ia.a + self.armature[i])
             };
-            let d = ia.a + self.armature[i];
             if !(d > 0.0) {
                 return Err(ModelError::NotPositiveDefinite { index: i, pivot: d });
             }
-            let inv = d.recip();
-            let ui = tau[i] - v[i] * self.damping[i] - signed(planar.sign, pa.z);
+            let inv = if tip { self.tip.inv_d } else { d.recip() };
+            // u = τ − b q̇ − Sᵀ p^A.
+            let ui = tau[i] - v[i] * self.damping[i] - sign * pa.z;
             u_column[i] = column;
             inv_d[i] = inv;
             u[i] = ui;
             if i == 0 {
                 break;
             }
-            // I^a = I^A − U Uᵀ / D (U Uᵀ = column columnᵀ), p^a = p^A + I^a c + U u / D.
-            let scaled = Planar {
-                z: column.z * inv,
-                x: column.x * inv,
-                y: column.y * inv,
+            // I^a = I^A − U Uᵀ / D, p^a = p^A + I^a c + U u / D.
+            let (scaled, reduced) = if tip {
+                (self.tip.scaled, self.tip.reduced)
+            } else {
+                let scaled = Planar {
+                    z: column.z * inv,
+                    x: column.x * inv,
+                    y: column.y * inv,
+                };
+                (scaled, reduce(&ia, &column, &scaled))
             };
-            let reduced = PlanarInertia {
-                a: ia.a - column.z * scaled.z,
-                bx: ia.bx - column.x * scaled.z,
-                by: ia.by - column.y * scaled.z,
-                kxx: ia.kxx - column.x * scaled.x,
-                kxy: ia.kxy - column.x * scaled.y,
-                kyy: ia.kyy - column.y * scaled.y,
-            };
-            let su = signed(planar.sign, ui);
+            let su = sign * ui;
             let pa = pa.add(reduced.apply(&bias_acceleration[i])).add(Planar {
                 z: scaled.z * su,
                 x: scaled.x * su,
@@ -145,14 +228,15 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut qdd = [0.0; N];
         let mut acc_p = self.base;
         for i in 0..N {
+            let sign = self.joints[i].sign;
             let acc = transform[i]
                 .motion_to_child(&acc_p)
                 .add(bias_acceleration[i]);
             let column = &u_column[i];
             let u_dot_a = column.z * acc.z + column.x * acc.x + column.y * acc.y;
-            qdd[i] = (u[i] - signed(self.joints[i].sign, u_dot_a)) * inv_d[i];
+            qdd[i] = (u[i] - sign * u_dot_a) * inv_d[i];
             acc_p = Planar {
-                z: acc.z + signed(self.joints[i].sign, qdd[i]),
+                z: acc.z + sign * qdd[i],
                 ..acc
             };
         }
