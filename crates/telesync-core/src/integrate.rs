@@ -5,7 +5,8 @@
 //! k₁ = ẋ(x), k₂ = ẋ(x + h/2 k₁), k₃ = ẋ(x + h/2 k₂), k₄ = ẋ(x + h k₃),
 //! x ← x + h/6 (k₁ + 2 k₂ + 2 k₃ + k₄).
 //! The velocity parts of k are the stage velocities themselves, so only they and the four
-//! accelerations are stored. [`rk4_step_first_order`] is the same step for any first-order
+//! accelerations are stored. [`rk4_step_fixed`] is the same step for N joints known when
+//! compiled, its stages on the stack (the simulated plant's). [`rk4_step_first_order`] is the same step for any first-order
 //! system ẋ = f(x) (the closed loop with its PID integral, whose state is not position and
 //! velocity pairs); on x = (q, v) with f = (v, a) the two give the same numbers.
 

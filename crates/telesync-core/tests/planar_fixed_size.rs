@@ -1,6 +1,6 @@
 //! The planar articulated-body kernel on the stack ([`PlanarArticulatedBody`], the simulated
 //! plant's) gives the q̈ of the articulated-body algorithm on `RobotData` that it replaces, to the
-//! last bit, on random planar chains (joint frames shifted, turned and with either axis sign;
+//! last bit (from q, or from the sines and cosines the kinematics leave), on random planar chains (joint frames shifted, turned and with either axis sign;
 //! friction, rotor inertia and gravity in the plane and out of it), fails where that one fails,
 //! and is made only for planar chains of its size.
 
@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use telesync_core::dynamics::articulated_body_forward_dynamics;
 use telesync_core::dynamics::planar_chain::PlanarArticulatedBody;
+use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::{Inertial, Joint, ModelError, RobotData, RobotModel};
 
@@ -78,6 +79,12 @@ fn assert_same_qdd<const N: usize>(model: &RobotModel, q: [f64; N], v: [f64; N],
     let ours = kernel.forward_dynamics(&q, &v, &tau).unwrap();
     let theirs = on_robot_data(model, &q, &v, &tau);
     assert_eq!(ours.as_slice(), theirs, "q̈ at q {q:?}, v {v:?}, τ {tau:?}");
+    // At the sines and cosines the kinematics leave.
+    let mut data = RobotData::new(model);
+    forward_kinematics(model, &mut data, &q);
+    let sin_cos = data.sin_cos.as_slice().try_into().unwrap();
+    let at_kinematics = kernel.forward_dynamics_at(&sin_cos, &v, &tau).unwrap();
+    assert_eq!(at_kinematics, ours, "q̈ at the kinematics' sin q, cos q");
 }
 
 fn state<const N: usize>() -> impl Strategy<Value = ([f64; N], [f64; N], [f64; N])> {

@@ -26,6 +26,10 @@ pub struct Plant {
     pub v: DVector<f64>,
     stages: Rk4Stages,
     kernel: Kernel,
+    /// The joint positions at which [`Plant::data`] holds the kinematics, if it does: RK4's
+    /// first stage there reads their sines and cosines rather than computing them again.
+    kinematics_q: DVector<f64>,
+    kinematics_held: bool,
 }
 
 /// Where the plant's q̈ comes from (see [`Plant`]).
@@ -72,6 +76,8 @@ impl Plant {
             q: DVector::from_column_slice(q0),
             v: DVector::zeros(n),
             stages: Rk4Stages::new(n),
+            kinematics_q: DVector::zeros(n),
+            kinematics_held: false,
         }
     }
 
@@ -103,6 +109,15 @@ impl Plant {
             &mut self.data,
             self.q.as_slice(),
         );
+        self.kinematics_q.copy_from(&self.q);
+        self.kinematics_held = true;
+    }
+
+    /// Whether [`Plant::data`] holds the kinematics at the current q: they were computed at
+    /// these very q (to the bit) and the plant has not moved since.
+    fn kinematics_at_q(&self) -> bool {
+        let same = |(a, b): (&f64, &f64)| a.to_bits() == b.to_bits();
+        self.kinematics_held && self.q.iter().zip(self.kinematics_q.iter()).all(same)
     }
 
     /// Advances by `duration` seconds in `substeps` RK4 steps with the torque `tau` (n) held.
@@ -114,11 +129,16 @@ impl Plant {
         substeps: usize,
     ) -> Result<(), ModelError> {
         let h = duration / substeps as f64;
+        let known = self
+            .kinematics_at_q()
+            .then_some(self.data.sin_cos.as_slice());
+        self.kinematics_held = false;
         let (q, v) = (&mut self.q, &mut self.v);
+        let step = Steps { tau, h, substeps };
         let articulated = match &self.kernel {
-            Kernel::Planar2(kernel) => return advance_on_stack(kernel, q, v, tau, h, substeps),
-            Kernel::Planar3(kernel) => return advance_on_stack(kernel, q, v, tau, h, substeps),
-            Kernel::Planar4(kernel) => return advance_on_stack(kernel, q, v, tau, h, substeps),
+            Kernel::Planar2(kernel) => return step.on_stack(kernel, q, v, known),
+            Kernel::Planar3(kernel) => return step.on_stack(kernel, q, v, known),
+            Kernel::Planar4(kernel) => return step.on_stack(kernel, q, v, known),
             Kernel::Articulated => true,
             Kernel::MassMatrix => false,
         };
@@ -144,37 +164,46 @@ impl Plant {
     }
 }
 
-/// `substeps` RK4 steps of h seconds with the stack kernel of an N-joint planar chain, the state
-/// copied in once and out once.
-fn advance_on_stack<const N: usize>(
-    kernel: &PlanarArticulatedBody<N>,
-    q: &mut DVector<f64>,
-    v: &mut DVector<f64>,
-    tau: &[f64],
+/// `substeps` RK4 steps of h seconds with the torque τ held.
+struct Steps<'a> {
+    tau: &'a [f64],
     h: f64,
     substeps: usize,
-) -> Result<(), ModelError> {
-    let on_stack = |x: &[f64]| -> [f64; N] {
-        x.try_into()
-            .unwrap_or_else(|_| panic!("q, v and τ of {N} joints, got {}", x.len()))
-    };
-    let (mut q_n, mut v_n, tau) = (
-        on_stack(q.as_slice()),
-        on_stack(v.as_slice()),
-        on_stack(tau),
-    );
-    let mut result = Ok(());
-    for _ in 0..substeps {
-        result = rk4_step_fixed(&mut q_n, &mut v_n, h, |q, v| {
-            kernel.forward_dynamics(q, v, &tau)
-        });
-        if result.is_err() {
-            break;
+}
+
+impl Steps<'_> {
+    /// The steps with the stack kernel of an N-joint planar chain, the state copied in once
+    /// and out once; the first stage at the joints' (sin q, cos q) if they are `known`.
+    fn on_stack<const N: usize>(
+        &self,
+        kernel: &PlanarArticulatedBody<N>,
+        q: &mut DVector<f64>,
+        v: &mut DVector<f64>,
+        known: Option<&[(f64, f64)]>,
+    ) -> Result<(), ModelError> {
+        let mut first: Option<[(f64, f64); N]> = known.map(|sc| on_stack(sc));
+        let (mut q_n, mut v_n) = (on_stack(q.as_slice()), on_stack(v.as_slice()));
+        let tau = on_stack(self.tau);
+        let mut result = Ok(());
+        for _ in 0..self.substeps {
+            result = rk4_step_fixed(&mut q_n, &mut v_n, self.h, |q, v| {
+                let sin_cos = first.take().unwrap_or_else(|| q.map(f64::sin_cos));
+                kernel.forward_dynamics_at(&sin_cos, v, &tau)
+            });
+            if result.is_err() {
+                break;
+            }
         }
+        q.copy_from_slice(&q_n);
+        v.copy_from_slice(&v_n);
+        result
     }
-    q.copy_from_slice(&q_n);
-    v.copy_from_slice(&v_n);
-    result
+}
+
+/// A slice of N joints' values as an array.
+fn on_stack<T: Copy, const N: usize>(x: &[T]) -> [T; N] {
+    x.try_into()
+        .unwrap_or_else(|_| panic!("values of {N} joints, got {}", x.len()))
 }
 
 #[cfg(test)]
@@ -188,9 +217,24 @@ mod tests {
         Plant::new(setup.simulated_slave().clone(), &setup.slave_q0)
     }
 
+    /// How a loop drives the plant between its steps.
+    #[derive(Clone, Copy)]
+    enum Drive {
+        /// Only steps.
+        Steps,
+        /// The kinematics before each step, as the experiment's loop does.
+        Kinematics,
+        /// The kinematics, then q moved before the step (they no longer hold at q).
+        KinematicsThenMoved,
+    }
+
     /// The state after `ticks` periods of 2 ms in 2 substeps under a torque that swings every
     /// joint, and the first error.
-    fn swing(mut plant: Plant, ticks: usize) -> (Vec<f64>, Vec<f64>, Option<ModelError>) {
+    fn swing(
+        mut plant: Plant,
+        ticks: usize,
+        drive: Drive,
+    ) -> (Vec<f64>, Vec<f64>, Option<ModelError>) {
         for k in 0..ticks {
             let t = k as f64 * 0.002;
             let tau = [
@@ -198,6 +242,14 @@ mod tests {
                 -1.5 * (3.1 * t).cos(),
                 0.4 * (5.3 * t).sin(),
             ];
+            match drive {
+                Drive::Steps => {}
+                Drive::Kinematics => plant.kinematics(),
+                Drive::KinematicsThenMoved => {
+                    plant.kinematics();
+                    plant.q[k % 3] += 1e-4;
+                }
+            }
             if let Err(e) = plant.advance(&tau, 0.002, 2) {
                 return (
                     plant.q.as_slice().to_vec(),
@@ -223,11 +275,13 @@ mod tests {
         );
         let reference = plant.clone().on_robot_data();
         assert!(matches!(reference.kernel, Kernel::Articulated));
-        let (q, v, error) = swing(plant, 5000);
-        let (q_ref, v_ref, error_ref) = swing(reference, 5000);
-        assert!(error.is_none() && error_ref.is_none());
-        assert!(q.iter().any(|q| q.abs() > 0.5), "the arm moved: {q:?}");
-        assert_eq!((q, v), (q_ref, v_ref), "the same state, bit for bit");
+        for drive in [Drive::Steps, Drive::Kinematics, Drive::KinematicsThenMoved] {
+            let (q, v, error) = swing(plant.clone(), 5000, drive);
+            let (q_ref, v_ref, error_ref) = swing(reference.clone(), 5000, drive);
+            assert!(error.is_none() && error_ref.is_none());
+            assert!(q.iter().any(|q| q.abs() > 0.5), "the arm moved: {q:?}");
+            assert_eq!((q, v), (q_ref, v_ref), "the same state, bit for bit");
+        }
     }
 
     #[test]
@@ -240,8 +294,8 @@ mod tests {
         let plant = Plant::new(model, &[0.1, 0.2, 0.3]);
         assert!(matches!(plant.kernel, Kernel::Planar3(_)));
         let reference = plant.clone().on_robot_data();
-        let (q, v, error) = swing(plant, 3);
-        let (q_ref, v_ref, error_ref) = swing(reference, 3);
+        let (q, v, error) = swing(plant, 3, Drive::Kinematics);
+        let (q_ref, v_ref, error_ref) = swing(reference, 3, Drive::Kinematics);
         assert!(
             matches!(
                 error,

@@ -138,9 +138,26 @@ impl<const N: usize> PlanarArticulatedBody<N> {
     /// q̈ = M⁻¹ (τ − C v − B v − G) (rad/s², N) at joint positions q (rad), velocities v (rad/s)
     /// and torques τ (N·m). Fails, naming the joint, where the articulated inertia about a joint
     /// axis is not positive.
+    #[inline]
     pub fn forward_dynamics(
         &self,
         q: &[f64; N],
+        v: &[f64; N],
+        tau: &[f64; N],
+    ) -> Result<[f64; N], ModelError> {
+        let mut sin_cos = [(0.0, 1.0); N];
+        for i in 0..N {
+            sin_cos[i] = q[i].sin_cos();
+        }
+        self.forward_dynamics_at(&sin_cos, v, tau)
+    }
+
+    /// [`Self::forward_dynamics`] at the joints' (sin q, cos q) rather than q, as
+    /// [`crate::kinematics::forward_kinematics`] leaves them in `data.sin_cos`.
+    #[inline(always)]
+    pub fn forward_dynamics_at(
+        &self,
+        sin_cos: &[(f64, f64); N],
         v: &[f64; N],
         tau: &[f64; N],
     ) -> Result<[f64; N], ModelError> {
@@ -154,7 +171,7 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut bias_force = [Planar::ZERO; N];
         let mut vel_p = Planar::ZERO;
         for i in 0..N {
-            let x = self.transform(i, q[i].sin_cos());
+            let x = self.transform(i, sin_cos[i]);
             let rate = self.joints[i].sign * v[i];
             let mut vel = x.motion_to_child(&vel_p);
             vel.z += rate;
