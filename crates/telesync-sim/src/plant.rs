@@ -181,7 +181,7 @@ impl Steps<'_> {
         v: &mut DVector<f64>,
         known: Option<&[(f64, f64)]>,
     ) -> Result<(), ModelError> {
-        let mut first: Option<[(f64, f64); N]> = known.map(|sc| on_stack(sc));
+        let mut first: Option<[(f64, f64); N]> = known.map(on_stack);
         let (mut q_n, mut v_n) = (on_stack(q.as_slice()), on_stack(v.as_slice()));
         let tau = on_stack(self.tau);
         let mut result = Ok(());
