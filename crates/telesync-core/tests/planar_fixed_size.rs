@@ -1,8 +1,9 @@
 //! The planar articulated-body kernel on the stack ([`PlanarArticulatedBody`], the simulated
 //! plant's) gives the q̈ of the articulated-body algorithm on `RobotData` that it replaces, to the
-//! last bit (from q, or from the sines and cosines the kinematics leave), on random planar chains (joint frames shifted, turned and with either axis sign;
-//! friction, rotor inertia and gravity in the plane and out of it), fails where that one fails,
-//! and is made only for planar chains of its size.
+//! last bit (from q, or from the sines and cosines the kinematics leave), on random planar
+//! chains (joint frames shifted, turned and with either axis sign; friction, rotor inertia and
+//! gravity in the plane and out of it), fails where that one fails, and is made only for planar
+//! chains of its size.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
