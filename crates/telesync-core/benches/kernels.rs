@@ -4,6 +4,7 @@
 use std::hint::black_box;
 
 use nalgebra::Vector3;
+use telesync_core::control::analysis::OperatingPoint;
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, StepStatus,
     TaskTarget,
@@ -219,17 +220,16 @@ fn planar3_linearize(bencher: divan::Bencher) {
     )
     .unwrap();
     let (q, v, _) = state(3);
+    let target = TaskTarget::still([0.2, -0.3, 0.0]);
     bencher.bench_local(|| {
-        cl.linearize(
-            &[0.2, -0.3, 0.0],
-            &[0.0; 3],
-            black_box(&q),
-            &v,
-            &[0.0, 0.0],
-            &[0.0; 3],
-        )
-        .unwrap()
-        .qdd[0]
+        let point = OperatingPoint {
+            target: &target,
+            q: black_box(&q),
+            v: &v,
+            error_integral: &[0.0, 0.0],
+            tau_o: &[0.0; 3],
+        };
+        cl.linearize(&point).unwrap().qdd[0]
     });
 }
 
@@ -245,7 +245,21 @@ mod planar3_step_parts {
     use super::*;
     use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
 
-    const TARGET: [f64; 3] = [0.2, -0.3, 0.0];
+    const TARGET: TaskTarget = TaskTarget {
+        position: [0.2, -0.3, 0.0],
+        velocity: [0.0; 3],
+    };
+
+    /// The operating point at (q, q̇), q_I = 0 and τ_O = 0.
+    fn point<'a>(q: &'a [f64], v: &'a [f64]) -> OperatingPoint<'a> {
+        OperatingPoint {
+            target: &TARGET,
+            q,
+            v,
+            error_integral: &[0.0; 2],
+            tau_o: &[0.0; 3],
+        }
+    }
 
     fn closed_loop() -> (ClosedLoop, Vec<f64>, Vec<f64>) {
         let cl = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
@@ -273,7 +287,7 @@ mod planar3_step_parts {
         let (mut cl, q, v) = closed_loop();
         cl.kinematics(&q);
         bencher.bench_local(|| {
-            cl.torque_at_kinematics(&TARGET, &[0.0; 3], black_box(&v), &[0.0; 2], &[0.0; 3]);
+            cl.torque_at_kinematics(&point(&q, black_box(&v)));
             cl.torque[0]
         });
     }
@@ -288,20 +302,11 @@ mod planar3_step_parts {
             stamp: 0.0,
         }];
         cl.kinematics(&q);
-        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        cl.torque_at_kinematics(&point(&q, &v));
         bencher.bench_local(|| {
-            cl.sensitivity_rates_at_torque(
-                &TARGET,
-                &[0.0; 3],
-                black_box(&q),
-                &v,
-                &[0.0; 2],
-                &[0.0; 3],
-                &s,
-                &obstacles,
-            )
-            .unwrap()
-            .objective
+            cl.sensitivity_rates_at_torque(&point(black_box(&q), &v), &s, &obstacles)
+                .unwrap()
+                .objective
         });
     }
 
@@ -310,9 +315,9 @@ mod planar3_step_parts {
         let (mut cl, q, v) = closed_loop();
         let s = sensitivities().s;
         cl.kinematics(&q);
-        cl.torque_at_kinematics(&TARGET, &[0.0; 3], &v, &[0.0; 2], &[0.0; 3]);
+        cl.torque_at_kinematics(&point(&q, &v));
         let rates = cl
-            .sensitivity_rates_at_torque(&TARGET, &[0.0; 3], &q, &v, &[0.0; 2], &[0.0; 3], &s, &[])
+            .sensitivity_rates_at_torque(&point(&q, &v), &s, &[])
             .unwrap()
             .clone();
         let mut integrator = sensitivities();

@@ -6,7 +6,7 @@ use std::f64::consts::FRAC_PI_2;
 mod common;
 
 use nalgebra::Vector3;
-use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
+use telesync_core::control::analysis::{ClosedLoop, OperatingPoint, SensitivityIntegrator};
 use telesync_core::control::objective::{joint_limit_barrier, objective_terms};
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, MasterTarget, ObstacleDistance,
@@ -130,15 +130,19 @@ fn the_state_matrix_matches_finite_differences_of_the_closed_loop_rate() {
         let (target, tv) = ([0.2, -0.3, 0.0], [0.01, -0.02, 0.0]);
         let xi = [0.4, -0.9, 1.0, 0.7, -0.3, 0.2, 0.01, -0.02];
         let p = [0.05, -0.03, 0.02];
-        let a = closed_loop
-            .linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p)
-            .unwrap()
-            .state_matrix();
-        let b = closed_loop
-            .linearize(&target, &tv, &xi[..3], &xi[3..6], &xi[6..], &p)
-            .unwrap()
-            .dqdd_dtau
-            .clone();
+        let task_target = TaskTarget {
+            position: target,
+            velocity: tv,
+        };
+        let point = OperatingPoint {
+            target: &task_target,
+            q: &xi[..3],
+            v: &xi[3..6],
+            error_integral: &xi[6..],
+            tau_o: &p,
+        };
+        let a = closed_loop.linearize(&point).unwrap().state_matrix();
+        let b = closed_loop.linearize(&point).unwrap().dqdd_dtau.clone();
         common::assert_linearization_matches_finite_differences(
             &mut closed_loop,
             (target, tv),
@@ -429,27 +433,24 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
         let mut s = SensitivityIntegrator::new(3, 2);
         let (v, q_i, tau_o) = ([0.0; 3], [0.0; 2], [0.0; 3]);
         let mut history = Vec::new();
+        let task_target = TaskTarget::still(target);
+        let point = OperatingPoint {
+            target: &task_target,
+            q: &q,
+            v: &v,
+            error_integral: &q_i,
+            tau_o: &tau_o,
+        };
         for _ in 0..5000 {
             match scheme {
                 SensitivityScheme::ImplicitTrapezoid => {
-                    let lin = closed_loop
-                        .linearize(&target, &[0.0; 3], &q, &v, &q_i, &tau_o)
-                        .unwrap();
+                    let lin = closed_loop.linearize(&point).unwrap();
                     s.step_trapezoid(lin, 0.002).unwrap();
                 }
                 SensitivityScheme::ImplicitExplicit => {
-                    closed_loop.evaluate_torque(&target, &[0.0; 3], &q, &v, &q_i, &tau_o);
+                    closed_loop.evaluate_torque(&point);
                     let rates = closed_loop
-                        .sensitivity_rates_at_torque(
-                            &target,
-                            &[0.0; 3],
-                            &q,
-                            &v,
-                            &q_i,
-                            &tau_o,
-                            &s.s,
-                            &[],
-                        )
+                        .sensitivity_rates_at_torque(&point, &s.s, &[])
                         .unwrap();
                     s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, 0.002)
                         .unwrap();

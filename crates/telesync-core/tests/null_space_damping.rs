@@ -5,8 +5,10 @@
 mod common;
 
 use nalgebra::{DMatrix, Vector3};
-use telesync_core::control::analysis::ClosedLoop;
-use telesync_core::control::{ControllerParams, SensitivityScheme, NULL_SPACE_REGULARIZATION};
+use telesync_core::control::analysis::{ClosedLoop, OperatingPoint};
+use telesync_core::control::{
+    ControllerParams, SensitivityScheme, TaskTarget, NULL_SPACE_REGULARIZATION,
+};
 use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
 use telesync_core::kinematics::{forward_kinematics, tool_jacobian};
 use telesync_core::planar::paper_slave;
@@ -39,16 +41,23 @@ fn the_state_matrix_with_null_space_damping_matches_finite_differences_of_the_cl
         let mut xi = vec![0.4, -0.9, 1.0, 1.7, -1.3, 2.2];
         xi.extend_from_slice(&[0.01, -0.02][..m]);
         let p = [0.05, -0.03, 0.02];
-        let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
-        let lin = closed_loop.linearize(&target, &tv, q, v, q_i, &p).unwrap();
+        let task_target = TaskTarget {
+            position: target,
+            velocity: tv,
+        };
+        let point = OperatingPoint {
+            target: &task_target,
+            q: &xi[..3],
+            v: &xi[3..6],
+            error_integral: &xi[6..],
+            tau_o: &p,
+        };
+        let lin = closed_loop.linearize(&point).unwrap();
         let (a, b) = (lin.state_matrix(), lin.dqdd_dtau.clone());
         // The term is there: ∂q̈/∂q̇ differs from the undamped loop's.
         let mut undamped =
             ClosedLoop::new(paper_slave(), damped(&axes, 0.0, compensation)).unwrap();
-        let a0 = undamped
-            .linearize(&target, &tv, q, v, q_i, &p)
-            .unwrap()
-            .state_matrix();
+        let a0 = undamped.linearize(&point).unwrap().state_matrix();
         assert!(
             (&a - &a0).amax() > 1.0,
             "{axes:?}: the damping does not show in A"
@@ -147,7 +156,7 @@ fn with_the_task_gains_off_the_null_space_damping_takes_the_power_k_n_times_the_
     let mut worst: f64 = 0.0;
     for _ in 0..2000 {
         rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
-            closed_loop.rate(&[0.0; 3], &[0.0; 3], x, &[0.0; 3], f)
+            closed_loop.rate(&TaskTarget::default(), x, &[0.0; 3], f)
         })
         .unwrap();
         let after = measure(&xi);

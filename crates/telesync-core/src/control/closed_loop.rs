@@ -22,7 +22,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
 use super::null_space::add_null_space_gain;
-use super::ControllerParams;
+use super::{ControllerParams, TaskTarget};
 use crate::cholesky;
 use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics};
 use crate::kinematics::{forward_kinematics, tool_jacobian};
@@ -99,6 +99,23 @@ pub struct SensitivityRates {
     pub objective: f64,
 }
 
+/// The closed loop's operating point: the slave's target (held over a linearization) and the
+/// state ξ = [q, q̇, q_I] with the optimal term τ_O at which the closed loop is evaluated.
+/// `T` is `f64`, or the dual numbers of a derivative pass.
+#[derive(Debug, Clone, Copy)]
+pub struct OperatingPoint<'a, T = f64> {
+    /// The slave's target on the task axes (position m, velocity m/s).
+    pub target: &'a TaskTarget,
+    /// Joint positions q (n, rad or m).
+    pub q: &'a [T],
+    /// Joint velocities q̇ (n, rad/s or m/s).
+    pub v: &'a [T],
+    /// The PID's error integral q_I (m, m·s).
+    pub error_integral: &'a [T],
+    /// The optimal term τ_O (n, N·m or N).
+    pub tau_o: &'a [T],
+}
+
 /// The closed-loop model with its preallocated buffers.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop {
@@ -127,19 +144,16 @@ fn copy_task_jacobian(params: &ControllerParams, data: &RobotData<f64>, out: &mu
     }
 }
 
-/// The control torque τ_c = Jᵀ F + τ_O − K_N N q̇ into `tau` (n), from kinematics and Jacobian
-/// in `data`.
-#[allow(clippy::too_many_arguments)]
+/// The control torque τ_c = Jᵀ F + τ_O − K_N N q̇ at `point` into `tau` (n), from the kinematics
+/// and Jacobian at `point.q` in `data`.
 pub(crate) fn control_torque<T: Real>(
     params: &ControllerParams,
     data: &RobotData<T>,
-    target: &[f64; 3],
-    target_velocity: &[f64; 3],
-    v: &[T],
-    q_i: &[T],
-    tau_o: &[T],
+    point: &OperatingPoint<T>,
     tau: &mut [T],
 ) {
+    let (v, q_i, tau_o) = (point.v, point.error_integral, point.tau_o);
+    let (target, target_velocity) = (&point.target.position, &point.target.velocity);
     let n = v.len();
     let mut force = [T::zero(); 3];
     for (k, &axis) in params.task_axes.iter().enumerate() {
@@ -208,18 +222,10 @@ impl ClosedLoop {
         &self.data
     }
 
-    /// Kinematics, Jacobian and control torque at (q, q̇, q_I, τ_O) into `self.torque`.
-    pub fn evaluate_torque(
-        &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
-    ) {
-        self.kinematics(q);
-        self.torque_at_kinematics(target, target_velocity, v, q_i, tau_o);
+    /// Kinematics, Jacobian and control torque at `point` into `self.torque`.
+    pub fn evaluate_torque(&mut self, point: &OperatingPoint) {
+        self.kinematics(point.q);
+        self.torque_at_kinematics(point);
     }
 
     /// Forward kinematics and the tool Jacobian at q, into [`ClosedLoop::data`].
@@ -228,26 +234,10 @@ impl ClosedLoop {
         tool_jacobian(&self.model, &mut self.data);
     }
 
-    /// The control torque into `self.torque`, at the kinematics of the last
-    /// [`ClosedLoop::kinematics`] call.
-    pub fn torque_at_kinematics(
-        &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
-    ) {
-        control_torque(
-            &self.params,
-            &self.data,
-            target,
-            target_velocity,
-            v,
-            q_i,
-            tau_o,
-            self.torque.as_mut_slice(),
-        );
+    /// The control torque at `point` into `self.torque`, at the kinematics of the last
+    /// [`ClosedLoop::kinematics`] call (which must have been made at `point.q`).
+    pub fn torque_at_kinematics(&mut self, point: &OperatingPoint) {
+        control_torque(&self.params, &self.data, point, self.torque.as_mut_slice());
         if self.params.gravity_compensation {
             gravity_at_kinematics(&self.model, &mut self.data);
             self.torque += &self.data.tau;
@@ -257,52 +247,44 @@ impl ClosedLoop {
     /// ξ̇ = f(ξ, τ_O) into `xi_dot` (2n + m), ξ = [q, q̇, q_I].
     pub fn rate(
         &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
+        target: &TaskTarget,
         xi: &[f64],
         tau_o: &[f64],
         xi_dot: &mut [f64],
     ) -> Result<(), ModelError> {
         let n = self.model.dof();
         let (q, rest) = xi.split_at(n);
-        let (v, q_i) = rest.split_at(n);
-        self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
+        let (v, error_integral) = rest.split_at(n);
+        self.evaluate_torque(&OperatingPoint {
+            target,
+            q,
+            v,
+            error_integral,
+            tau_o,
+        });
         forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())?;
         xi_dot[..n].copy_from_slice(v);
         xi_dot[n..2 * n].copy_from_slice(self.data.qdd.as_slice());
         for (k, &axis) in self.params.task_axes.iter().enumerate() {
-            xi_dot[2 * n + k] = target[k] - self.data.tool_position[axis];
+            xi_dot[2 * n + k] = target.position[k] - self.data.tool_position[axis];
         }
         Ok(())
     }
 
-    /// A and B at (ξ, τ_O) (see the module documentation). Allocation-free.
-    pub fn linearize(
-        &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
-    ) -> Result<&Linearization, ModelError> {
-        self.evaluate_torque(target, target_velocity, q, v, q_i, tau_o);
-        self.linearize_at_torque(target, target_velocity, q, v, q_i, tau_o)
+    /// A and B at `point` (see the module documentation). Allocation-free.
+    pub fn linearize(&mut self, point: &OperatingPoint) -> Result<&Linearization, ModelError> {
+        self.evaluate_torque(point);
+        self.linearize_at_torque(point)
     }
 
     /// [`ClosedLoop::linearize`] when the kinematics and the torque have just been evaluated at
-    /// the same arguments (as a controller step has), which it then does not repeat.
+    /// the same point (as a controller step has), which it then does not repeat.
     pub fn linearize_at_torque(
         &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
+        point: &OperatingPoint,
     ) -> Result<&Linearization, ModelError> {
-        self.dynamics_at_torque(q, v)?;
-        Ok(self.linearize_at_dynamics(target, target_velocity, q, v, q_i, tau_o))
+        self.dynamics_at_torque(point.q, point.v)?;
+        Ok(self.linearize_at_dynamics(point))
     }
 
     /// The f64 closed loop at the kinematics and torque of the last [`ClosedLoop::kinematics`]
@@ -313,16 +295,9 @@ impl ClosedLoop {
     }
 
     /// [`ClosedLoop::linearize_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at the same
-    /// arguments, which it then does not repeat.
-    pub(crate) fn linearize_at_dynamics(
-        &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
-    ) -> &Linearization {
+    /// point, which it then does not repeat.
+    pub(crate) fn linearize_at_dynamics(&mut self, point: &OperatingPoint) -> &Linearization {
+        let (q, v, q_i, tau_o) = (point.q, point.v, point.error_integral, point.tau_o);
         let n = self.model.dof();
         let m = self.params.task_dim();
         let lin = &mut self.linearization;
@@ -355,8 +330,7 @@ impl ClosedLoop {
                 &self.model,
                 &self.params,
                 &self.data,
-                target,
-                target_velocity,
+                point.target,
                 |k, i| {
                     if start + k == i {
                         1.0
@@ -395,42 +369,21 @@ impl ClosedLoop {
     /// of S and τ_O along the unit directions differentiates the inverse-dynamics residual
     /// r = ID(q, q̇, q̈) − τ_c and the objective together: the derivative of q̈ along (S_j, e_j)
     /// is −M⁻¹ ∂r·(S_j, e_j), and I_a's derivative part is ∇_τO I_a. The stiff part is analytic.
-    #[allow(clippy::too_many_arguments)]
     pub fn sensitivity_rates_at_torque(
         &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
+        point: &OperatingPoint,
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> Result<&SensitivityRates, ModelError> {
-        self.dynamics_at_torque(q, v)?;
-        Ok(self.sensitivity_rates_at_dynamics(
-            target,
-            target_velocity,
-            q,
-            v,
-            q_i,
-            tau_o,
-            s,
-            obstacles,
-        ))
+        self.dynamics_at_torque(point.q, point.v)?;
+        Ok(self.sensitivity_rates_at_dynamics(point, s, obstacles))
     }
 
     /// [`ClosedLoop::sensitivity_rates_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at
-    /// the same arguments, which it then does not repeat.
-    #[allow(clippy::too_many_arguments)]
+    /// the same point, which it then does not repeat.
     pub(crate) fn sensitivity_rates_at_dynamics(
         &mut self,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
-        q: &[f64],
-        v: &[f64],
-        q_i: &[f64],
-        tau_o: &[f64],
+        point: &OperatingPoint,
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> &SensitivityRates {
@@ -480,12 +433,7 @@ impl ClosedLoop {
             params: &self.params,
             data: &self.data,
             s,
-            q,
-            v,
-            q_i,
-            tau_o,
-            target,
-            target_velocity,
+            point,
             obstacles,
         };
         self.s_pass.run(&along, rates);

@@ -13,6 +13,7 @@
 
 use nalgebra::DVector;
 
+use super::closed_loop::OperatingPoint;
 use super::guard::{GuardAction, LimitGuard};
 use super::monitor::{DivergenceMonitor, Observation, ResetReason, StepStatus};
 use super::objective::objective_terms;
@@ -36,6 +37,19 @@ pub struct ControllerState {
     pub previous_error: Option<([f64; 3], f64)>,
     /// Ticks taken.
     pub ticks: u64,
+}
+
+impl ControllerState {
+    /// The closed loop's operating point at this state and `input`'s readings and target.
+    fn operating_point<'a>(&'a self, input: &'a ControlInput) -> OperatingPoint<'a> {
+        OperatingPoint {
+            target: &input.target,
+            q: input.q,
+            v: input.v,
+            error_integral: self.error_integral.as_slice(),
+            tau_o: self.tau_o.as_slice(),
+        }
+    }
 }
 
 /// Longest interval one step integrates over, in nominal periods.
@@ -167,14 +181,8 @@ impl Controller {
                 self.report.gradient[start + d] = derivative(&value, d);
             }
         }
-        let lin = self.closed_loop.linearize_at_dynamics(
-            &input.target.position,
-            &input.target.velocity,
-            input.q,
-            input.v,
-            self.state.error_integral.as_slice(),
-            self.state.tau_o.as_slice(),
-        );
+        let point = self.state.operating_point(input);
+        let lin = self.closed_loop.linearize_at_dynamics(&point);
         self.sensitivity
             .step_trapezoid(lin, h)
             .map_err(StepError::SingularSensitivityStep)?;
@@ -183,13 +191,9 @@ impl Controller {
 
     /// One pass along S for Ṡ and ∇_τO I_a, then the implicit–explicit step of S; returns I_a.
     fn imex_step(&mut self, input: &ControlInput, h: f64) -> Result<f64, StepError> {
+        let point = self.state.operating_point(input);
         let rates = self.closed_loop.sensitivity_rates_at_dynamics(
-            &input.target.position,
-            &input.target.velocity,
-            input.q,
-            input.v,
-            self.state.error_integral.as_slice(),
-            self.state.tau_o.as_slice(),
+            &point,
             &self.sensitivity.s,
             &self.obstacles,
         );
@@ -275,13 +279,8 @@ impl Controller {
     /// continues from them. They are at this tick's state on every path: the kinematics of
     /// [`Controller::track`] and the torque just computed, with the optimal term on, off or held.
     fn torque(&mut self, input: &ControlInput) -> Result<(usize, GuardAction), StepError> {
-        self.closed_loop.torque_at_kinematics(
-            &input.target.position,
-            &input.target.velocity,
-            input.v,
-            self.state.error_integral.as_slice(),
-            self.state.tau_o.as_slice(),
-        );
+        self.closed_loop
+            .torque_at_kinematics(&self.state.operating_point(input));
         let mut saturated = 0;
         for (j, effort) in self.closed_loop.model().effort_limits().enumerate() {
             let t = self.closed_loop.torque[j];

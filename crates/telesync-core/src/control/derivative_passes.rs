@@ -9,8 +9,10 @@
 
 use nalgebra::DMatrix;
 
-use super::closed_loop::{control_torque, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK};
-use super::ControllerParams;
+use super::closed_loop::{
+    control_torque, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK,
+};
+use super::{ControllerParams, TaskTarget};
 use crate::dynamics::rnea_from_kinematics;
 use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{column_seed, derivative, seeded, Dual};
@@ -53,8 +55,7 @@ impl<const K: usize> ResidualPass<K> {
         model: &RobotModel,
         params: &ControllerParams,
         kinematics: &RobotData<f64>,
-        target: &[f64; 3],
-        target_velocity: &[f64; 3],
+        target: &TaskTarget,
         q_direction: impl Fn(usize, usize) -> f64,
     ) {
         lift_kinematics(
@@ -65,16 +66,14 @@ impl<const K: usize> ResidualPass<K> {
             &mut self.data,
         );
         tool_jacobian(model, &mut self.data);
-        control_torque(
-            params,
-            &self.data,
+        let point = OperatingPoint {
             target,
-            target_velocity,
-            &self.v,
-            &self.q_i,
-            &self.tau_o,
-            &mut self.residual,
-        );
+            q: &self.q,
+            v: &self.v,
+            error_integral: &self.q_i,
+            tau_o: &self.tau_o,
+        };
+        control_torque(params, &self.data, &point, &mut self.residual);
         // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
         let gravity = !params.gravity_compensation;
         rnea_from_kinematics(model, &mut self.data, &self.q, &self.v, &self.qdd, gravity);
@@ -90,12 +89,7 @@ pub(super) struct AlongS<'a> {
     pub(super) params: &'a ControllerParams,
     pub(super) data: &'a RobotData<f64>,
     pub(super) s: &'a DMatrix<f64>,
-    pub(super) q: &'a [f64],
-    pub(super) v: &'a [f64],
-    pub(super) q_i: &'a [f64],
-    pub(super) tau_o: &'a [f64],
-    pub(super) target: &'a [f64; 3],
-    pub(super) target_velocity: &'a [f64; 3],
+    pub(super) point: &'a OperatingPoint<'a>,
     pub(super) obstacles: &'a [super::ObstacleObservation],
 }
 
@@ -108,6 +102,7 @@ impl AlongS<'_> {
     ) {
         let n = self.model.dof();
         let m = self.params.task_dim();
+        let point = self.point;
         for j in 0..n {
             pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
         }
@@ -115,16 +110,16 @@ impl AlongS<'_> {
             let width = K.min(n - start);
             let column = |row: usize| column_seed::<K>(self.s, row, start, width);
             for j in 0..n {
-                pass.q[j] = seeded(self.q[j], column(j));
-                pass.v[j] = seeded(self.v[j], column(n + j));
+                pass.q[j] = seeded(point.q[j], column(j));
+                pass.v[j] = seeded(point.v[j], column(n + j));
                 let mut e = [0.0; K];
                 if (start..start + width).contains(&j) {
                     e[j - start] = 1.0;
                 }
-                pass.tau_o[j] = seeded(self.tau_o[j], e);
+                pass.tau_o[j] = seeded(point.tau_o[j], e);
             }
             for k in 0..m {
-                pass.q_i[k] = seeded(self.q_i[k], column(2 * n + k));
+                pass.q_i[k] = seeded(point.error_integral[k], column(2 * n + k));
             }
             let q_direction = |d: usize, i: usize| {
                 if d < width {
@@ -137,8 +132,7 @@ impl AlongS<'_> {
                 self.model,
                 self.params,
                 self.data,
-                self.target,
-                self.target_velocity,
+                point.target,
                 q_direction,
             );
             for i in 0..n {
@@ -150,7 +144,7 @@ impl AlongS<'_> {
                 self.params,
                 &pass.data,
                 &pass.q,
-                self.target,
+                &point.target.position,
                 self.obstacles,
             )
             .total();

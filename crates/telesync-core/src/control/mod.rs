@@ -50,7 +50,7 @@ mod target;
 /// [`ClosedLoop`] read the kinematics and torque of the last call before
 /// them: call them in the order their docs give, or use [`Controller`].
 pub mod analysis {
-    pub use super::closed_loop::{ClosedLoop, Linearization, SensitivityRates};
+    pub use super::closed_loop::{ClosedLoop, Linearization, OperatingPoint, SensitivityRates};
     pub use super::guard::diagonal_inertia_bound;
     pub use super::sensitivity::{SensitivityIntegrator, StiffPart};
 }

@@ -21,7 +21,7 @@
 
 use nalgebra::DVector;
 
-use super::closed_loop::control_torque;
+use super::closed_loop::{control_torque, OperatingPoint};
 use super::guard::{GuardAction, LimitGuard};
 use super::{
     segment_distance, ControlInput, ControllerParams, ObstacleObservation, ParamError,
@@ -177,16 +177,14 @@ impl TaskPid {
             }
         }
         let zeros = [0.0; super::closed_loop::MAX_DOF];
-        control_torque(
-            &self.params,
-            &self.data,
-            &input.target.position,
-            &input.target.velocity,
-            input.v,
-            &self.integral[..m],
-            &zeros[..self.model.dof()],
-            self.torque.as_mut_slice(),
-        );
+        let point = OperatingPoint {
+            target: &input.target,
+            q: input.q,
+            v: input.v,
+            error_integral: &self.integral[..m],
+            tau_o: &zeros[..self.model.dof()],
+        };
+        control_torque(&self.params, &self.data, &point, self.torque.as_mut_slice());
         if self.params.gravity_compensation {
             gravity_at_kinematics(&self.model, &mut self.data);
             self.torque += &self.data.tau;

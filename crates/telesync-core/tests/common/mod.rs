@@ -1,8 +1,8 @@
 //! What several test files check the same way.
 
 use nalgebra::DMatrix;
-use telesync_core::control::analysis::{ClosedLoop, SensitivityIntegrator};
-use telesync_core::control::{ControllerParams, SensitivityScheme};
+use telesync_core::control::analysis::{ClosedLoop, OperatingPoint, SensitivityIntegrator};
+use telesync_core::control::{ControllerParams, SensitivityScheme, TaskTarget};
 use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
 use telesync_core::planar::paper_slave;
 
@@ -19,8 +19,7 @@ pub fn sensitivities_and_finite_differences(
     let dim = 6 + m;
     assert_eq!(xi0.len(), dim, "ξ₀ is (q, q̇, q_I)");
     let mut closed_loop = ClosedLoop::new(paper_slave(), params).unwrap();
-    let target = [0.2, -0.3, 0.0];
-    let target_velocity = [0.0; 3];
+    let target = TaskTarget::still([0.2, -0.3, 0.0]);
     let p = [0.05, -0.03, 0.02];
     let (dt, duration): (f64, f64) = (2.5e-5, 0.5);
     let steps = (duration / dt).round() as usize;
@@ -30,27 +29,22 @@ pub fn sensitivities_and_finite_differences(
             let mut stages = Rk4FirstOrderStages::new(dim);
             for _ in 0..steps {
                 if let Some(s) = s.as_deref_mut() {
-                    let (q, v, q_i) = (&xi[..3], &xi[3..6], &xi[6..]);
+                    let point = OperatingPoint {
+                        target: &target,
+                        q: &xi[..3],
+                        v: &xi[3..6],
+                        error_integral: &xi[6..],
+                        tau_o: p,
+                    };
                     match scheme {
                         SensitivityScheme::ImplicitTrapezoid => {
-                            let lin = closed_loop
-                                .linearize(&target, &target_velocity, q, v, q_i, p)
-                                .unwrap();
+                            let lin = closed_loop.linearize(&point).unwrap();
                             s.step_trapezoid(lin, dt).unwrap();
                         }
                         SensitivityScheme::ImplicitExplicit => {
-                            closed_loop.evaluate_torque(&target, &target_velocity, q, v, q_i, p);
+                            closed_loop.evaluate_torque(&point);
                             let rates = closed_loop
-                                .sensitivity_rates_at_torque(
-                                    &target,
-                                    &target_velocity,
-                                    q,
-                                    v,
-                                    q_i,
-                                    p,
-                                    &s.s,
-                                    &[],
-                                )
+                                .sensitivity_rates_at_torque(&point, &s.s, &[])
                                 .unwrap();
                             s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
                                 .unwrap();
@@ -58,7 +52,7 @@ pub fn sensitivities_and_finite_differences(
                     }
                 }
                 rk4_step_first_order(&mut xi, &mut stages, dt, |x, f| {
-                    closed_loop.rate(&target, &target_velocity, x, p, f)
+                    closed_loop.rate(&target, x, p, f)
                 })
                 .unwrap();
             }
@@ -92,6 +86,10 @@ pub fn assert_linearization_matches_finite_differences(
     (a, b): (&DMatrix<f64>, &DMatrix<f64>),
     label: &str,
 ) {
+    let target = TaskTarget {
+        position: target,
+        velocity: target_velocity,
+    };
     let dim = xi.len();
     let h = 1e-6;
     let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
@@ -99,12 +97,8 @@ pub fn assert_linearization_matches_finite_differences(
         let (mut xp, mut xm) = (xi.to_vec(), xi.to_vec());
         xp[j] += h;
         xm[j] -= h;
-        closed_loop
-            .rate(&target, &target_velocity, &xp, &p, &mut fp)
-            .unwrap();
-        closed_loop
-            .rate(&target, &target_velocity, &xm, &p, &mut fm)
-            .unwrap();
+        closed_loop.rate(&target, &xp, &p, &mut fp).unwrap();
+        closed_loop.rate(&target, &xm, &p, &mut fm).unwrap();
         for i in 0..dim {
             let fd = (fp[i] - fm[i]) / (2.0 * h);
             assert!(
@@ -118,12 +112,8 @@ pub fn assert_linearization_matches_finite_differences(
         let (mut pp, mut pm) = (p, p);
         pp[j] += h;
         pm[j] -= h;
-        closed_loop
-            .rate(&target, &target_velocity, xi, &pp, &mut fp)
-            .unwrap();
-        closed_loop
-            .rate(&target, &target_velocity, xi, &pm, &mut fm)
-            .unwrap();
+        closed_loop.rate(&target, xi, &pp, &mut fp).unwrap();
+        closed_loop.rate(&target, xi, &pm, &mut fm).unwrap();
         for i in 0..3 {
             let fd = (fp[3 + i] - fm[3 + i]) / (2.0 * h);
             assert!(
