@@ -296,10 +296,14 @@ impl SensitivityIntegrator {
 }
 
 /// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the size N = n known
-/// at compile time: S's blocks and the stiff part copied into arrays on the stack, the same
-/// operations in the same order as the run-time-size step (the same S, bit for bit), without
+/// at compile time: S's blocks and the stiff part copied into arrays on the stack, without
 /// DMatrix views, strided iterators and index checks, which at n = 3 cost more than the
-/// arithmetic. m (at most 3 task axes) is read at run time.
+/// arithmetic. The task blocks are padded to the most task axes (3) with zero rows of S_I and J
+/// and zero columns of ∂q̈/∂q_I, so that every loop has its bounds at compile time and no branch:
+/// a padded term adds an exact zero. The products are those of the run-time-size step in its
+/// order, which skips the terms whose factor of B is zero instead: a skipped term is an exact
+/// zero too (for finite entries), so both give the same S (equal entries; a zero may differ in
+/// sign).
 mod fixed {
     use nalgebra::DMatrix;
 
@@ -343,31 +347,26 @@ mod fixed {
         }
     }
 
-    /// C ← C + α A B over `rows` × `inner` × `cols`, in the order of
-    /// [`crate::control::linalg::gemm_acc`] (by column of C, then by k, zero terms of α B
-    /// skipped).
+    /// C ← C + α A B, in the order of [`crate::control::linalg::gemm_acc`] (by column of C,
+    /// then by k), every term added (gemm_acc skips those with a zero entry of α B).
     #[inline(always)]
     fn gemm<const R: usize, const K: usize, const C: usize>(
         c: &mut Block<R, C>,
         alpha: f64,
         a: &Block<R, K>,
         b: &Block<K, C>,
-        (rows, inner): (usize, usize),
     ) {
         for (cj, bj) in c.iter_mut().zip(b) {
-            for k in 0..inner {
+            for k in 0..K {
                 let bkj = alpha * bj[k];
-                if bkj == 0.0 {
-                    continue;
-                }
-                for i in 0..rows {
+                for i in 0..R {
                     cj[i] += a[k][i] * bkj;
                 }
             }
         }
     }
 
-    /// S, the stiff blocks and J on the stack.
+    /// S, the stiff blocks and J on the stack, the task blocks padded with zeros to M axes.
     struct Blocks<const N: usize> {
         s_q: Block<N, N>,
         s_v: Block<N, N>,
@@ -403,7 +402,6 @@ mod fixed {
         rate_v: &DMatrix<f64>,
         h: f64,
     ) -> Result<(), usize> {
-        let m = integrator.m;
         let half = 0.5 * h;
         let b = Blocks::<N>::load(integrator, stiff);
         let rate: Block<N, N> = load(rate_v.as_slice(), N, 0, N, N);
@@ -414,9 +412,9 @@ mod fixed {
                 r[i] += h * d[i];
             }
         }
-        gemm(&mut r_v, -half, &b.a_qq, &b.s_q, (N, N));
-        gemm(&mut r_v, -half, &b.a_qv, &b.s_v, (N, N));
-        gemm(&mut r_v, -half, &b.a_qi, &b.s_i, (N, m));
+        gemm(&mut r_v, -half, &b.a_qq, &b.s_q);
+        gemm(&mut r_v, -half, &b.a_qv, &b.s_v);
+        gemm(&mut r_v, -half, &b.a_qi, &b.s_i);
         finish(integrator, &b, r_v, h)
     }
 
@@ -450,7 +448,7 @@ mod fixed {
             }
         }
         let mut r_i = b.s_i;
-        gemm(&mut r_i, -half, &b.jac, &b.s_q, (m, N));
+        gemm(&mut r_i, -half, &b.jac, &b.s_q);
         // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
         let mut lhs = [[0.0; N]; N];
         for (j, column) in lhs.iter_mut().enumerate() {
@@ -462,12 +460,12 @@ mod fixed {
                 column[i] -= half * half * b.a_qq[j][i];
             }
         }
-        gemm(&mut lhs, half * half * half, &b.a_qi, &b.jac, (N, m));
+        gemm(&mut lhs, half * half * half, &b.a_qi, &b.jac);
         // Right side: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
-        gemm(&mut r_v, half, &b.a_qq, &r_q, (N, N));
+        gemm(&mut r_v, half, &b.a_qq, &r_q);
         let mut tmp = r_i;
-        gemm(&mut tmp, -half, &b.jac, &r_q, (m, N));
-        gemm(&mut r_v, half, &b.a_qi, &tmp, (N, m));
+        gemm(&mut tmp, -half, &b.jac, &r_q);
+        gemm(&mut r_v, half, &b.a_qi, &tmp);
         solve_fixed::<N>(lhs.as_flattened_mut(), r_v.as_flattened_mut(), N)?;
         // Back-substitution into S.
         let mut s_q = r_q;
@@ -477,7 +475,7 @@ mod fixed {
             }
         }
         let mut s_i = r_i;
-        gemm(&mut s_i, -half, &b.jac, &s_q, (m, N));
+        gemm(&mut s_i, -half, &b.jac, &s_q);
         let ld = 2 * N + m;
         let s = integrator.s.as_mut_slice();
         store(&s_q, s, ld, 0, N);
