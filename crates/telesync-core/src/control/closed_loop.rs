@@ -21,7 +21,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
-use super::null_space::add_null_space_gain;
+use super::stiff_part::stiff_part;
 use super::{ControllerParams, TaskTarget};
 use crate::cholesky;
 use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics};
@@ -387,46 +387,11 @@ impl ClosedLoop {
         s: &DMatrix<f64>,
         obstacles: &[super::ObstacleObservation],
     ) -> &SensitivityRates {
-        let n = self.model.dof();
-        let m = self.params.task_dim();
         let rates = &mut self.rates;
         let stiff = &mut rates.stiff;
         stiff.qdd.copy_from(&self.data.qdd);
         copy_task_jacobian(&self.params, &self.data, &mut stiff.task_jacobian);
-        // L blocks: −M⁻¹ Jᵀ K_P J, −M⁻¹ (Jᵀ K_D J + B + K_N N), M⁻¹ Jᵀ K_I.
-        // On the column-major storage: J's column i at i m, entry (i, j) of an n-row block at
-        // i + j n.
-        let jac = stiff.task_jacobian.as_slice();
-        let (kp, kd, ki) = (&self.params.kp, &self.params.kd, &self.params.ki);
-        let (l_qq, l_qv) = (stiff.dqdd_dq.as_mut_slice(), stiff.dqdd_dv.as_mut_slice());
-        for j in 0..n {
-            let jac_j = &jac[j * m..(j + 1) * m];
-            for i in 0..n {
-                let jac_i = &jac[i * m..(i + 1) * m];
-                let (mut p, mut d) = (0.0, 0.0);
-                for k in 0..m {
-                    p += jac_i[k] * kp[k] * jac_j[k];
-                    d += jac_i[k] * kd[k] * jac_j[k];
-                }
-                if i == j {
-                    d += self.model.joints[i].damping;
-                }
-                l_qq[i + j * n] = -p;
-                l_qv[i + j * n] = -d;
-            }
-        }
-        let l_qi = stiff.dqdd_dqi.as_mut_slice();
-        for k in 0..m {
-            for i in 0..n {
-                l_qi[i + k * n] = jac[k + i * m] * ki[k];
-            }
-        }
-        // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
-        add_null_space_gain(&self.params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
-        let l = &self.data.mass_cholesky;
-        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dq);
-        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dv);
-        cholesky::solve_columns_in_place(l, &mut stiff.dqdd_dqi);
+        stiff_part(&self.model, &self.params, &self.data.mass_cholesky, stiff);
         // The pass along S, with the dual width that needs the fewest passes for this chain.
         let along = AlongS {
             model: &self.model,
@@ -437,7 +402,7 @@ impl ClosedLoop {
             obstacles,
         };
         self.s_pass.run(&along, rates);
-        cholesky::solve_columns_in_place(l, &mut rates.rate_v);
+        cholesky::solve_columns_in_place(&self.data.mass_cholesky, &mut rates.rate_v);
         &self.rates
     }
 }

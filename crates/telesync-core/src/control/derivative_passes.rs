@@ -15,7 +15,7 @@ use super::closed_loop::{
 use super::{ControllerParams, TaskTarget};
 use crate::dynamics::rnea_from_kinematics;
 use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
-use crate::scalar::{column_seed, derivative, seeded, Dual};
+use crate::scalar::{derivative, seeded, Dual};
 use crate::{RobotData, RobotModel};
 
 /// Dual-number inputs and buffers of one pass of the inverse-dynamics residual
@@ -106,9 +106,18 @@ impl AlongS<'_> {
         for j in 0..n {
             pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
         }
+        // On the column-major storage of S ((2n + m) rows) and of Ṡ's velocity rows (n rows).
+        let (s, ld) = (self.s.as_slice(), self.s.nrows());
         for start in (0..n).step_by(K) {
             let width = K.min(n - start);
-            let column = |row: usize| column_seed::<K>(self.s, row, start, width);
+            let columns = &s[start * ld..(start + width) * ld];
+            let column = |row: usize| {
+                let mut eps = [0.0; K];
+                for (d, e) in eps.iter_mut().enumerate().take(width) {
+                    *e = columns[row + d * ld];
+                }
+                eps
+            };
             for j in 0..n {
                 pass.q[j] = seeded(point.q[j], column(j));
                 pass.v[j] = seeded(point.v[j], column(n + j));
@@ -123,7 +132,7 @@ impl AlongS<'_> {
             }
             let q_direction = |d: usize, i: usize| {
                 if d < width {
-                    self.s[(i, start + d)]
+                    columns[i + d * ld]
                 } else {
                     0.0
                 }
@@ -135,9 +144,10 @@ impl AlongS<'_> {
                 point.target,
                 q_direction,
             );
-            for i in 0..n {
-                for d in 0..width {
-                    rates.rate_v[(i, start + d)] = -derivative(&pass.residual[i], d);
+            let rate_v = &mut rates.rate_v.as_mut_slice()[start * n..(start + width) * n];
+            for (d, rate) in rate_v.chunks_exact_mut(n).enumerate() {
+                for (r, residual) in rate.iter_mut().zip(&pass.residual) {
+                    *r = -derivative(residual, d);
                 }
             }
             let value = super::objective::objective_terms(

@@ -43,6 +43,7 @@ mod sensitivity;
 mod task_pid;
 
 mod step;
+mod stiff_part;
 mod target;
 
 /// The closed-loop model's building blocks, for tests and studies: the closed loop f(ξ, τ_O), its

@@ -1,0 +1,162 @@
+//! The stiff part L of the closed loop's A = ∂f/∂ξ, which the implicit–explicit sensitivity step
+//! takes by the trapezoid rule (see [`super::sensitivity`]).
+//!
+//! L holds what acts on the fast modes: the PID through the Jacobian at fixed q, the joints'
+//! viscous friction B and the null-space damping K_N N(q) of [`super::null_space`]:
+//!
+//! L_qq = −M⁻¹ Jᵀ K_P J, L_qv = −M⁻¹ (Jᵀ K_D J + B + K_N N), L_qi = M⁻¹ Jᵀ K_I,
+//!
+//! with J the task Jacobian (m × n) and K_P, K_D, K_I the diagonal gains on the task axes. The
+//! products Jᵀ K J are formed entry by entry, (Jᵀ K J)_ij = Σ_k J_ki K_k J_kj; the three blocks
+//! then go through M's Cholesky factor.
+
+use nalgebra::DMatrix;
+
+use super::closed_loop::Linearization;
+use super::null_space::add_null_space_gain;
+use super::ControllerParams;
+use crate::cholesky::{self, with_fixed_size};
+use crate::RobotModel;
+
+/// Most task axes.
+const MAX_AXES: usize = 3;
+
+/// L into `stiff`'s blocks `dqdd_dq`, `dqdd_dv` and `dqdd_dqi` at the task Jacobian already in
+/// `stiff.task_jacobian` (m × n), through the Cholesky factor `mass_cholesky` of M (n × n).
+pub(super) fn stiff_part(
+    model: &RobotModel,
+    params: &ControllerParams,
+    mass_cholesky: &DMatrix<f64>,
+    stiff: &mut Linearization,
+) {
+    let n = model.dof();
+    with_fixed_size!(n, stiff_blocks(model, params, stiff, n));
+    // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
+    add_null_space_gain(params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
+    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dq);
+    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dv);
+    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dqi);
+}
+
+/// −Jᵀ K_P J, −(Jᵀ K_D J + B) and Jᵀ K_I (before M⁻¹) into `stiff`, for n = N known at compile
+/// time, or N = 0 for n read at run time.
+///
+/// With n fixed, J's columns and the gains are copied onto the stack padded with zeros to
+/// [`MAX_AXES`] axes, so that every loop has its bounds at compile time: a padded axis adds the
+/// exact zero 0 · 0 · 0 to a sum, so both give the same blocks (equal entries). On the
+/// column-major storage, entry (i, j) of an n-row block is at i + j n.
+#[inline(always)]
+fn stiff_blocks<const N: usize>(
+    model: &RobotModel,
+    params: &ControllerParams,
+    stiff: &mut Linearization,
+    n: usize,
+) {
+    if N == 0 {
+        return stiff_blocks_general(model, params, stiff, n);
+    }
+    let m = params.task_dim();
+    let pad = |gains: &[f64]| {
+        let mut out = [0.0; MAX_AXES];
+        out[..m].copy_from_slice(&gains[..m]);
+        out
+    };
+    let (kp, kd, ki) = (pad(&params.kp), pad(&params.kd), pad(&params.ki));
+    let jac = stiff.task_jacobian.as_slice();
+    let mut columns = [[0.0; MAX_AXES]; N];
+    let mut damping = [0.0; N];
+    for j in 0..N {
+        columns[j][..m].copy_from_slice(&jac[j * m..(j + 1) * m]);
+        damping[j] = model.joints[j].damping;
+    }
+    let l_qq = &mut stiff.dqdd_dq.as_mut_slice()[..N * N];
+    let l_qv = &mut stiff.dqdd_dv.as_mut_slice()[..N * N];
+    for j in 0..N {
+        for i in 0..N {
+            let (mut p, mut d) = (0.0, 0.0);
+            for k in 0..MAX_AXES {
+                p += columns[i][k] * kp[k] * columns[j][k];
+                d += columns[i][k] * kd[k] * columns[j][k];
+            }
+            if i == j {
+                d += damping[i];
+            }
+            l_qq[i + j * N] = -p;
+            l_qv[i + j * N] = -d;
+        }
+    }
+    let l_qi = &mut stiff.dqdd_dqi.as_mut_slice()[..N * m];
+    for k in 0..m {
+        for i in 0..N {
+            l_qi[i + k * N] = columns[i][k] * ki[k];
+        }
+    }
+}
+
+/// [`stiff_blocks`] with n read at run time.
+fn stiff_blocks_general(
+    model: &RobotModel,
+    params: &ControllerParams,
+    stiff: &mut Linearization,
+    n: usize,
+) {
+    let m = params.task_dim();
+    // J's column i at i m.
+    let jac = stiff.task_jacobian.as_slice();
+    let (kp, kd, ki) = (&params.kp, &params.kd, &params.ki);
+    let (l_qq, l_qv) = (stiff.dqdd_dq.as_mut_slice(), stiff.dqdd_dv.as_mut_slice());
+    for j in 0..n {
+        let jac_j = &jac[j * m..(j + 1) * m];
+        for i in 0..n {
+            let jac_i = &jac[i * m..(i + 1) * m];
+            let (mut p, mut d) = (0.0, 0.0);
+            for k in 0..m {
+                p += jac_i[k] * kp[k] * jac_j[k];
+                d += jac_i[k] * kd[k] * jac_j[k];
+            }
+            if i == j {
+                d += model.joints[i].damping;
+            }
+            l_qq[i + j * n] = -p;
+            l_qv[i + j * n] = -d;
+        }
+    }
+    let l_qi = stiff.dqdd_dqi.as_mut_slice();
+    for k in 0..m {
+        for i in 0..n {
+            l_qi[i + k * n] = jac[k + i * m] * ki[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::uniform_chain;
+
+    /// The fixed sizes give the run-time-size blocks, for every size they cover and every number
+    /// of task axes, at a Jacobian and gains with no zero entry.
+    #[test]
+    fn fixed_sizes_give_the_run_time_size_blocks() {
+        for n in 1..=cholesky::FIXED_MAX {
+            let model = uniform_chain(n);
+            for m in 1..=MAX_AXES {
+                let mut params = ControllerParams::paper(n);
+                params.task_axes = (0..m).collect();
+                params.kp = (0..m).map(|k| 900.0 + 40.0 * k as f64).collect();
+                params.kd = (0..m).map(|k| 60.0 - 3.0 * k as f64).collect();
+                params.ki = (0..m).map(|k| 45.0 + 5.0 * k as f64).collect();
+                let mut fixed = Linearization::new(n, m);
+                fixed.task_jacobian =
+                    DMatrix::from_fn(m, n, |k, j| 0.3 - 0.07 * (k * n + j) as f64 + 0.011);
+                let mut general = fixed.clone();
+                with_fixed_size!(n, stiff_blocks(&model, &params, &mut fixed, n));
+                stiff_blocks_general(&model, &params, &mut general, n);
+                assert!(fixed.dqdd_dq.amax() > 0.0 && fixed.dqdd_dqi.amax() > 0.0);
+                assert_eq!(fixed.dqdd_dq, general.dqdd_dq, "L_qq, n = {n}, m = {m}");
+                assert_eq!(fixed.dqdd_dv, general.dqdd_dv, "L_qv, n = {n}, m = {m}");
+                assert_eq!(fixed.dqdd_dqi, general.dqdd_dqi, "L_qi, n = {n}, m = {m}");
+            }
+        }
+    }
+}
