@@ -155,22 +155,24 @@ pub(crate) fn control_torque<T: Real>(
     let (v, q_i, tau_o) = (point.v, point.error_integral, point.tau_o);
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
     let n = v.len();
+    // The 3 × n tool Jacobian's columns, on its column-major storage.
+    let columns = || data.jacobian.as_slice()[..3 * n].chunks_exact(3);
     let mut force = [T::zero(); 3];
     for (k, &axis) in params.task_axes.iter().enumerate() {
         let e = T::cst(target[k]) - data.tool_position[axis];
         let mut tool_velocity = T::zero();
-        for j in 0..n {
-            tool_velocity += data.jacobian[(axis, j)] * v[j];
+        for (column, &v_j) in columns().zip(v) {
+            tool_velocity += column[axis] * v_j;
         }
         let e_dot = T::cst(target_velocity[k]) - tool_velocity;
         force[k] = e * params.kp[k] + e_dot * params.kd[k] + q_i[k] * params.ki[k];
     }
-    for j in 0..n {
-        let mut t = tau_o[j];
+    for ((t_j, column), &tau_o_j) in tau[..n].iter_mut().zip(columns()).zip(&tau_o[..n]) {
+        let mut t = tau_o_j;
         for (k, &axis) in params.task_axes.iter().enumerate() {
-            t += data.jacobian[(axis, j)] * force[k];
+            t += column[axis] * force[k];
         }
-        tau[j] = t;
+        *t_j = t;
     }
     super::null_space::add_null_space_damping(params, data, v, tau);
 }
