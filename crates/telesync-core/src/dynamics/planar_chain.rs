@@ -380,6 +380,34 @@ pub(crate) fn inverse_dynamics<T: Real>(
     with_gravity: bool,
 ) {
     transforms(chain, data);
+    inverse_dynamics_at_transforms(model, chain, data, v, a, with_gravity);
+}
+
+/// The mass matrix M(q) into `data.mass_matrix` and the bias C(q, v) v + B v + G(q) into
+/// `data.tau`, at the joints' (sin q, cos q) of `data.sin_cos`: [`mass_matrix`] and
+/// [`inverse_dynamics`] at zero acceleration with gravity, the joints' transforms formed once for
+/// both (the same operations, so the same results).
+pub(crate) fn mass_matrix_and_bias<T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+    v: &[T],
+) {
+    transforms(chain, data);
+    mass_matrix_at_transforms(model, chain, data);
+    inverse_dynamics_at_transforms(model, chain, data, v, None, true);
+}
+
+/// [`inverse_dynamics`] with the joints' transforms already in the bodies' scratch.
+#[inline(always)]
+fn inverse_dynamics_at_transforms<T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+    v: &[T],
+    a: Option<&[T]>,
+    with_gravity: bool,
+) {
     let (mut vel_p, mut acc_p) = (Planar::zero(), base_acceleration(model, with_gravity));
     for (i, (joint, planar)) in model.joints.iter().zip(&chain.joints).enumerate() {
         let body = &mut data.planar[i];
@@ -426,6 +454,16 @@ pub(crate) fn mass_matrix<T: Real>(
     data: &mut RobotData<T>,
 ) {
     transforms(chain, data);
+    mass_matrix_at_transforms(model, chain, data);
+}
+
+/// [`mass_matrix`] with the joints' transforms already in the bodies' scratch.
+#[inline(always)]
+fn mass_matrix_at_transforms<T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+) {
     let n = chain.joints.len();
     let mut composite = RigidInertia::<T>::lift(&RigidInertia::of(&model.joints[n - 1].body));
     for j in (0..n).rev() {
