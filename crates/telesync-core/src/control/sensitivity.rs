@@ -155,8 +155,12 @@ impl SensitivityIntegrator {
         let n = self.n;
         macro_rules! fixed {
             ($($size:literal)*) => {
-                match n {
-                    $($size => return fixed::step_implicit_explicit::<$size>(self, stiff, rate_v, h),)*
+                match (n, self.m) {
+                    $(
+                        ($size, 1) => return fixed::step_implicit_explicit::<$size, 1>(self, stiff, rate_v, h),
+                        ($size, 2) => return fixed::step_implicit_explicit::<$size, 2>(self, stiff, rate_v, h),
+                        ($size, 3) => return fixed::step_implicit_explicit::<$size, 3>(self, stiff, rate_v, h),
+                    )*
                     _ => {}
                 }
             };
@@ -207,8 +211,12 @@ impl SensitivityIntegrator {
         let n = self.n;
         macro_rules! fixed {
             ($($size:literal)*) => {
-                match n {
-                    $($size => return fixed::solve::<$size>(self, &lin, h),)*
+                match (n, self.m) {
+                    $(
+                        ($size, 1) => return fixed::solve::<$size, 1>(self, &lin, h),
+                        ($size, 2) => return fixed::solve::<$size, 2>(self, &lin, h),
+                        ($size, 3) => return fixed::solve::<$size, 3>(self, &lin, h),
+                    )*
                     _ => {}
                 }
             };
@@ -295,23 +303,18 @@ impl SensitivityIntegrator {
     }
 }
 
-/// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the size N = n known
-/// at compile time: S's blocks and the stiff part copied into arrays on the stack, without
-/// DMatrix views, strided iterators and index checks, which at n = 3 cost more than the
-/// arithmetic. The task blocks are padded to the most task axes (3) with zero rows of S_I and J
-/// and zero columns of ∂q̈/∂q_I, so that every loop has its bounds at compile time and no branch:
-/// a padded term adds an exact zero. The products are those of the run-time-size step in its
-/// order, which skips the terms whose factor of B is zero instead: a skipped term is an exact
-/// zero too (for finite entries), so both give the same S (equal entries; a zero may differ in
-/// sign).
+/// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the sizes N = n and
+/// M = m (1 to 3 task axes) known at compile time: S's blocks and the stiff part copied into
+/// arrays on the stack, without DMatrix views, strided iterators and index checks, which at
+/// n = 3 cost more than the arithmetic, and every loop without a branch. The products are those
+/// of the run-time-size step in its order, which skips the terms whose factor of B is zero: a
+/// skipped term is an exact zero (for finite entries), so both give the same S (equal entries;
+/// a zero may differ in sign).
 mod fixed {
     use nalgebra::DMatrix;
 
     use super::{SensitivityIntegrator, StiffPart};
     use crate::control::linalg::solve_fixed;
-
-    /// Most task axes.
-    const M: usize = 3;
 
     /// Column-major block: `a[j][i]` is entry (i, j).
     type Block<const R: usize, const C: usize> = [[f64; R]; C];
@@ -366,8 +369,8 @@ mod fixed {
         }
     }
 
-    /// S, the stiff blocks and J on the stack, the task blocks padded with zeros to M axes.
-    struct Blocks<const N: usize> {
+    /// S, the stiff blocks and J on the stack, for n = N and m = M.
+    struct Blocks<const N: usize, const M: usize> {
         s_q: Block<N, N>,
         s_v: Block<N, N>,
         s_i: Block<M, N>,
@@ -377,33 +380,32 @@ mod fixed {
         jac: Block<M, N>,
     }
 
-    impl<const N: usize> Blocks<N> {
+    impl<const N: usize, const M: usize> Blocks<N, M> {
         #[inline(always)]
         fn load(integrator: &SensitivityIntegrator, lin: &StiffPart) -> Self {
-            let m = integrator.m;
-            let (s, ld) = (integrator.s.as_slice(), 2 * N + m);
+            let (s, ld) = (integrator.s.as_slice(), 2 * N + M);
             Self {
                 s_q: load(s, ld, 0, N, N),
                 s_v: load(s, ld, N, N, N),
-                s_i: load(s, ld, 2 * N, m, N),
+                s_i: load(s, ld, 2 * N, M, N),
                 a_qq: load(lin.dqdd_dq.as_slice(), N, 0, N, N),
                 a_qv: load(lin.dqdd_dv.as_slice(), N, 0, N, N),
-                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0, N, m),
-                jac: load(lin.task_jacobian.as_slice(), m, 0, m, N),
+                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0, N, M),
+                jac: load(lin.task_jacobian.as_slice(), M, 0, M, N),
             }
         }
     }
 
     /// [`SensitivityIntegrator::step_implicit_explicit`] for n = N.
     #[inline(always)]
-    pub(super) fn step_implicit_explicit<const N: usize>(
+    pub(super) fn step_implicit_explicit<const N: usize, const M: usize>(
         integrator: &mut SensitivityIntegrator,
         stiff: &StiffPart,
         rate_v: &DMatrix<f64>,
         h: f64,
     ) -> Result<(), usize> {
         let half = 0.5 * h;
-        let b = Blocks::<N>::load(integrator, stiff);
+        let b = Blocks::<N, M>::load(integrator, stiff);
         let rate: Block<N, N> = load(rate_v.as_slice(), N, 0, N, N);
         // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
         let mut r_v = b.s_v;
@@ -420,25 +422,24 @@ mod fixed {
 
     /// The solve of [`SensitivityIntegrator`] for n = N, R_v in `integrator.r_v`.
     #[inline(always)]
-    pub(super) fn solve<const N: usize>(
+    pub(super) fn solve<const N: usize, const M: usize>(
         integrator: &mut SensitivityIntegrator,
         lin: &StiffPart,
         h: f64,
     ) -> Result<(), usize> {
-        let b = Blocks::<N>::load(integrator, lin);
+        let b = Blocks::<N, M>::load(integrator, lin);
         let r_v = load(integrator.r_v.as_slice(), N, 0, N, N);
         finish(integrator, &b, r_v, h)
     }
 
     /// (I − h/2 A) S⁺ = R from R_v, as the run-time-size solve; S is written only on success.
     #[inline(always)]
-    fn finish<const N: usize>(
+    fn finish<const N: usize, const M: usize>(
         integrator: &mut SensitivityIntegrator,
-        b: &Blocks<N>,
+        b: &Blocks<N, M>,
         mut r_v: Block<N, N>,
         h: f64,
     ) -> Result<(), usize> {
-        let m = integrator.m;
         let half = 0.5 * h;
         // R_q = S_q + h/2 S_v, R_I = S_I − h/2 J S_q
         let mut r_q = b.s_q;
@@ -476,11 +477,11 @@ mod fixed {
         }
         let mut s_i = r_i;
         gemm(&mut s_i, -half, &b.jac, &s_q);
-        let ld = 2 * N + m;
+        let ld = 2 * N + M;
         let s = integrator.s.as_mut_slice();
         store(&s_q, s, ld, 0, N);
         store(&r_v, s, ld, N, N);
-        store(&s_i, s, ld, 2 * N, m);
+        store(&s_i, s, ld, 2 * N, M);
         Ok(())
     }
 }
