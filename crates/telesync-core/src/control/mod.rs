@@ -47,8 +47,9 @@ mod stiff_part;
 mod target;
 
 /// The closed-loop model's building blocks, for tests and studies: the closed loop f(ξ, τ_O), its
-/// linearization, the sensitivity integrator. The `*_at_kinematics` and `*_at_torque` methods of
-/// [`ClosedLoop`] read the kinematics and torque of the last call before
+/// linearization, the sensitivity integrator. Their methods take the closed loop's
+/// [`analysis::OperatingPoint`] (target, q, q̇, q_I, τ_O). The `*_at_kinematics` and `*_at_torque`
+/// methods of [`ClosedLoop`] read the kinematics and torque of the last call before
 /// them: call them in the order their docs give, or use [`Controller`].
 pub mod analysis {
     pub use super::closed_loop::{ClosedLoop, Linearization, OperatingPoint, SensitivityRates};
