@@ -101,67 +101,84 @@ impl AlongS<'_> {
         rates: &mut SensitivityRates,
     ) {
         let n = self.model.dof();
-        let m = self.params.task_dim();
-        let point = self.point;
         for j in 0..n {
             pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
         }
+        if n == K {
+            // All of S's columns in one pass, its width a compile-time constant.
+            self.pass_columns(pass, rates, 0, K);
+        } else {
+            for start in (0..n).step_by(K) {
+                self.pass_columns(pass, rates, start, K.min(n - start));
+            }
+        }
+    }
+
+    /// The pass along columns `start..start + width` of S (width ≤ K).
+    #[inline(always)]
+    fn pass_columns<const K: usize>(
+        &self,
+        pass: &mut ResidualPass<K>,
+        rates: &mut SensitivityRates,
+        start: usize,
+        width: usize,
+    ) {
+        let n = self.model.dof();
+        let m = self.params.task_dim();
+        let point = self.point;
         // On the column-major storage of S ((2n + m) rows) and of Ṡ's velocity rows (n rows).
         let (s, ld) = (self.s.as_slice(), self.s.nrows());
-        for start in (0..n).step_by(K) {
-            let width = K.min(n - start);
-            let columns = &s[start * ld..(start + width) * ld];
-            let column = |row: usize| {
-                let mut eps = [0.0; K];
-                for (d, e) in eps.iter_mut().enumerate().take(width) {
-                    *e = columns[row + d * ld];
-                }
-                eps
-            };
-            for j in 0..n {
-                pass.q[j] = seeded(point.q[j], column(j));
-                pass.v[j] = seeded(point.v[j], column(n + j));
-                let mut e = [0.0; K];
-                if (start..start + width).contains(&j) {
-                    e[j - start] = 1.0;
-                }
-                pass.tau_o[j] = seeded(point.tau_o[j], e);
+        let columns = &s[start * ld..(start + width) * ld];
+        let column = |row: usize| {
+            let mut eps = [0.0; K];
+            for (d, e) in eps.iter_mut().enumerate().take(width) {
+                *e = columns[row + d * ld];
             }
-            for k in 0..m {
-                pass.q_i[k] = seeded(point.error_integral[k], column(2 * n + k));
+            eps
+        };
+        for j in 0..n {
+            pass.q[j] = seeded(point.q[j], column(j));
+            pass.v[j] = seeded(point.v[j], column(n + j));
+            let mut e = [0.0; K];
+            if (start..start + width).contains(&j) {
+                e[j - start] = 1.0;
             }
-            let q_direction = |d: usize, i: usize| {
-                if d < width {
-                    columns[i + d * ld]
-                } else {
-                    0.0
-                }
-            };
-            pass.evaluate(
-                self.model,
-                self.params,
-                self.data,
-                point.target,
-                q_direction,
-            );
-            let rate_v = &mut rates.rate_v.as_mut_slice()[start * n..(start + width) * n];
-            for (d, rate) in rate_v.chunks_exact_mut(n).enumerate() {
-                for (r, residual) in rate.iter_mut().zip(&pass.residual) {
-                    *r = -derivative(residual, d);
-                }
+            pass.tau_o[j] = seeded(point.tau_o[j], e);
+        }
+        for k in 0..m {
+            pass.q_i[k] = seeded(point.error_integral[k], column(2 * n + k));
+        }
+        let q_direction = |d: usize, i: usize| {
+            if d < width {
+                columns[i + d * ld]
+            } else {
+                0.0
             }
-            let value = super::objective::objective_terms(
-                self.params,
-                &pass.data,
-                &pass.q,
-                &point.target.position,
-                self.obstacles,
-            )
-            .total();
-            rates.objective = value.re;
-            for d in 0..width {
-                rates.gradient[start + d] = derivative(&value, d);
+        };
+        pass.evaluate(
+            self.model,
+            self.params,
+            self.data,
+            point.target,
+            q_direction,
+        );
+        let rate_v = &mut rates.rate_v.as_mut_slice()[start * n..(start + width) * n];
+        for (d, rate) in rate_v.chunks_exact_mut(n).enumerate() {
+            for (r, residual) in rate.iter_mut().zip(&pass.residual) {
+                *r = -derivative(residual, d);
             }
+        }
+        let value = super::objective::objective_terms(
+            self.params,
+            &pass.data,
+            &pass.q,
+            &point.target.position,
+            self.obstacles,
+        )
+        .total();
+        rates.objective = value.re;
+        for d in 0..width {
+            rates.gradient[start + d] = derivative(&value, d);
         }
     }
 }
@@ -193,6 +210,72 @@ impl SPass {
             Self::Three(pass) => along.run(pass, rates),
             Self::Narrow(pass) => along.run(pass, rates),
             Self::Wide(pass) => along.run(pass, rates),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DMatrix, DVector, Vector3};
+
+    use super::*;
+    use crate::control::analysis::ClosedLoop;
+    use crate::control::closed_loop::Linearization;
+    use crate::control::ObstacleObservation;
+    use crate::planar::paper_slave;
+
+    /// The pass along S of the paper's slave with three directions (one pass of a compile-time
+    /// width) gives what the passes of four and eight directions give (a width read at run time).
+    #[test]
+    fn the_one_pass_of_full_width_gives_the_wider_passes_numbers() {
+        let mut closed_loop = ClosedLoop::new(paper_slave(), ControllerParams::paper(3)).unwrap();
+        let target = TaskTarget {
+            position: [0.2, -0.3, 0.0],
+            velocity: [0.01, -0.02, 0.0],
+        };
+        let (q, v) = ([0.4, -0.9, 1.0], [0.7, -0.3, 0.2]);
+        let point = OperatingPoint {
+            target: &target,
+            q: &q,
+            v: &v,
+            error_integral: &[0.01, -0.02],
+            tau_o: &[0.05, -0.03, 0.02],
+        };
+        closed_loop.evaluate_torque(&point);
+        closed_loop.dynamics_at_torque(&q, &v).unwrap();
+        let s = DMatrix::from_fn(8, 3, |i, j| 0.01 * (i as f64 - 2.5 * j as f64 + 0.3));
+        let obstacles = [ObstacleObservation {
+            position: Vector3::new(0.05, -0.2, 0.0),
+            radius: 0.02,
+            stamp: 0.0,
+        }];
+        let along = AlongS {
+            model: closed_loop.model(),
+            params: closed_loop.params(),
+            data: closed_loop.data(),
+            s: &s,
+            point: &point,
+            obstacles: &obstacles,
+        };
+        let rates = || {
+            let mut stiff = Linearization::new(3, 2);
+            stiff.qdd.copy_from(&along.data.qdd);
+            SensitivityRates {
+                stiff,
+                rate_v: DMatrix::zeros(3, 3),
+                gradient: DVector::zeros(3),
+                objective: 0.0,
+            }
+        };
+        let (mut three, mut four, mut eight) = (rates(), rates(), rates());
+        along.run(&mut ResidualPass::<3>::new(along.model, 2), &mut three);
+        along.run(&mut ResidualPass::<4>::new(along.model, 2), &mut four);
+        along.run(&mut ResidualPass::<8>::new(along.model, 2), &mut eight);
+        assert!(three.rate_v.amax() > 1e-3 && three.gradient.amax() > 1e-6);
+        for (wide, k) in [(&four, 4), (&eight, 8)] {
+            assert_eq!(three.rate_v, wide.rate_v, "Ṡ_v, {k} directions");
+            assert_eq!(three.gradient, wide.gradient, "∇I_a, {k} directions");
+            assert_eq!(three.objective, wide.objective, "I_a, {k} directions");
         }
     }
 }
