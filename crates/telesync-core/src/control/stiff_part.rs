@@ -15,11 +15,8 @@ use nalgebra::DMatrix;
 use super::closed_loop::Linearization;
 use super::null_space::add_null_space_gain;
 use super::ControllerParams;
-use crate::cholesky::{self, with_fixed_size};
+use crate::cholesky;
 use crate::RobotModel;
-
-/// Most task axes.
-const MAX_AXES: usize = 3;
 
 /// L into `stiff`'s blocks `dqdd_dq`, `dqdd_dv` and `dqdd_dqi` at the task Jacobian already in
 /// `stiff.task_jacobian` (m × n), through the Cholesky factor `mass_cholesky` of M (n × n).
@@ -30,7 +27,19 @@ pub(super) fn stiff_part(
     stiff: &mut Linearization,
 ) {
     let n = model.dof();
-    with_fixed_size!(n, stiff_blocks(model, params, stiff, n));
+    macro_rules! fixed {
+        ($($size:literal)*) => {
+            match (n, params.task_dim()) {
+                $(
+                    ($size, 1) => stiff_blocks::<$size, 1>(model, params, stiff),
+                    ($size, 2) => stiff_blocks::<$size, 2>(model, params, stiff),
+                    ($size, 3) => stiff_blocks::<$size, 3>(model, params, stiff),
+                )*
+                _ => stiff_blocks_general(model, params, stiff, n),
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7);
     // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
     add_null_space_gain(params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
     cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dq);
@@ -38,35 +47,27 @@ pub(super) fn stiff_part(
     cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dqi);
 }
 
-/// −Jᵀ K_P J, −(Jᵀ K_D J + B) and Jᵀ K_I (before M⁻¹) into `stiff`, for n = N known at compile
-/// time, or N = 0 for n read at run time.
-///
-/// With n fixed, J's columns and the gains are copied onto the stack padded with zeros to
-/// [`MAX_AXES`] axes, so that every loop has its bounds at compile time: a padded axis adds the
-/// exact zero 0 · 0 · 0 to a sum, so both give the same blocks (equal entries). On the
-/// column-major storage, entry (i, j) of an n-row block is at i + j n.
+/// −Jᵀ K_P J, −(Jᵀ K_D J + B) and Jᵀ K_I (before M⁻¹) into `stiff`, for n = N joints and m = M
+/// task axes known at compile time: J's columns and the gains copied onto the stack, every loop
+/// with its bounds at compile time, the operations of [`stiff_blocks_general`] in its order. On
+/// the column-major storage, entry (i, j) of an n-row block is at i + j n.
 #[inline(always)]
-fn stiff_blocks<const N: usize>(
+fn stiff_blocks<const N: usize, const M: usize>(
     model: &RobotModel,
     params: &ControllerParams,
     stiff: &mut Linearization,
-    n: usize,
 ) {
-    if N == 0 {
-        return stiff_blocks_general(model, params, stiff, n);
-    }
-    let m = params.task_dim();
-    let pad = |gains: &[f64]| {
-        let mut out = [0.0; MAX_AXES];
-        out[..m].copy_from_slice(&gains[..m]);
+    let gains = |gains: &[f64]| {
+        let mut out = [0.0; M];
+        out.copy_from_slice(&gains[..M]);
         out
     };
-    let (kp, kd, ki) = (pad(&params.kp), pad(&params.kd), pad(&params.ki));
-    let jac = stiff.task_jacobian.as_slice();
-    let mut columns = [[0.0; MAX_AXES]; N];
+    let (kp, kd, ki) = (gains(&params.kp), gains(&params.kd), gains(&params.ki));
+    let jac = &stiff.task_jacobian.as_slice()[..M * N];
+    let mut columns = [[0.0; M]; N];
     let mut damping = [0.0; N];
     for j in 0..N {
-        columns[j][..m].copy_from_slice(&jac[j * m..(j + 1) * m]);
+        columns[j].copy_from_slice(&jac[j * M..(j + 1) * M]);
         damping[j] = model.joints[j].damping;
     }
     let l_qq = &mut stiff.dqdd_dq.as_mut_slice()[..N * N];
@@ -74,7 +75,7 @@ fn stiff_blocks<const N: usize>(
     for j in 0..N {
         for i in 0..N {
             let (mut p, mut d) = (0.0, 0.0);
-            for k in 0..MAX_AXES {
+            for k in 0..M {
                 p += columns[i][k] * kp[k] * columns[j][k];
                 d += columns[i][k] * kd[k] * columns[j][k];
             }
@@ -85,15 +86,15 @@ fn stiff_blocks<const N: usize>(
             l_qv[i + j * N] = -d;
         }
     }
-    let l_qi = &mut stiff.dqdd_dqi.as_mut_slice()[..N * m];
-    for k in 0..m {
+    let l_qi = &mut stiff.dqdd_dqi.as_mut_slice()[..N * M];
+    for k in 0..M {
         for i in 0..N {
             l_qi[i + k * N] = columns[i][k] * ki[k];
         }
     }
 }
 
-/// [`stiff_blocks`] with n read at run time.
+/// The blocks of [`stiff_blocks`] with n and m read at run time.
 fn stiff_blocks_general(
     model: &RobotModel,
     params: &ControllerParams,
@@ -134,13 +135,19 @@ mod tests {
     use super::*;
     use crate::planar::uniform_chain;
 
+    /// The identity's Cholesky factor (n × n), under which L's blocks are those before M⁻¹.
+    fn cholesky_of_identity(n: usize) -> DMatrix<f64> {
+        DMatrix::identity(n, n)
+    }
+
     /// The fixed sizes give the run-time-size blocks, for every size they cover and every number
-    /// of task axes, at a Jacobian and gains with no zero entry.
+    /// of task axes, at a Jacobian and gains with no zero entry (through the dispatch of
+    /// [`stiff_part`], with M = I so that the solves leave the blocks as they are).
     #[test]
     fn fixed_sizes_give_the_run_time_size_blocks() {
         for n in 1..=cholesky::FIXED_MAX {
             let model = uniform_chain(n);
-            for m in 1..=MAX_AXES {
+            for m in 1..=3 {
                 let mut params = ControllerParams::paper(n);
                 params.task_axes = (0..m).collect();
                 params.kp = (0..m).map(|k| 900.0 + 40.0 * k as f64).collect();
@@ -150,8 +157,9 @@ mod tests {
                 fixed.task_jacobian =
                     DMatrix::from_fn(m, n, |k, j| 0.3 - 0.07 * (k * n + j) as f64 + 0.011);
                 let mut general = fixed.clone();
-                with_fixed_size!(n, stiff_blocks(&model, &params, &mut fixed, n));
+                stiff_part(&model, &params, &cholesky_of_identity(n), &mut fixed);
                 stiff_blocks_general(&model, &params, &mut general, n);
+                add_null_space_gain(&params, &general.task_jacobian, -1.0, &mut general.dqdd_dv);
                 assert!(fixed.dqdd_dq.amax() > 0.0 && fixed.dqdd_dqi.amax() > 0.0);
                 assert_eq!(fixed.dqdd_dq, general.dqdd_dq, "L_qq, n = {n}, m = {m}");
                 assert_eq!(fixed.dqdd_dv, general.dqdd_dv, "L_qv, n = {n}, m = {m}");
