@@ -363,9 +363,9 @@ impl ClosedLoop {
         &self.linearization
     }
 
-    /// The stiff part of A, the velocity rows of Ṡ = A S + B, and ∇_τO I_a, at the state of the
-    /// last [`ClosedLoop::kinematics`] and [`ClosedLoop::torque_at_kinematics`] calls (made with
-    /// the same arguments), for the sensitivities `s` ((2n + m) × n).
+    /// The stiff part of A, the velocity rows of Ṡ = A S + B, and ∇_τO I_a at `point`, after
+    /// [`ClosedLoop::kinematics`] and [`ClosedLoop::torque_at_kinematics`] at the same point, for
+    /// the sensitivities `s` ((2n + m) × n) and the obstacles `obstacles`.
     ///
     /// One dual-number pass (per [`SENSITIVITY_CHUNK`] or `DERIVATIVE_CHUNK` (8) columns) seeded with ξ along the columns
     /// of S and τ_O along the unit directions differentiates the inverse-dynamics residual
