@@ -328,19 +328,7 @@ impl ClosedLoop {
                 pass.q[j] = seeded(q[j], eq);
                 pass.v[j] = seeded(v[j], ev);
             }
-            pass.evaluate(
-                &self.model,
-                &self.params,
-                &self.data,
-                point.target,
-                |k, i| {
-                    if start + k == i {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                },
-            );
+            pass.evaluate(&self.model, &self.params, &self.data, point.target);
             for i in 0..n {
                 for d in 0..DERIVATIVE_CHUNK.min(2 * n - start) {
                     self.residual_jacobian[(i, start + d)] = -derivative(&pass.residual[i], d);

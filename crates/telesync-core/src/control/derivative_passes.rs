@@ -49,19 +49,19 @@ impl<const K: usize> ResidualPass<K> {
     }
 
     /// r into `self.residual`, from the seeded inputs and the f64 kinematics `kinematics` at
-    /// q lifted along `q_direction(k, i)` (which must be the q seeds' derivative parts).
+    /// q lifted along the q seeds' derivative parts.
     pub(super) fn evaluate(
         &mut self,
         model: &RobotModel,
         params: &ControllerParams,
         kinematics: &RobotData<f64>,
         target: &TaskTarget,
-        q_direction: impl Fn(usize, usize) -> f64,
     ) {
+        let q = &self.q;
         lift_kinematics(
             model,
             kinematics,
-            q_direction,
+            |k, i| q[i].eps[k],
             Lift::Jacobian,
             &mut self.data,
         );
@@ -148,20 +148,7 @@ impl AlongS<'_> {
         for k in 0..m {
             pass.q_i[k] = seeded(point.error_integral[k], column(2 * n + k));
         }
-        let q_direction = |d: usize, i: usize| {
-            if d < width {
-                columns[i + d * ld]
-            } else {
-                0.0
-            }
-        };
-        pass.evaluate(
-            self.model,
-            self.params,
-            self.data,
-            point.target,
-            q_direction,
-        );
+        pass.evaluate(self.model, self.params, self.data, point.target);
         let rate_v = &mut rates.rate_v.as_mut_slice()[start * n..(start + width) * n];
         for (d, rate) in rate_v.chunks_exact_mut(n).enumerate() {
             for (r, residual) in rate.iter_mut().zip(&pass.residual) {
