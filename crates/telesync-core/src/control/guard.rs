@@ -65,9 +65,10 @@
 //! control period of commanded acceleration carried past the band is brought back to the
 //! parabola instead of sliding along a higher one),
 //!
-//! with λ ∈ [0, 1] the largest value (by bisection) for which τ is within the effort limits: the
-//! braking joints get their deceleration whatever the others do, and the rest of the command is
-//! scaled back until the brake fits, the part taken away replaced by a decay of each joint's
+//! with λ ∈ [0, 1] the largest value for which τ is within the effort limits (τ is affine in λ,
+//! so this λ is where the first joint's torque meets its limit, found exactly): the braking
+//! joints get their deceleration whatever the others do, and the rest of the command is scaled
+//! back until the brake fits, the part taken away replaced by a decay of each joint's
 //! velocity with the time constant T_s = [`SETTLE_BANDS`] T_w (a joint left coasting at speed
 //! would load the braking one through its velocity terms); where even λ = 0 does not fit, the
 //! decay is scaled back the same way, and only a brake that does not fit with neither is
@@ -94,10 +95,10 @@
 //! the arm back is not integrated, so that the tool does not overshoot once it lets go.
 //!
 //! The sensitivities. The closed-loop model f(ξ, τ_O) behind S = ∂ξ/∂τ_O leaves the guard out,
-//! on purpose. Where the guard is silent (all but 196 of the 30 000 ticks of the paper's
+//! on purpose. Where the guard is silent (all but 194 of the 30 000 ticks of the paper's
 //! experiment) its torque is τ_c itself and f is exact. Where it acts, the map τ_c ↦ τ is piecewise:
 //! the braking joints' accelerations are fixed by the brake, so ∂q̈_i/∂τ_O = 0 there, the rest is
-//! scaled by a λ found by bisection, and the pieces (which joints brake, whether λ < 1) switch
+//! scaled by a λ that the effort limits set, and the pieces (which joints brake, whether λ < 1) switch
 //! from tick to tick; its derivative exists only almost everywhere and S, the integral of
 //! those derivatives along the run, would jump with every switch. Leaving it out, the gradient
 //! ∇_τO I_a is that of the law the guard protects, and the gradient flow can at worst push τ_O
@@ -230,11 +231,24 @@ impl LimitGuardParams {
 /// their velocity terms do not load the braking joint.
 pub const SETTLE_BANDS: f64 = 10.0;
 
-/// A map from the bisected variable to λ or κ.
+/// A map from the share solved for to (λ, κ).
 type Share = fn(f64) -> f64;
 
-/// Bisection steps on λ (the scale of the command beside the brake): λ to within 2⁻¹⁶.
-const SCALE_BISECTIONS: usize = 16;
+/// The largest x ∈ [0, 1] for which τ₀ + x (τ₁ − τ₀) is within every joint's effort limit, given
+/// that τ₀ (`start`, n) is; τ₁ is `end` (n). Exact, where a bisection would stop short of it.
+fn largest_fitting_share(start: &DVector<f64>, end: &DVector<f64>, model: &RobotModel) -> f64 {
+    let mut share = 1.0_f64;
+    for ((&t0, &t1), joint) in start.iter().zip(end.iter()).zip(&model.joints) {
+        let effort = joint.limits.effort;
+        let slope = t1 - t0;
+        if slope > 0.0 {
+            share = share.min((effort - t0) / slope);
+        } else if slope < 0.0 {
+            share = share.min((-effort - t0) / slope);
+        }
+    }
+    share.clamp(0.0, 1.0)
+}
 
 /// What the guard did in one step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -266,7 +280,9 @@ struct Workspace {
     /// q̈_c = M⁻¹ (τ_c − N), the commanded acceleration.
     command: DVector<f64>,
     accel: DVector<f64>,
+    /// τ = M q̈ + N of the last trial (λ, κ), and of the trial at the end of the share solved for.
     trial: DVector<f64>,
+    trial_end: DVector<f64>,
 }
 
 /// The measured (q, q̇) with M and N = C q̇ + B q̇ + G there: what the guard reads of the state
@@ -291,6 +307,7 @@ impl LimitGuard {
                 command: DVector::zeros(n),
                 accel: DVector::zeros(n),
                 trial: DVector::zeros(n),
+                trial_end: DVector::zeros(n),
             },
         }
     }
@@ -425,32 +442,25 @@ impl Workspace {
         };
         if !fits(self, 1.0, 1.0) {
             // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
+            // τ is affine in each share, so the largest that fits is where the segment from the
+            // trial at share 0 to that at share 1 first meets an effort limit.
+            self.trial_end.copy_from(&self.trial);
             let lambda_fits = fits(self, 0.0, 1.0);
-            {
-                let (scale_of, decay_of): (Share, Share) = if lambda_fits {
-                    (|x| x, |_| 1.0)
-                } else {
-                    (|_| 0.0, |x| x)
-                };
-                if fits(self, scale_of(0.0), decay_of(0.0)) {
-                    let (mut low, mut high) = (0.0, 1.0);
-                    for _ in 0..SCALE_BISECTIONS {
-                        let mid = 0.5 * (low + high);
-                        if fits(self, scale_of(mid), decay_of(mid)) {
-                            low = mid;
-                        } else {
-                            high = mid;
-                        }
-                    }
-                    fits(self, scale_of(low), decay_of(low));
-                    action.command_scale = scale_of(low);
-                } else {
-                    // Outside the domain: the brake with the full decay, cut to the effort
-                    // limits.
-                    fits(self, 0.0, 1.0);
-                    action.command_scale = 0.0;
-                    action.saturated = true;
-                }
+            let (scale_of, decay_of): (Share, Share) = if lambda_fits {
+                (|x| x, |_| 1.0)
+            } else {
+                self.trial_end.copy_from(&self.trial);
+                (|_| 0.0, |x| x)
+            };
+            if lambda_fits || fits(self, 0.0, 0.0) {
+                let share = largest_fitting_share(&self.trial, &self.trial_end, model);
+                fits(self, scale_of(share), decay_of(share));
+                action.command_scale = scale_of(share);
+            } else {
+                // Outside the domain: the brake with the full decay, cut to the effort limits.
+                fits(self, 0.0, 1.0);
+                action.command_scale = 0.0;
+                action.saturated = true;
             }
         }
         for (i, joint) in model.joints.iter().enumerate() {
@@ -554,7 +564,7 @@ mod tests {
     use crate::planar::{paper_slave, uniform_chain};
 
     /// States across the range, at rest and moving towards and away from the limits, and
-    /// torques from gentle to the effort limits: silent, braking, bisected and saturated ticks.
+    /// torques from gentle to the effort limits: silent, braking, scaled-back and saturated ticks.
     fn cases(n: usize, limit: f64) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let mut cases = Vec::new();
         for k in 0..64 {
@@ -604,11 +614,49 @@ mod tests {
                 braked += (a.braking > 0) as usize;
                 scaled += (a.command_scale < 1.0) as usize;
             }
-            // The cases reach the brake and the bisection, where M and N enter.
+            // The cases reach the brake and the scaled-back command, where M and N enter.
             assert!(
                 braked >= 10 && scaled >= 3,
                 "n = {n}: {braked} braked, {scaled} scaled"
             );
+        }
+    }
+
+    /// Where the guard scales the command (or, at λ = 0, the velocity decay) back, it takes
+    /// away no more than the effort limits need: the share kept is the largest that fits, so
+    /// that some joint's torque is at its effort limit.
+    #[test]
+    fn the_guard_scales_back_only_until_a_joint_reaches_its_effort_limit() {
+        for model in [paper_slave(), uniform_chain(7)] {
+            let n = model.dof();
+            let params = ControllerParams::paper(n);
+            let mut guard = LimitGuard::new(&model, LimitGuardParams::for_model(&model, &params));
+            let effort: Vec<f64> = model.effort_limits().collect();
+            let mut scaled = 0;
+            for (q, v, command) in cases(n, params.joint_limit[0]) {
+                let mut tau: Vec<f64> = command
+                    .iter()
+                    .zip(&effort)
+                    .map(|(t, e)| t.clamp(-e, *e))
+                    .collect();
+                let action = guard.apply(&model, &params, &q, &v, &mut tau).unwrap();
+                if action.braking == 0 || action.command_scale == 1.0 || action.saturated {
+                    continue;
+                }
+                scaled += 1;
+                let closest = tau
+                    .iter()
+                    .zip(&effort)
+                    .map(|(t, e)| (e - t.abs()) / e)
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    closest <= 1e-12,
+                    "n = {n}, λ = {}: every joint {closest:.3e} of its effort below the limit, \
+                     q = {q:?}, v = {v:?}",
+                    action.command_scale
+                );
+            }
+            assert!(scaled >= 3, "n = {n}: {scaled} scaled ticks");
         }
     }
 }
