@@ -4,7 +4,7 @@
 //! products of inertia with z, gravity along the axes) moves no joint; and only such chains are
 //! taken for planar.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use telesync_core::dynamics::{
     articulated_body_forward_dynamics, bias_at_kinematics, forward_dynamics_at_kinematics,
@@ -13,101 +13,15 @@ use telesync_core::dynamics::{
 use telesync_core::kinematics::{forward_kinematics, lift_kinematics, Lift};
 use telesync_core::planar::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual, Real};
-use telesync_core::{Inertial, Joint, JointKind, RobotData, RobotModel};
+use telesync_core::{Joint, JointKind, RobotData, RobotModel};
 
-/// One random link: where its joint sits in the parent frame (with an out-of-plane offset z and
-/// a turn θ₀ about z), the joint's axis sign, and the body (mass, 3-D centre of mass, principal
-/// moments and the rotation that gives them products of inertia), friction and rotor inertia.
-#[derive(Debug, Clone)]
-struct Link {
-    offset: [f64; 3],
-    turn: Option<f64>,
-    axis_up: bool,
-    mass: f64,
-    com: [f64; 3],
-    moments: [f64; 3],
-    principal_axes: [f64; 3],
-    damping: f64,
-    armature: f64,
-}
+#[path = "common/random_planar.rs"]
+mod random_planar;
+use random_planar::{chain_of, inertia, link, Link};
 
-fn link() -> impl Strategy<Value = Link> {
-    (
-        (
-            prop::array::uniform3(-0.3..0.3f64),
-            prop::option::of(-3.1..3.1f64),
-            any::<bool>(),
-        ),
-        (
-            0.05..2.0f64,
-            prop::array::uniform3(-0.2..0.2f64),
-            prop::array::uniform3(0.001..0.05f64),
-            prop::array::uniform3(-3.1..3.1f64),
-        ),
-        (0.0..0.5f64, 0.0..0.1f64),
-    )
-        .prop_map(
-            |((offset, turn, axis_up), (mass, com, m, principal_axes), (damping, armature))| {
-                // Principal moments of a box: I₁ = m(b² + c²)/12 etc. obey the triangle inequality.
-                let moments = [m[1] + m[2], m[0] + m[2], m[0] + m[1]];
-                Link {
-                    offset,
-                    turn,
-                    axis_up,
-                    mass,
-                    com,
-                    moments,
-                    principal_axes,
-                    damping,
-                    armature,
-                }
-            },
-        )
-}
-
-/// The inertia tensor about the centre of mass: R diag(I₁, I₂, I₃) Rᵀ.
-fn inertia(link: &Link) -> Matrix3<f64> {
-    let [r, p, y] = link.principal_axes;
-    let rot = Rotation3::from_euler_angles(r, p, y).into_inner();
-    rot * Matrix3::from_diagonal(&Vector3::from(link.moments)) * rot.transpose()
-}
-
-fn chain_of(links: &[Link], gravity: [f64; 3]) -> RobotModel {
-    let joints = links
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            let origin = Isometry3::from_parts(
-                Translation3::new(l.offset[0], l.offset[1], l.offset[2]),
-                UnitQuaternion::from_euler_angles(0.0, 0.0, l.turn.unwrap_or(0.0)),
-            );
-            let axis = if l.axis_up {
-                Vector3::z()
-            } else {
-                -Vector3::z()
-            };
-            let body = Inertial {
-                mass: l.mass,
-                com: Vector3::from(l.com),
-                inertia: inertia(l),
-            };
-            Joint::revolute(format!("joint{i}"), origin, axis, body)
-                .unwrap()
-                .with_damping(l.damping)
-                .unwrap()
-                .with_armature(l.armature)
-                .unwrap()
-        })
-        .collect();
-    RobotModel::new(
-        "random_planar",
-        "base",
-        "tool",
-        joints,
-        Isometry3::translation(0.1, 0.0, 0.0),
-        Vector3::from(gravity),
-    )
-    .unwrap()
+/// The tool frame of the random chains: 0.1 m along the last body's x.
+fn tool() -> Isometry3<f64> {
+    Isometry3::translation(0.1, 0.0, 0.0)
 }
 
 /// A random planar chain of 1-8 links, gravity in and out of its plane, and a state (q, v, a),
@@ -233,7 +147,7 @@ proptest! {
     /// f64 and in the three derivative directions of dual numbers.
     #[test]
     fn the_planar_kernel_equals_the_general_algorithms((links, gravity, x) in chain_and_state()) {
-        let planar = chain_of(&links, gravity);
+        let planar = chain_of(&links, tool(), gravity);
         prop_assert!(planar.is_planar());
         let general = planar.clone().without_planar_kernel();
         prop_assert!(!general.is_planar());
@@ -255,7 +169,7 @@ proptest! {
     fn inverse_dynamics_on_lifted_kinematics_equals_the_general_recursion(
         (links, gravity, x) in chain_and_state()
     ) {
-        let planar = chain_of(&links, gravity);
+        let planar = chain_of(&links, tool(), gravity);
         let general = planar.clone().without_planar_kernel();
         let xd = dual_state(&x);
         let [q, v, a, _] = &xd;
@@ -286,8 +200,8 @@ proptest! {
                 flat
             })
             .collect();
-        let tilted = chain_of(&links, gravity).without_planar_kernel();
-        let mut flat = chain_of(&flat_links, [gravity[0], gravity[1], 0.0]).without_planar_kernel();
+        let tilted = chain_of(&links, tool(), gravity).without_planar_kernel();
+        let mut flat = chain_of(&flat_links, tool(), [gravity[0], gravity[1], 0.0]).without_planar_kernel();
         for (joint, l) in flat.joints.iter_mut().zip(&links) {
             // I_zz kept, the products with z removed.
             let i = inertia(l);
@@ -301,7 +215,7 @@ proptest! {
         let theirs = dynamics(&flat, &mut RobotData::new(&flat), &x);
         assert_same_dynamics("out of the plane", &ours, &theirs, None);
         // And the planar kernel, which never reads them, on the tilted chain.
-        let planar = chain_of(&links, gravity);
+        let planar = chain_of(&links, tool(), gravity);
         let kernel = dynamics(&planar, &mut RobotData::new(&planar), &x);
         assert_same_dynamics("planar kernel", &kernel, &ours, None);
     }

@@ -5,65 +5,21 @@
 //! gravity in the plane and out of it), fails where that one fails, and is made only for planar
 //! chains of its size.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use proptest::prelude::*;
 use telesync_core::dynamics::articulated_body_forward_dynamics;
 use telesync_core::dynamics::planar_chain::PlanarArticulatedBody;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
-use telesync_core::{Inertial, Joint, ModelError, RobotData, RobotModel};
+use telesync_core::{Inertial, ModelError, RobotData, RobotModel};
 
-/// One random link: offset (x, y, z) and turn about z of its joint frame, axis sign, mass,
-/// centre of mass, I_zz, friction and rotor inertia.
-type Link = ([f64; 3], f64, bool, f64, [f64; 3], f64, f64, f64);
+#[path = "common/random_planar.rs"]
+mod random_planar;
+use random_planar::{link, Link};
 
-fn link() -> impl Strategy<Value = Link> {
-    (
-        prop::array::uniform3(-0.3..0.3f64),
-        prop_oneof![Just(0.0), -3.1..3.1f64],
-        any::<bool>(),
-        0.05..2.0f64,
-        prop::array::uniform3(-0.2..0.2f64),
-        0.001..0.05f64,
-        0.0..0.5f64,
-        0.0..0.1f64,
-    )
-}
-
+/// A random chain of `links` with its tool 0.1 m along the last body's x, under `gravity`.
 fn chain_of(links: &[Link], gravity: [f64; 3]) -> RobotModel {
-    let joints = links
-        .iter()
-        .enumerate()
-        .map(
-            |(i, &(offset, turn, up, mass, com, izz, damping, armature))| {
-                let origin = Isometry3::from_parts(
-                    Translation3::from(offset),
-                    UnitQuaternion::from_euler_angles(0.0, 0.0, turn),
-                );
-                let axis = if up { Vector3::z() } else { -Vector3::z() };
-                let body = Inertial {
-                    mass,
-                    com: Vector3::from(com),
-                    inertia: nalgebra::Matrix3::from_diagonal(&Vector3::new(izz, izz, izz)),
-                };
-                Joint::revolute(format!("joint{i}"), origin, axis, body)
-                    .unwrap()
-                    .with_damping(damping)
-                    .unwrap()
-                    .with_armature(armature)
-                    .unwrap()
-            },
-        )
-        .collect();
-    RobotModel::new(
-        "random_planar",
-        "base",
-        "tool",
-        joints,
-        Isometry3::translation(0.1, 0.0, 0.0),
-        Vector3::from(gravity),
-    )
-    .unwrap()
+    random_planar::chain_of(links, Isometry3::translation(0.1, 0.0, 0.0), gravity)
 }
 
 /// q̈ by the articulated-body algorithm on `RobotData`.

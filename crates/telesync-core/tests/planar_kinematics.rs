@@ -8,31 +8,15 @@ use proptest::prelude::*;
 use telesync_core::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian, Lift};
 use telesync_core::planar::paper_slave;
 use telesync_core::scalar::{seeded, Dual, Real};
-use telesync_core::{Inertial, Joint, RobotData, RobotModel};
+use telesync_core::{RobotData, RobotModel};
 
-/// One random link: its joint's offset in the parent frame (with a part along z), an optional
-/// turn θ₀ about z of the joint frame, the axis sign and the body's centre of mass (with c_z).
-#[derive(Debug, Clone)]
-struct Link {
-    offset: [f64; 3],
-    turn: Option<f64>,
-    axis_up: bool,
-    com: [f64; 3],
-}
+#[path = "common/random_planar.rs"]
+mod random_planar;
+use random_planar::{link, Link};
 
-fn link() -> impl Strategy<Value = Link> {
-    (
-        prop::array::uniform3(-0.3..0.3f64),
-        prop::option::of(-3.1..3.1f64),
-        any::<bool>(),
-        prop::array::uniform3(-0.2..0.2f64),
-    )
-        .prop_map(|(offset, turn, axis_up, com)| Link {
-            offset,
-            turn,
-            axis_up,
-            com,
-        })
+/// A random chain with its tool at `tool`, under gravity along −y.
+fn chain_of(links: &[Link], tool: Isometry3<f64>) -> RobotModel {
+    random_planar::chain_of(links, tool, [0.0, -9.81, 0.0])
 }
 
 /// The tool frame in the last body: an offset with a part along z and any rotation.
@@ -47,39 +31,6 @@ fn tool_offset() -> impl Strategy<Value = Isometry3<f64>> {
                 UnitQuaternion::from_euler_angles(r, p, y),
             )
         })
-}
-
-fn chain_of(links: &[Link], tool: Isometry3<f64>) -> RobotModel {
-    let joints = links
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            let origin = Isometry3::from_parts(
-                Translation3::new(l.offset[0], l.offset[1], l.offset[2]),
-                UnitQuaternion::from_euler_angles(0.0, 0.0, l.turn.unwrap_or(0.0)),
-            );
-            let axis = if l.axis_up {
-                Vector3::z()
-            } else {
-                -Vector3::z()
-            };
-            let body = Inertial {
-                mass: 1.0,
-                com: Vector3::from(l.com),
-                inertia: nalgebra::Matrix3::from_diagonal_element(0.01),
-            };
-            Joint::revolute(format!("joint{i}"), origin, axis, body).unwrap()
-        })
-        .collect();
-    RobotModel::new(
-        "random_planar",
-        "base",
-        "tool",
-        joints,
-        tool,
-        Vector3::new(0.0, -9.81, 0.0),
-    )
-    .unwrap()
 }
 
 /// A random planar chain of 1-8 links with its tool offset, joint positions q and three
