@@ -45,7 +45,35 @@ fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
     )
 }
 
-/// Controller step times (ns) over `iterations` steps after a warm-up, state held still.
+/// Step times (ns): p50, p99, and how many of the timed steps the joint-limit guard acted on.
+struct StepTimes {
+    p50: f64,
+    p99: f64,
+    guarded: usize,
+    timed: usize,
+}
+
+/// The state a step is timed at, held still: joint positions (rad) and velocities (rad/s), and
+/// the centre of one 20 mm obstacle (m).
+struct StepState {
+    q: Vec<f64>,
+    v: Vec<f64>,
+    obstacle: Vector3<f64>,
+}
+
+impl StepState {
+    /// Joints at `q`, each moving at 0.05 rad/s, the obstacle at (0.05, −0.28) m.
+    fn slow(q: Vec<f64>) -> Self {
+        let v = vec![0.05; q.len()];
+        Self {
+            q,
+            v,
+            obstacle: Vector3::new(0.05, -0.28, 0.0),
+        }
+    }
+}
+
+/// Controller step times over `iterations` steps after a warm-up, at `state`.
 ///
 /// The divergence monitor is off: it would read the still state as a runaway and hold the
 /// optimal term off, and a held step (no sensitivities) is not the step to time. Every timed
@@ -53,24 +81,23 @@ fn percentiles(mut samples: Vec<f64>) -> (f64, f64) {
 fn step_times(
     model: RobotModel,
     params: ControllerParams,
-    q: Vec<f64>,
+    state: StepState,
     iterations: usize,
-) -> (f64, f64) {
-    let n = model.dof();
+) -> StepTimes {
     let mut safety = SafetyParams::for_model(&model, &params);
     safety.monitor.enabled = false;
     let mut ctrl = Controller::with_safety(model, params, safety).expect("valid parameters");
-    let v = vec![0.05; n];
     let obstacles = [ObstacleObservation {
-        position: Vector3::new(0.05, -0.28, 0.0),
+        position: state.obstacle,
         radius: 0.02,
         stamp: 0.0,
     }];
+    // (time in ns, whether the guard acted) of one step.
     let mut step = |k: usize| {
         let input = ControlInput {
             time: k as f64 * 0.002,
-            q: &q,
-            v: &v,
+            q: &state.q,
+            v: &state.v,
             target: TaskTarget::still([0.2, -0.3, 0.0]),
             obstacles: &obstacles,
         };
@@ -78,7 +105,7 @@ fn step_times(
         let report = black_box(ctrl.step(black_box(&input)).expect("a finite step"));
         let elapsed = start.elapsed().as_nanos() as f64;
         assert_ne!(report.status, StepStatus::OptimalTermHeld);
-        elapsed
+        (elapsed, report.guarded_joints > 0)
     };
     // Warm-up: at least 0.3 s of steps, so that the processor's clock has settled.
     let warm = Instant::now();
@@ -87,8 +114,15 @@ fn step_times(
         step(k);
         k += 1;
     }
-    let samples: Vec<f64> = (k..k + iterations).map(&mut step).collect();
-    percentiles(samples)
+    let (samples, guards): (Vec<f64>, Vec<bool>) = (k..k + iterations).map(&mut step).unzip();
+    let guarded = guards.iter().filter(|&&g| g).count();
+    let (p50, p99) = percentiles(samples);
+    StepTimes {
+        p50,
+        p99,
+        guarded,
+        timed: iterations,
+    }
 }
 
 /// Median time (ns) of `f`, timed in batches of `batch` calls.
@@ -221,14 +255,28 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     };
     say("measuring controller steps…".into());
     let slave = paper_slave();
+    // Far from its target the arm is commanded an acceleration that would carry joint 3 past its
+    // speed limit within a period: the guard's speed envelope acts on every step.
     let planar3 = step_times(
         slave.clone(),
         ControllerParams::paper(3),
-        vec![0.3, 0.9, 1.1],
+        StepState::slow(vec![0.3, 0.9, 1.1]),
+        steps,
+    );
+    // Closer to it and moving, the obstacle nearer the links: the guard is silent, as on nearly
+    // every tick of the paper's experiment (the divan bench's state).
+    let planar3_silent = step_times(
+        slave.clone(),
+        ControllerParams::paper(3),
+        StepState {
+            q: vec![0.3, 0.4, 0.5],
+            v: vec![0.2, 0.15, 0.1],
+            obstacle: Vector3::new(0.05, -0.2, 0.0),
+        },
         steps,
     );
     let (arm, arm_params, ready) = arm7();
-    let arm7_step = step_times(arm.clone(), arm_params, ready, steps / 5);
+    let arm7_step = step_times(arm.clone(), arm_params, StepState::slow(ready), steps / 5);
     say("measuring forward dynamics…".into());
     let p3 = forward_dynamics_ns::<3>(&slave, batches);
     let a7 = forward_dynamics_ns::<7>(&arm, batches);
@@ -240,13 +288,13 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let mut scaling = Vec::new();
     for n in [3usize, 7, 14, 28] {
         let q: Vec<f64> = (0..n).map(|i| 0.9 / n as f64 + 0.01 * i as f64).collect();
-        let (p50, _) = step_times(
+        let times = step_times(
             uniform_chain(n),
             ControllerParams::paper(n),
-            q,
+            StepState::slow(q),
             (steps / n).max(200),
         );
-        scaling.push((n, p50));
+        scaling.push((n, times.p50));
     }
     let exponent = {
         let (a, b) = (scaling[1], scaling[3]);
@@ -256,8 +304,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let realtime_camera = simulated / wall_camera;
     let out = json!({
         "controller_step_ns": {
-            "planar3": { "p50": planar3.0, "p99": planar3.1 },
-            "arm7": { "p50": arm7_step.0, "p99": arm7_step.1 },
+            "planar3": { "p50": planar3.p50, "p99": planar3.p99, "guarded_steps": planar3.guarded, "timed_steps": planar3.timed },
+            "planar3_guard_silent": { "p50": planar3_silent.p50, "p99": planar3_silent.p99, "guarded_steps": planar3_silent.guarded, "timed_steps": planar3_silent.timed },
+            "arm7": { "p50": arm7_step.p50, "p99": arm7_step.p99, "guarded_steps": arm7_step.guarded, "timed_steps": arm7_step.timed },
         },
         "forward_dynamics_ns": {
             "planar3_f64": p3.crba_f64, "planar3_dual": p3.crba_dual,
@@ -280,8 +329,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         crate::outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    crate::outln!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs)", planar3.0, planar3.1);
-    crate::outln!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs)", arm7_step.0, arm7_step.1);
+    let guard = |t: &StepTimes| format!("guard acting on {} of {} steps", t.guarded, t.timed);
+    crate::outln!("controller step, planar3 (3-DOF slave):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 1 µs; {})", planar3.p50, planar3.p99, guard(&planar3));
+    crate::outln!(
+        "  … at a state where the guard is silent: p50 {:>9.0} ns   p99 {:>9.0} ns   ({})",
+        planar3_silent.p50,
+        planar3_silent.p99,
+        guard(&planar3_silent)
+    );
+    crate::outln!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs; {})", arm7_step.p50, arm7_step.p99, guard(&arm7_step));
     crate::outln!("forward dynamics, planar3 (M + Cholesky): f64 {:.0} ns, 3 dual directions {:.0} ns   (goals 200 ns, 1 µs)", p3.crba_f64, p3.crba_dual);
     crate::outln!(
         "forward dynamics, planar3 (articulated body): f64 {:.0} ns, 3 dual directions {:.0} ns",

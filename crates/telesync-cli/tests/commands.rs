@@ -307,11 +307,21 @@ fn the_benchmark_reports_every_measure() {
         String::from_utf8_lossy(&output.stderr)
     );
     let json: Value = serde_json::from_slice(&output.stdout).unwrap();
-    for robot in ["planar3", "arm7"] {
+    let steps = &json["controller_step_ns"];
+    for robot in ["planar3", "planar3_guard_silent", "arm7"] {
         for p in ["p50", "p99"] {
-            assert!(json["controller_step_ns"][robot][p].as_f64().unwrap() > 0.0);
+            assert!(steps[robot][p].as_f64().unwrap() > 0.0);
         }
     }
+    // Each 3-DOF state is the one its label says: the guard acts on every timed step of the
+    // first, on none of the second.
+    let count = |robot: &str, key: &str| steps[robot][key].as_u64().unwrap();
+    assert!(count("planar3", "timed_steps") > 0);
+    assert_eq!(
+        count("planar3", "guarded_steps"),
+        count("planar3", "timed_steps")
+    );
+    assert_eq!(count("planar3_guard_silent", "guarded_steps"), 0);
     for key in [
         "planar3_f64",
         "planar3_dual",
