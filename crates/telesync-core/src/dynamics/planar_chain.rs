@@ -101,12 +101,7 @@ impl<T: Real> PlanarTransform<T> {
     #[inline(always)]
     fn of(joint: &PlanarJoint, (s, c): (T, T)) -> Self {
         let s = if joint.sign < 0.0 { -s } else { s };
-        let (cos, sin) = if joint.origin_turned {
-            let (c0, s0) = joint.origin_cos_sin;
-            (c * c0 - s * s0, c * s0 + s * c0)
-        } else {
-            (c, s)
-        };
+        let (cos, sin) = joint.joint_turn(c, s);
         Self {
             cos,
             sin,

@@ -66,13 +66,7 @@ fn displaced<T: Real>(p: &Vector3<T>, c: T, s: T, u: &Vector3<f64>) -> Vector3<T
 /// joint's (sin q, cos q).
 #[inline(always)]
 fn child_angle<T: Real>(joint: &PlanarJoint, (c, s): (T, T), (sq, cq): (T, T)) -> (T, T) {
-    let sq = signed(joint.sign, sq);
-    let (cl, sl) = if joint.origin_turned {
-        let (c0, s0) = joint.origin_cos_sin;
-        (cq * c0 - sq * s0, cq * s0 + sq * c0)
-    } else {
-        (cq, sq)
-    };
+    let (cl, sl) = joint.joint_turn(cq, signed(joint.sign, sq));
     (c * cl - s * sl, s * cl + c * sl)
 }
 

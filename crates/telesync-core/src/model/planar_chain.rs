@@ -13,6 +13,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Joint, JointKind};
+use crate::Real;
 
 /// Tolerance on the entries that make a rotation one about z (R_zz = 1, the other z entries 0)
 /// and an axis ±e_z. Rotations from URDF angles about z only are exact to it.
@@ -53,6 +54,22 @@ impl PlanarJoint {
             origin_turned: !joint.origin_is_identity,
             sign: a.z.signum(),
         })
+    }
+
+    /// (cos, sin) of the angle θ₀ + σ q by which the joint turns its body from its parent, from
+    /// cos q and σ sin q (the sign already applied, as each caller does it its own way): the
+    /// angle sum with the origin's θ₀ where the origin is turned.
+    #[inline(always)]
+    pub(crate) fn joint_turn<T: Real>(&self, cos_q: T, signed_sin_q: T) -> (T, T) {
+        if self.origin_turned {
+            let (c0, s0) = self.origin_cos_sin;
+            (
+                cos_q * c0 - signed_sin_q * s0,
+                cos_q * s0 + signed_sin_q * c0,
+            )
+        } else {
+            (cos_q, signed_sin_q)
+        }
     }
 }
 

@@ -121,13 +121,7 @@ impl<const N: usize> PlanarArticulatedBody<N> {
     #[inline(always)]
     fn transform(&self, i: usize, (s, c): (f64, f64)) -> PlanarTransform<f64> {
         let joint = &self.joints[i];
-        let s = joint.sign * s;
-        let (cos, sin) = if joint.origin_turned {
-            let (c0, s0) = joint.origin_cos_sin;
-            (c * c0 - s * s0, c * s0 + s * c0)
-        } else {
-            (c, s)
-        };
+        let (cos, sin) = joint.joint_turn(c, joint.sign * s);
         PlanarTransform {
             cos,
             sin,
