@@ -124,13 +124,15 @@ impl Plant {
     }
 
     /// Advances by `duration` seconds in `substeps` RK4 steps with the torque `tau` (n) held.
-    /// On an error, q and v are those after the last step that succeeded.
+    /// A torque of the wrong length or not finite is refused with the plant unmoved; on an error
+    /// of the dynamics, q and v are those after the last step that succeeded.
     pub fn advance(
         &mut self,
         tau: &[f64],
         duration: f64,
         substeps: usize,
     ) -> Result<(), ModelError> {
+        self.model.check_joint_vector("tau", tau)?;
         let h = duration / substeps as f64;
         let known = self
             .kinematics_at_q()
@@ -307,5 +309,39 @@ mod tests {
             "{error:?}"
         );
         assert_eq!((q, v, error), (q_ref, v_ref, error_ref));
+    }
+
+    /// A torque of the wrong length or with a non-finite entry is a named error on every path,
+    /// and the plant does not move.
+    #[test]
+    fn a_bad_torque_is_refused_and_moves_nothing() {
+        for plant in [paper_plant(), paper_plant().on_robot_data()] {
+            let mut moved = plant.clone();
+            let short = moved.advance(&[1.0, 2.0], 0.002, 2);
+            assert!(
+                matches!(
+                    short,
+                    Err(ModelError::SizeMismatch {
+                        what: "tau",
+                        given: 2,
+                        required: 3
+                    })
+                ),
+                "{short:?}"
+            );
+            let not_finite = moved.advance(&[1.0, f64::NAN, 0.0], 0.002, 2);
+            assert!(
+                matches!(
+                    not_finite,
+                    Err(ModelError::NonFinite {
+                        what: "tau",
+                        index: 1,
+                        ..
+                    })
+                ),
+                "{not_finite:?}"
+            );
+            assert_eq!((&moved.q, &moved.v), (&plant.q, &plant.v));
+        }
     }
 }
