@@ -3,18 +3,9 @@
 /// The seeded noise source, shared with the camera crates (`telesync_core::sensing`).
 pub use telesync_core::sensing::Gaussian;
 
-/// The p-th percentile (0–100) of `values` by nearest rank; sorts them. NaN for none.
+/// The p-th percentile (0–100) of `values` by nearest rank, found by selection in O(len) (a
+/// run's summary takes two of one step time per tick); reorders them. NaN for none.
 pub fn percentile(values: &mut [f64], p: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    values.sort_by(|a, b| a.total_cmp(b));
-    values[nearest_rank(values.len(), p)]
-}
-
-/// [`percentile`] without the sort: the same value, found by selection in O(len) (a run's
-/// summary takes two percentiles of one step time per tick). Reorders `values`.
-pub fn percentile_unsorted(values: &mut [f64], p: f64) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
@@ -49,17 +40,20 @@ mod tests {
             // Repeated values, as timings rounded to the clock's resolution are.
             let values: Vec<f64> = (0..len).map(|_| (noise.sample() * 4.0).round()).collect();
             let mut sorted = values.clone();
+            sorted.sort_by(|a, b| a.total_cmp(b));
             for p in [0.0, 1.0, 50.0, 99.0, 100.0] {
+                // Nearest rank: the ⌈p/100 · len⌉-th smallest, the first for p = 0.
+                let rank = ((p / 100.0 * len as f64).ceil() as usize).max(1);
                 let mut unsorted = values.clone();
                 assert_eq!(
-                    percentile_unsorted(&mut unsorted, p).to_bits(),
-                    percentile(&mut sorted, p).to_bits(),
+                    percentile(&mut unsorted, p).to_bits(),
+                    sorted[rank - 1].to_bits(),
                     "p{p} of {len} values"
                 );
             }
             assert_eq!(largest(&values), *sorted.last().unwrap());
         }
-        assert!(percentile_unsorted(&mut [], 50.0).is_nan());
+        assert!(percentile(&mut [], 50.0).is_nan());
         assert!(largest(&[]).is_nan());
     }
 }

@@ -10,7 +10,7 @@
 use serde::Serialize;
 use telesync_core::control::{StepError, StepReport};
 
-use crate::stats::{largest, percentile_unsorted};
+use crate::stats::{largest, percentile};
 
 /// Controller step timings (ns).
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -253,8 +253,8 @@ impl SummaryAccumulator {
             .iter()
             .zip(joint_limit)
             .all(|(q, l)| q < l);
-        let p50 = percentile_unsorted(&mut self.step_ns, 50.0);
-        let p99 = percentile_unsorted(&mut self.step_ns, 99.0);
+        let p50 = percentile(&mut self.step_ns, 50.0);
+        let p99 = percentile(&mut self.step_ns, 99.0);
         let max = largest(&self.step_ns);
         let (first_rejected_step_s, first_rejection_reason) = self.first_rejection.unzip();
         RunSummary {
