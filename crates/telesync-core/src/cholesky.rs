@@ -11,6 +11,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::lanes::F64x2;
 use crate::{ModelError, Real};
 
 /// Largest size whose factor and solves run with the size fixed at compile time.
@@ -118,14 +119,65 @@ pub fn solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
     if n == 0 {
         return;
     }
-    with_fixed_size!(n, solve_columns::<f64>(l.as_slice(), n, x.as_mut_slice()))
+    with_fixed_size!(n, solve_columns(l.as_slice(), n, x.as_mut_slice()))
 }
 
-/// [`solve_slice`] for each column of the column-major `x` (n rows).
+/// [`solve_columns_in_place`] with the size N ≥ 1 known at compile time, on the column-major
+/// storage of the factor `l` (N × N) and of the right sides `x` (N rows): for callers that know
+/// N already, without the dispatch on it.
 #[inline(always)]
-fn solve_columns<const N: usize, T: Real>(l: &[T], n: usize, x: &mut [T]) {
-    for column in x.chunks_exact_mut(n) {
-        solve_slice::<N, T>(l, n, column);
+pub(crate) fn solve_columns_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
+    solve_columns::<N>(l, N, x)
+}
+
+/// [`solve_slice`] for each column of the column-major `x` (n rows); for N > 0, two columns at
+/// a time by [`solve_pair`].
+#[inline(always)]
+fn solve_columns<const N: usize>(l: &[f64], n: usize, x: &mut [f64]) {
+    if N == 0 {
+        for column in x.chunks_exact_mut(n) {
+            solve_slice::<N, f64>(l, n, column);
+        }
+        return;
+    }
+    let pairs = x.chunks_exact_mut(2 * N);
+    // An odd number of columns leaves one.
+    for pair in pairs {
+        solve_pair::<N>(l, pair);
+    }
+    let last = x.len() / (2 * N) * 2 * N;
+    if last < x.len() {
+        solve_slice::<N, f64>(l, N, &mut x[last..]);
+    }
+}
+
+/// [`solve_slice`] for the two columns of the column-major N × 2 `x` (N ≥ 1) together, each with
+/// the operations of `solve_slice` in its order (so with its results, bit for bit): the two
+/// columns are the two lanes of the same vector instructions, and L is read once for both.
+#[inline(always)]
+fn solve_pair<const N: usize>(l: &[f64], x: &mut [f64]) {
+    let (l, x) = (&l[..N * N], &mut x[..2 * N]);
+    let mut y = [F64x2::splat(0.0); N];
+    for (i, yi) in y.iter_mut().enumerate() {
+        *yi = F64x2::new(x[i], x[N + i]);
+    }
+    for i in 0..N {
+        let mut s = y[i];
+        for k in 0..i {
+            s = s.sub(F64x2::splat(l[i + k * N]).mul(y[k]));
+        }
+        y[i] = s.div(F64x2::splat(l[i + i * N]));
+    }
+    for i in (0..N).rev() {
+        let mut s = y[i];
+        let column = &l[i * N..(i + 1) * N];
+        for k in i + 1..N {
+            s = s.sub(F64x2::splat(column[k]).mul(y[k]));
+        }
+        y[i] = s.div(F64x2::splat(column[i]));
+    }
+    for (i, yi) in y.iter().enumerate() {
+        [x[i], x[N + i]] = yi.lanes();
     }
 }
 
@@ -176,6 +228,26 @@ mod tests {
             solve_in_place(&fixed, &mut x_fixed);
             solve_slice::<0, f64>(general.as_slice(), n, x_general.as_mut_slice());
             assert_eq!(x_fixed, x_general, "solve, n = {n}");
+        }
+    }
+
+    /// The columns solved two at a time are the columns solved one by one, bit for bit, for
+    /// every fixed size and an even and odd number of columns.
+    #[test]
+    fn columns_in_pairs_give_the_one_column_solves_exactly() {
+        for n in 1..=FIXED_MAX {
+            let mut l = DMatrix::zeros(n, n);
+            factor(&spd(n), &mut l).unwrap();
+            for cols in 1..=5 {
+                let b = DMatrix::from_fn(n, cols, |i, j| (0.3 - i as f64) / (1.7 + j as f64));
+                let mut pairs = b.clone();
+                solve_columns_in_place(&l, &mut pairs);
+                for j in 0..cols {
+                    let mut one = b.column(j).clone_owned();
+                    solve_slice::<0, f64>(l.as_slice(), n, one.as_mut_slice());
+                    assert_eq!(pairs.column(j), one, "n = {n}, column {j} of {cols}");
+                }
+            }
         }
     }
 

@@ -57,6 +57,7 @@ pub mod dynamics;
 pub mod error;
 pub mod integrate;
 pub mod kinematics;
+mod lanes;
 pub mod master;
 pub mod model;
 pub mod planar;

@@ -353,7 +353,7 @@ impl Controller {
             .as_slice()
             .iter()
             .all(|g| g.is_finite())
-            && self.sensitivity.s.as_slice().iter().all(|s| s.is_finite())
+            && self.sensitivity.is_finite()
             && objective.is_finite();
         let clamped = finite && self.sensitivity.clamp(params.sensitivity_limit);
         let mut at_bound = 0;

@@ -85,19 +85,14 @@ impl SensitivityIntegrator {
         self.s.fill(0.0);
     }
 
-    /// Largest |S| entry.
+    /// Largest |S| entry (NaN entries are skipped, as by `f64::max`).
     pub fn max_abs(&self) -> f64 {
-        // On the contiguous storage: nalgebra's `amax` walks a strided iterator, several times
-        // slower at these sizes.
-        // NaN entries are skipped, as by `f64::max`.
-        let mut max = 0.0;
-        for s in self.s.as_slice() {
-            let a = s.abs();
-            if a > max {
-                max = a;
-            }
-        }
-        max
+        max_abs(self.s.as_slice())
+    }
+
+    /// Whether every entry of S is finite.
+    pub fn is_finite(&self) -> bool {
+        all_finite(self.s.as_slice())
     }
 
     /// Advances S by one implicit-trapezoid step of `h` seconds with A and B from `lin`. Fails
@@ -295,12 +290,62 @@ impl SensitivityIntegrator {
     pub fn clamp(&mut self, limit: f64) -> bool {
         let max = self.max_abs();
         if max > limit {
-            self.s *= limit / max;
+            // On the contiguous storage, as `self.s *= limit / max` (the same products) without
+            // its walk by columns.
+            let scale = limit / max;
+            for s in self.s.as_mut_slice() {
+                *s *= scale;
+            }
             true
         } else {
             false
         }
     }
+}
+
+/// Lanes of the passes over S in [`max_abs`] and [`all_finite`]: independent accumulators, each
+/// a branch-free update that the compiler packs into vector instructions.
+const LANES: usize = 4;
+
+/// Largest |x| over `x`, NaN entries skipped, 0 for none. On the contiguous storage (nalgebra's
+/// `amax` walks a strided iterator, several times slower at these sizes), in [`LANES`]
+/// accumulators: the maximum of a set does not depend on the order it is taken in (the |x| are
+/// never −0), so the lanes give the value a single pass gives.
+fn max_abs(x: &[f64]) -> f64 {
+    // `if a > max { a } else { max }` skips a NaN `a` and compiles to one `maxpd` per lane pair.
+    let greater = |max: f64, a: f64| if a > max { a } else { max };
+    let mut lanes = [0.0; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (lane, s) in lanes.iter_mut().zip(chunk) {
+            *lane = greater(*lane, s.abs());
+        }
+    }
+    let mut max = lanes.into_iter().fold(0.0, greater);
+    for s in rest {
+        max = greater(max, s.abs());
+    }
+    max
+}
+
+/// Whether every entry of `x` is finite, in [`LANES`] accumulators without a branch: x · 0 is
+/// ±0 for a finite x and NaN for ±∞ and NaN, and a sum of such terms is 0 exactly when every
+/// term is.
+fn all_finite(x: &[f64]) -> bool {
+    let mut lanes = [0.0; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (lane, s) in lanes.iter_mut().zip(chunk) {
+            *lane += s * 0.0;
+        }
+    }
+    let mut sum = lanes.iter().sum::<f64>();
+    for s in rest {
+        sum += s * 0.0;
+    }
+    sum == 0.0
 }
 
 /// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the sizes N = n and
@@ -315,6 +360,7 @@ mod fixed {
 
     use super::{SensitivityIntegrator, StiffPart};
     use crate::control::linalg::solve_fixed;
+    use crate::lanes::F64x2;
 
     /// Column-major block: `a[j][i]` is entry (i, j).
     type Block<const R: usize, const C: usize> = [[f64; R]; C];
@@ -362,8 +408,17 @@ mod fixed {
         for (cj, bj) in c.iter_mut().zip(b) {
             for k in 0..K {
                 let bkj = alpha * bj[k];
-                for i in 0..R {
-                    cj[i] += a[k][i] * bkj;
+                let pair = F64x2::splat(bkj);
+                // Rows two at a time in the lanes of one instruction, the last of an odd R alone.
+                for i in (0..R - 1).step_by(2) {
+                    let (ci, ai) = (
+                        F64x2::new(cj[i], cj[i + 1]),
+                        F64x2::new(a[k][i], a[k][i + 1]),
+                    );
+                    [cj[i], cj[i + 1]] = ci.add(ai.mul(pair)).lanes();
+                }
+                if R % 2 == 1 {
+                    cj[R - 1] += a[k][R - 1] * bkj;
                 }
             }
         }
@@ -536,6 +591,51 @@ mod tests {
                 assert_eq!(fixed.s, general.s, "trapezoid, n = {n}, m = {m}");
             }
         }
+    }
+
+    /// The passes over S in lanes are the single passes: the same maximum (NaN skipped) and the
+    /// same finiteness, at every length and with a NaN, an infinity or −0 at every place.
+    #[test]
+    fn the_lane_passes_give_the_single_passes() {
+        let single_max = |x: &[f64]| {
+            let mut max = 0.0;
+            for s in x {
+                if s.abs() > max {
+                    max = s.abs();
+                }
+            }
+            max
+        };
+        for len in 0..=30 {
+            let base: Vec<f64> = (0..len).map(|k| ((k * 7) % 11) as f64 - 5.3).collect();
+            assert_eq!(max_abs(&base), single_max(&base), "len = {len}");
+            assert!(all_finite(&base), "len = {len}");
+            for place in 0..len {
+                for odd in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, -1e300] {
+                    let mut x = base.clone();
+                    x[place] = odd;
+                    assert_eq!(max_abs(&x), single_max(&x), "len = {len}, {odd} at {place}");
+                    let finite = x.iter().all(|s| s.is_finite());
+                    assert_eq!(all_finite(&x), finite, "len = {len}, {odd} at {place}");
+                }
+            }
+        }
+    }
+
+    /// The clamp scales S as `s *= limit / max` does, bit for bit, and leaves an S within the
+    /// limit as it is.
+    #[test]
+    fn the_clamp_scales_as_the_matrix_product() {
+        let mut integrator = SensitivityIntegrator::new(3, 2);
+        integrator.s = matrix(8, 3, 4, 0.7);
+        let max = integrator.max_abs();
+        let limit = 0.3;
+        let expected = &integrator.s * (limit / max);
+        assert!(integrator.clamp(limit));
+        assert_eq!(integrator.s, expected);
+        let before = integrator.s.clone();
+        assert!(!integrator.clamp(1.0));
+        assert_eq!(integrator.s, before);
     }
 
     /// A singular step matrix is refused by both sizes, and S is left as it was.

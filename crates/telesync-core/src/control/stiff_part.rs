@@ -31,20 +31,40 @@ pub(super) fn stiff_part(
         ($($size:literal)*) => {
             match (n, params.task_dim()) {
                 $(
-                    ($size, 1) => stiff_blocks::<$size, 1>(model, params, stiff),
-                    ($size, 2) => stiff_blocks::<$size, 2>(model, params, stiff),
-                    ($size, 3) => stiff_blocks::<$size, 3>(model, params, stiff),
+                    ($size, 1) => stiff_part_fixed::<$size, 1>(model, params, mass_cholesky, stiff),
+                    ($size, 2) => stiff_part_fixed::<$size, 2>(model, params, mass_cholesky, stiff),
+                    ($size, 3) => stiff_part_fixed::<$size, 3>(model, params, mass_cholesky, stiff),
                 )*
-                _ => stiff_blocks_general(model, params, stiff, n),
+                _ => {
+                    stiff_blocks_general(model, params, stiff, n);
+                    // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
+                    add_null_space_gain(params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
+                    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dq);
+                    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dv);
+                    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dqi);
+                }
             }
         };
     }
     fixed!(1 2 3 4 5 6 7);
-    // The null-space damping's −K_N N at fixed q, beside the PID's −Jᵀ K_D J.
+}
+
+/// [`stiff_part`] for n = N joints and m = M task axes known at compile time: the operations of
+/// the run-time-size path in its order, the solves by M's factor without the dispatch on n.
+#[inline(always)]
+fn stiff_part_fixed<const N: usize, const M: usize>(
+    model: &RobotModel,
+    params: &ControllerParams,
+    mass_cholesky: &DMatrix<f64>,
+    stiff: &mut Linearization,
+) {
+    stiff_blocks::<N, M>(model, params, stiff);
     add_null_space_gain(params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
-    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dq);
-    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dv);
-    cholesky::solve_columns_in_place(mass_cholesky, &mut stiff.dqdd_dqi);
+    let l = mass_cholesky.as_slice();
+    assert_eq!(l.len(), N * N, "M's factor of the chain's size");
+    cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dq.as_mut_slice());
+    cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dv.as_mut_slice());
+    cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dqi.as_mut_slice());
 }
 
 /// −Jᵀ K_P J, −(Jᵀ K_D J + B) and Jᵀ K_I (before M⁻¹) into `stiff`, for n = N joints and m = M
