@@ -365,19 +365,14 @@ mod fixed {
     /// Column-major block: `a[j][i]` is entry (i, j).
     type Block<const R: usize, const C: usize> = [[f64; R]; C];
 
-    /// Rows `row0..row0 + rows`, columns `0..cols` of the column-major `src` (leading dimension
-    /// `ld`).
+    /// Rows `row0..row0 + R`, columns `0..C` of the column-major `src` (leading dimension `ld`),
+    /// its extent checked once.
     #[inline(always)]
-    fn load<const R: usize, const C: usize>(
-        src: &[f64],
-        ld: usize,
-        row0: usize,
-        rows: usize,
-        cols: usize,
-    ) -> Block<R, C> {
+    fn load<const R: usize, const C: usize>(src: &[f64], ld: usize, row0: usize) -> Block<R, C> {
+        let src = &src[row0..row0 + (C - 1) * ld + R];
         let mut out = [[0.0; R]; C];
-        for (j, column) in out.iter_mut().enumerate().take(cols) {
-            column[..rows].copy_from_slice(&src[row0 + j * ld..row0 + j * ld + rows]);
+        for (j, column) in out.iter_mut().enumerate() {
+            column.copy_from_slice(&src[j * ld..j * ld + R]);
         }
         out
     }
@@ -389,10 +384,10 @@ mod fixed {
         dst: &mut [f64],
         ld: usize,
         row0: usize,
-        rows: usize,
     ) {
+        let dst = &mut dst[row0..row0 + (C - 1) * ld + R];
         for (j, column) in block.iter().enumerate() {
-            dst[row0 + j * ld..row0 + j * ld + rows].copy_from_slice(&column[..rows]);
+            dst[j * ld..j * ld + R].copy_from_slice(column);
         }
     }
 
@@ -440,13 +435,13 @@ mod fixed {
         fn load(integrator: &SensitivityIntegrator, lin: &StiffPart) -> Self {
             let (s, ld) = (integrator.s.as_slice(), 2 * N + M);
             Self {
-                s_q: load(s, ld, 0, N, N),
-                s_v: load(s, ld, N, N, N),
-                s_i: load(s, ld, 2 * N, M, N),
-                a_qq: load(lin.dqdd_dq.as_slice(), N, 0, N, N),
-                a_qv: load(lin.dqdd_dv.as_slice(), N, 0, N, N),
-                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0, N, M),
-                jac: load(lin.task_jacobian.as_slice(), M, 0, M, N),
+                s_q: load(s, ld, 0),
+                s_v: load(s, ld, N),
+                s_i: load(s, ld, 2 * N),
+                a_qq: load(lin.dqdd_dq.as_slice(), N, 0),
+                a_qv: load(lin.dqdd_dv.as_slice(), N, 0),
+                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0),
+                jac: load(lin.task_jacobian.as_slice(), M, 0),
             }
         }
     }
@@ -461,7 +456,7 @@ mod fixed {
     ) -> Result<(), usize> {
         let half = 0.5 * h;
         let b = Blocks::<N, M>::load(integrator, stiff);
-        let rate: Block<N, N> = load(rate_v.as_slice(), N, 0, N, N);
+        let rate: Block<N, N> = load(rate_v.as_slice(), N, 0);
         // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
         let mut r_v = b.s_v;
         for (r, d) in r_v.iter_mut().zip(&rate) {
@@ -483,7 +478,7 @@ mod fixed {
         h: f64,
     ) -> Result<(), usize> {
         let b = Blocks::<N, M>::load(integrator, lin);
-        let r_v = load(integrator.r_v.as_slice(), N, 0, N, N);
+        let r_v = load(integrator.r_v.as_slice(), N, 0);
         finish(integrator, &b, r_v, h)
     }
 
@@ -534,9 +529,9 @@ mod fixed {
         gemm(&mut s_i, -half, &b.jac, &s_q);
         let ld = 2 * N + M;
         let s = integrator.s.as_mut_slice();
-        store(&s_q, s, ld, 0, N);
-        store(&r_v, s, ld, N, N);
-        store(&s_i, s, ld, 2 * N, M);
+        store(&s_q, s, ld, 0);
+        store(&r_v, s, ld, N);
+        store(&s_i, s, ld, 2 * N);
         Ok(())
     }
 }
