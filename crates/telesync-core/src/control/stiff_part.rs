@@ -16,6 +16,7 @@ use super::closed_loop::Linearization;
 use super::null_space::add_null_space_gain;
 use super::ControllerParams;
 use crate::cholesky;
+use crate::lanes::F64x2;
 use crate::RobotModel;
 
 /// L into `stiff`'s blocks `dqdd_dq`, `dqdd_dv` and `dqdd_dqi` at the task Jacobian already in
@@ -92,13 +93,17 @@ fn stiff_blocks<const N: usize, const M: usize>(
     }
     let l_qq = &mut stiff.dqdd_dq.as_mut_slice()[..N * N];
     let l_qv = &mut stiff.dqdd_dv.as_mut_slice()[..N * N];
+    // (K_P, K_D) on each axis as the two lanes of one instruction: the sums of Jᵀ K_P J and
+    // Jᵀ K_D J side by side, each lane the scalar operations in their order.
+    let gains: [F64x2; M] = std::array::from_fn(|k| F64x2::new(kp[k], kd[k]));
     for j in 0..N {
         for i in 0..N {
-            let (mut p, mut d) = (0.0, 0.0);
+            let mut sums = F64x2::splat(0.0);
             for k in 0..M {
-                p += columns[i][k] * kp[k] * columns[j][k];
-                d += columns[i][k] * kd[k] * columns[j][k];
+                let term = F64x2::splat(columns[i][k]).mul(gains[k]);
+                sums = sums.add(term.mul(F64x2::splat(columns[j][k])));
             }
+            let [p, mut d] = sums.lanes();
             if i == j {
                 d += damping[i];
             }
