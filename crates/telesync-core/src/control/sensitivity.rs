@@ -419,6 +419,27 @@ mod fixed {
         }
     }
 
+    /// y ← y ± α x entry by entry (`op` (y, α x) is y + α x or y − α x), two entries at a time
+    /// in the lanes of one instruction on the contiguous storage, the last of an odd count alone.
+    #[inline(always)]
+    fn axpy<const R: usize, const C: usize>(
+        y: &mut Block<R, C>,
+        alpha: f64,
+        x: &Block<R, C>,
+        op: impl Fn(F64x2, F64x2) -> F64x2,
+    ) {
+        let (y, x) = (y.as_flattened_mut(), x.as_flattened());
+        let a = F64x2::splat(alpha);
+        for e in (0..R * C - 1).step_by(2) {
+            let (ye, xe) = (F64x2::new(y[e], y[e + 1]), F64x2::new(x[e], x[e + 1]));
+            [y[e], y[e + 1]] = op(ye, a.mul(xe)).lanes();
+        }
+        if R * C % 2 == 1 {
+            let last = R * C - 1;
+            [y[last], _] = op(F64x2::splat(y[last]), F64x2::splat(alpha * x[last])).lanes();
+        }
+    }
+
     /// S, the stiff blocks and J on the stack, for n = N and m = M.
     struct Blocks<const N: usize, const M: usize> {
         s_q: Block<N, N>,
@@ -459,11 +480,7 @@ mod fixed {
         let rate: Block<N, N> = load(rate_v.as_slice(), N, 0);
         // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
         let mut r_v = b.s_v;
-        for (r, d) in r_v.iter_mut().zip(&rate) {
-            for i in 0..N {
-                r[i] += h * d[i];
-            }
-        }
+        axpy(&mut r_v, h, &rate, |y, t| y.add(t));
         gemm(&mut r_v, -half, &b.a_qq, &b.s_q);
         gemm(&mut r_v, -half, &b.a_qv, &b.s_v);
         gemm(&mut r_v, -half, &b.a_qi, &b.s_i);
@@ -493,24 +510,16 @@ mod fixed {
         let half = 0.5 * h;
         // R_q = S_q + h/2 S_v, R_I = S_I − h/2 J S_q
         let mut r_q = b.s_q;
-        for (r, sv) in r_q.iter_mut().zip(&b.s_v) {
-            for i in 0..N {
-                r[i] += half * sv[i];
-            }
-        }
+        axpy(&mut r_q, half, &b.s_v, |y, t| y.add(t));
         let mut r_i = b.s_i;
         gemm(&mut r_i, -half, &b.jac, &b.s_q);
         // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
         let mut lhs = [[0.0; N]; N];
         for (j, column) in lhs.iter_mut().enumerate() {
             column[j] = 1.0;
-            for i in 0..N {
-                column[i] -= half * b.a_qv[j][i];
-            }
-            for i in 0..N {
-                column[i] -= half * half * b.a_qq[j][i];
-            }
         }
+        axpy(&mut lhs, half, &b.a_qv, |y, t| y.sub(t));
+        axpy(&mut lhs, half * half, &b.a_qq, |y, t| y.sub(t));
         gemm(&mut lhs, half * half * half, &b.a_qi, &b.jac);
         // Right side: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
         gemm(&mut r_v, half, &b.a_qq, &r_q);
@@ -520,11 +529,7 @@ mod fixed {
         solve_fixed::<N>(lhs.as_flattened_mut(), r_v.as_flattened_mut(), N)?;
         // Back-substitution into S.
         let mut s_q = r_q;
-        for (s, sv) in s_q.iter_mut().zip(&r_v) {
-            for i in 0..N {
-                s[i] += half * sv[i];
-            }
-        }
+        axpy(&mut s_q, half, &r_v, |y, t| y.add(t));
         let mut s_i = r_i;
         gemm(&mut s_i, -half, &b.jac, &s_q);
         let ld = 2 * N + M;
