@@ -401,8 +401,17 @@ mod fixed {
         b: &Block<K, C>,
     ) {
         for (cj, bj) in c.iter_mut().zip(b) {
+            // α B's column, two entries at a time.
+            let mut scaled = [0.0; K];
+            for k in (0..K - 1).step_by(2) {
+                [scaled[k], scaled[k + 1]] =
+                    F64x2::splat(alpha).mul(F64x2::new(bj[k], bj[k + 1])).lanes();
+            }
+            if K % 2 == 1 {
+                scaled[K - 1] = alpha * bj[K - 1];
+            }
             for k in 0..K {
-                let bkj = alpha * bj[k];
+                let bkj = scaled[k];
                 let pair = F64x2::splat(bkj);
                 // Rows two at a time in the lanes of one instruction, the last of an odd R alone.
                 for i in (0..R - 1).step_by(2) {
