@@ -196,26 +196,34 @@ fn thread_cpu_s() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
-/// Both runs of the paper's experiment (no logs, no figures): wall seconds, simulated seconds
-/// and, where the system says, CPU seconds.
+/// Both runs of the paper's experiment (no logs, no figures), at once on two threads as `telesync
+/// run` runs them: wall seconds, simulated seconds (both runs') and, where the system says, the
+/// CPU seconds of both threads together.
 fn paper_runs(vision: bool) -> Result<(f64, f64, Option<f64>)> {
     let experiment = Experiment::new(Scenario::paper().build()?);
-    let start = Instant::now();
-    let cpu_start = thread_cpu_s();
-    for optimal in [true, false] {
+    // One run on this thread: its CPU seconds.
+    let run = |optimal: bool| -> Result<Option<f64>> {
+        let cpu_start = thread_cpu_s();
         let mut camera: Box<dyn ObstacleCamera> = if vision {
             experiment.setup.obstacle_camera()?
         } else {
             Box::new(TruePositionCamera::new(0.0, 1))
         };
         experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
-    }
-    let cpu = cpu_start.zip(thread_cpu_s()).map(|(a, b)| b - a);
-    Ok((
-        start.elapsed().as_secs_f64(),
-        2.0 * experiment.setup.duration,
-        cpu,
-    ))
+        Ok(cpu_start.zip(thread_cpu_s()).map(|(a, b)| b - a))
+    };
+    let start = Instant::now();
+    let (main, pid) = std::thread::scope(|scope| {
+        let pid = scope.spawn(|| run(false));
+        let main = run(true);
+        (
+            main,
+            pid.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+        )
+    });
+    let wall = start.elapsed().as_secs_f64();
+    let cpu = main?.zip(pid?).map(|(a, b)| a + b);
+    Ok((wall, 2.0 * experiment.setup.duration, cpu))
 }
 
 fn vision_frame_ms(frames: usize) -> f64 {
@@ -280,7 +288,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     say("measuring forward dynamics…".into());
     let p3 = forward_dynamics_ns::<3>(&slave, batches);
     let a7 = forward_dynamics_ns::<7>(&arm, batches);
-    say("running the paper's experiment twice, with each camera…".into());
+    say("running the paper's experiment (both runs at once) with each camera…".into());
     let (wall, simulated, cpu) = paper_runs(false)?;
     let (wall_camera, _, cpu_camera) = paper_runs(true)?;
     say("measuring the vision pipeline and the scaling with joints…".into());
@@ -319,7 +327,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             "wall_s_with_camera": wall_camera, "realtime_factor_with_camera": realtime_camera,
             "cpu_s": cpu, "realtime_factor_cpu": cpu.map(|c| simulated / c),
             "cpu_s_with_camera": cpu_camera,
-            "runs": 2, "simulated_s": simulated,
+            "runs": 2, "threads": 2, "simulated_s": simulated,
         },
         "vision_frame_ms": frame_ms,
         "scaling": scaling.iter().map(|(n, p50)| json!({ "dof": n, "controller_step_ns_p50": p50 })).collect::<Vec<_>>(),
@@ -350,14 +358,14 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         a7.aba_f64,
         a7.aba_dual
     );
-    crate::outln!("paper experiment, both runs, true-position camera: {wall:.3} s wall, {realtime:.0}× real time per run (goal ≥ 1000×)");
+    crate::outln!("paper experiment, its two runs at once, true-position camera: {wall:.3} s wall, {realtime:.0}× real time (goal ≥ 1000×)");
     if let Some(cpu) = cpu {
         crate::outln!(
-            "  … of which CPU: {cpu:.3} s, {:.0}× real time",
+            "  … CPU of both threads: {cpu:.3} s, {:.0}× real time on one core",
             simulated / cpu
         );
     }
-    crate::outln!("paper experiment, both runs, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time per run (goal ≥ 60×)");
+    crate::outln!("paper experiment, its two runs at once, camera pipeline:      {wall_camera:.3} s wall, {realtime_camera:.0}× real time (goal ≥ 60×)");
     crate::outln!(
         "one 640 × 480 vision frame (render + detect): {frame_ms:.3} ms   (goal ≤ 2 ms each)"
     );

@@ -6,12 +6,16 @@
 //! leaves no `summary.json`; one that was interrupted (Ctrl-C) or whose controller rejected
 //! steps has one saying so (`completed: false`), without the paper's outcomes, and the command
 //! exits with a failure status.
+//!
+//! The comparison run (τ_O = 0) shares nothing with the main run but the scenario: the two run at
+//! once, one thread each, and their summaries are printed in order when both have ended. Ctrl-C
+//! stops both.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
@@ -58,24 +62,21 @@ fn write_json_atomically(path: &Path, value: &serde_json::Value) -> Result<()> {
     written.with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Runs one pass of the experiment into `log_path`, collecting the figures' series.
+/// Runs one pass of the experiment into `log_path`, collecting the figures' series; its progress
+/// bar joins `bars`.
 fn run_once(
     experiment: &Experiment,
     optimal: bool,
     log_path: &Path,
     label: &str,
-    quiet: bool,
+    bars: &MultiProgress,
 ) -> Result<(RunSummary, RunSeries)> {
     let setup = &experiment.setup;
     let n = setup.slave.dof();
     let mut log = CsvLog::create(log_path, n, &setup.params.task_axes, setup.obstacles.len())?;
     let mut series = SeriesFolder::new(label, n);
     let mut data = RobotData::<f64>::new(&setup.slave);
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1000)
-    };
+    let bar = bars.add(ProgressBar::new(1000));
     bar.set_style(
         ProgressStyle::with_template(
             "{prefix:>22} [{bar:40}] {percent:>3}% {elapsed_precise} {msg}",
@@ -301,16 +302,35 @@ pub fn run(scenario: Option<&Path>, out: &Path, figures: bool, quiet: bool) -> R
         Method::Paper | Method::ClosestPoint => "optimal term on".to_string(),
         other => other.to_string(),
     };
-    let (optimal, optimal_series) = run_once(&experiment, true, &log, &main_label, quiet)?;
+    let bars = if quiet {
+        MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+    } else {
+        MultiProgress::new()
+    };
+    // The comparison run shares nothing with the main one: both run at once, one thread each.
+    let pid_log = out.join("log_pid_only.csv");
+    let (main_run, pid_run) = std::thread::scope(|scope| {
+        let pid = experiment
+            .setup
+            .compare_pid_only
+            .then(|| scope.spawn(|| run_once(&experiment, false, &pid_log, "τ_O = 0", &bars)));
+        let main = run_once(&experiment, true, &log, &main_label, &bars);
+        let pid = pid.map(|thread| {
+            thread
+                .join()
+                .unwrap_or_else(|p| std::panic::resume_unwind(p))
+        });
+        (main, pid)
+    });
+    let (optimal, optimal_series) = main_run?;
     written.push(log);
     print_summary(&name, &main_label, &optimal);
     runs.insert("optimal".into(), serde_json::to_value(&optimal)?);
     problems.extend(incomplete(&main_label, &optimal));
     let mut pid = None;
-    if experiment.setup.compare_pid_only && !optimal.interrupted {
-        let log = out.join("log_pid_only.csv");
-        let (summary, series) = run_once(&experiment, false, &log, "τ_O = 0", quiet)?;
-        written.push(log);
+    if let Some(pid_run) = pid_run {
+        let (summary, series) = pid_run?;
+        written.push(pid_log);
         print_summary(&name, "τ_O = 0", &summary);
         runs.insert("pid_only".into(), serde_json::to_value(&summary)?);
         problems.extend(incomplete("τ_O = 0", &summary));

@@ -337,14 +337,18 @@ fn the_benchmark_reports_every_measure() {
     for key in ["wall_s", "realtime_factor", "wall_s_with_camera"] {
         assert!(json["paper_run"][key].as_f64().unwrap() > 0.0);
     }
-    // CPU time where Linux gives it, and never more than the wall time it ran in.
+    // CPU time where Linux gives it, and never more than the wall time its threads ran in.
     if std::path::Path::new("/proc/thread-self/schedstat").exists() {
         let run = &json["paper_run"];
-        let (cpu, wall) = (
+        let (cpu, wall, threads) = (
             run["cpu_s"].as_f64().unwrap(),
             run["wall_s"].as_f64().unwrap(),
+            run["threads"].as_f64().unwrap(),
         );
-        assert!(cpu > 0.0 && cpu <= wall * 1.01, "CPU {cpu} s in {wall} s");
+        assert!(
+            cpu > 0.0 && cpu <= wall * threads * 1.01,
+            "CPU {cpu} s in {wall} s on {threads} threads"
+        );
     }
     assert!(json["vision_frame_ms"].as_f64().unwrap() > 0.0);
     let dofs: Vec<u64> = json["scaling"]
@@ -476,18 +480,30 @@ fn ctrl_c_stops_the_run_with_complete_logs_and_an_interrupted_summary() {
     assert_eq!(summary["interrupted"], true);
     assert_eq!(summary["completed"], false);
     assert!(summary["paper_outcomes"].is_null(), "{summary}");
-    let run = &summary["runs"]["optimal"];
-    assert_eq!(run["interrupted"], true);
-    let ticks = run["ticks"].as_u64().unwrap();
-    assert!(ticks > 100 && ticks < run["ticks_planned"].as_u64().unwrap());
-    let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.ends_with('\n'));
-    let mut lines = text.lines();
-    let columns = lines.next().unwrap().split(',').count();
-    let rows: Vec<&str> = lines.collect();
-    assert_eq!(rows.len() as u64, ticks, "one complete row per tick run");
-    assert!(rows.iter().all(|r| r.split(',').count() == columns));
-    assert!(!out.join("log_pid_only.csv").exists());
-    println!("interrupted after {ticks} ticks, {} log rows", rows.len());
+    // Both runs (they run at once) stop, each log on its last whole row, one row a tick run.
+    for (key, file) in [("optimal", "log.csv"), ("pid_only", "log_pid_only.csv")] {
+        let run = &summary["runs"][key];
+        assert_eq!(run["interrupted"], true, "{key}");
+        let ticks = run["ticks"].as_u64().unwrap();
+        assert!(ticks > 100 && ticks < run["ticks_planned"].as_u64().unwrap());
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        assert!(text.ends_with('\n'), "{file}");
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(
+            rows.len() as u64,
+            ticks,
+            "{file}: one complete row per tick run"
+        );
+        assert!(
+            rows.iter().all(|r| r.split(',').count() == columns),
+            "{file}"
+        );
+        println!(
+            "{key}: interrupted after {ticks} ticks, {} log rows",
+            rows.len()
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
