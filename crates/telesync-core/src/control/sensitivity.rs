@@ -404,8 +404,9 @@ mod fixed {
             // α B's column, two entries at a time.
             let mut scaled = [0.0; K];
             for k in (0..K - 1).step_by(2) {
-                [scaled[k], scaled[k + 1]] =
-                    F64x2::splat(alpha).mul(F64x2::new(bj[k], bj[k + 1])).lanes();
+                [scaled[k], scaled[k + 1]] = F64x2::splat(alpha)
+                    .mul(F64x2::new(bj[k], bj[k + 1]))
+                    .lanes();
             }
             if K % 2 == 1 {
                 scaled[K - 1] = alpha * bj[K - 1];
