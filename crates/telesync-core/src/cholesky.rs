@@ -156,10 +156,22 @@ fn solve_columns<const N: usize>(l: &[f64], n: usize, x: &mut [f64]) {
 /// columns are the two lanes of the same vector instructions, and L is read once for both.
 #[inline(always)]
 fn solve_pair<const N: usize>(l: &[f64], x: &mut [f64]) {
-    let (l, x) = (&l[..N * N], &mut x[..2 * N]);
+    let (first, second) = x[..2 * N].split_at_mut(N);
+    solve_two_columns_fixed::<N>(l, first, second);
+}
+
+/// [`solve_pair`] for two columns `first` and `second` (N each) held apart, e.g. in two
+/// matrices.
+#[inline(always)]
+pub(crate) fn solve_two_columns_fixed<const N: usize>(
+    l: &[f64],
+    first: &mut [f64],
+    second: &mut [f64],
+) {
+    let (l, first, second) = (&l[..N * N], &mut first[..N], &mut second[..N]);
     let mut y = [F64x2::splat(0.0); N];
     for (i, yi) in y.iter_mut().enumerate() {
-        *yi = F64x2::new(x[i], x[N + i]);
+        *yi = F64x2::new(first[i], second[i]);
     }
     for i in 0..N {
         let mut s = y[i];
@@ -177,7 +189,7 @@ fn solve_pair<const N: usize>(l: &[f64], x: &mut [f64]) {
         y[i] = s.div(F64x2::splat(column[i]));
     }
     for (i, yi) in y.iter().enumerate() {
-        [x[i], x[N + i]] = yi.lanes();
+        [first[i], second[i]] = yi.lanes();
     }
 }
 

@@ -63,8 +63,15 @@ fn stiff_part_fixed<const N: usize, const M: usize>(
     add_null_space_gain(params, &stiff.task_jacobian, -1.0, &mut stiff.dqdd_dv);
     let l = mass_cholesky.as_slice();
     assert_eq!(l.len(), N * N, "M's factor of the chain's size");
-    cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dq.as_mut_slice());
-    cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dv.as_mut_slice());
+    let (l_qq, l_qv) = (stiff.dqdd_dq.as_mut_slice(), stiff.dqdd_dv.as_mut_slice());
+    // An odd N leaves a column of each block after their pairs: those two make a pair too.
+    let paired = N - N % 2;
+    cholesky::solve_columns_fixed::<N>(l, &mut l_qq[..N * paired]);
+    cholesky::solve_columns_fixed::<N>(l, &mut l_qv[..N * paired]);
+    if N % 2 == 1 {
+        let last = N * paired;
+        cholesky::solve_two_columns_fixed::<N>(l, &mut l_qq[last..], &mut l_qv[last..]);
+    }
     cholesky::solve_columns_fixed::<N>(l, stiff.dqdd_dqi.as_mut_slice());
 }
 
@@ -160,18 +167,31 @@ mod tests {
     use super::*;
     use crate::planar::uniform_chain;
 
-    /// The identity's Cholesky factor (n × n), under which L's blocks are those before M⁻¹.
-    fn cholesky_of_identity(n: usize) -> DMatrix<f64> {
-        DMatrix::identity(n, n)
+    /// The Cholesky factor of a symmetric positive-definite n × n matrix Bᵀ B + I (B fixed,
+    /// pseudo-random), standing for M's.
+    fn mass_factor(n: usize) -> DMatrix<f64> {
+        let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 13 + n) % 11) as f64 / 5.0 - 1.0);
+        let mut factor = DMatrix::zeros(n, n);
+        cholesky::factor(&(b.transpose() * &b + DMatrix::identity(n, n)), &mut factor).unwrap();
+        factor
     }
 
     /// The fixed sizes give the run-time-size blocks, for every size they cover and every number
     /// of task axes, at a Jacobian and gains with no zero entry (through the dispatch of
-    /// [`stiff_part`], with M = I so that the solves leave the blocks as they are).
+    /// [`stiff_part`]; the run-time side solves each column alone, as `cholesky::solve_in_place`
+    /// does, where the fixed sizes solve them in pairs, across blocks for an odd n).
     #[test]
     fn fixed_sizes_give_the_run_time_size_blocks() {
         for n in 1..=cholesky::FIXED_MAX {
             let model = uniform_chain(n);
+            let factor = mass_factor(n);
+            let solve_each_column = |x: &mut DMatrix<f64>| {
+                for j in 0..x.ncols() {
+                    let mut column = x.column(j).clone_owned();
+                    cholesky::solve_in_place(&factor, &mut column);
+                    x.set_column(j, &column);
+                }
+            };
             for m in 1..=3 {
                 let mut params = ControllerParams::paper(n);
                 params.task_axes = (0..m).collect();
@@ -182,9 +202,12 @@ mod tests {
                 fixed.task_jacobian =
                     DMatrix::from_fn(m, n, |k, j| 0.3 - 0.07 * (k * n + j) as f64 + 0.011);
                 let mut general = fixed.clone();
-                stiff_part(&model, &params, &cholesky_of_identity(n), &mut fixed);
+                stiff_part(&model, &params, &factor, &mut fixed);
                 stiff_blocks_general(&model, &params, &mut general, n);
                 add_null_space_gain(&params, &general.task_jacobian, -1.0, &mut general.dqdd_dv);
+                solve_each_column(&mut general.dqdd_dq);
+                solve_each_column(&mut general.dqdd_dv);
+                solve_each_column(&mut general.dqdd_dqi);
                 assert!(fixed.dqdd_dq.amax() > 0.0 && fixed.dqdd_dqi.amax() > 0.0);
                 assert_eq!(fixed.dqdd_dq, general.dqdd_dq, "L_qq, n = {n}, m = {m}");
                 assert_eq!(fixed.dqdd_dv, general.dqdd_dv, "L_qv, n = {n}, m = {m}");
