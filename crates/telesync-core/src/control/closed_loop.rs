@@ -311,7 +311,7 @@ impl ClosedLoop {
             pass.q_i[k] = Chunk::constant(q_i[k]);
         }
         for j in 0..n {
-            pass.qdd[j] = Chunk::constant(lin.qdd[j]);
+            pass.qdd[j] = lin.qdd[j];
             pass.tau_o[j] = Chunk::constant(tau_o[j]);
         }
         for start in (0..2 * n).step_by(DERIVATIVE_CHUNK) {

@@ -13,6 +13,7 @@ use super::closed_loop::{
     control_torque, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK,
 };
 use super::{ControllerParams, TaskTarget};
+use crate::dynamics::planar_chain::inverse_dynamics_at_constant_acceleration;
 use crate::dynamics::rnea_from_kinematics;
 use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{derivative, seeded, Dual};
@@ -23,10 +24,13 @@ use crate::{RobotData, RobotModel};
 #[derive(Debug, Clone)]
 pub(super) struct ResidualPass<const K: usize> {
     pub(super) data: RobotData<Dual<K>>,
-    /// Seeded inputs: q, q̇, q̈ and τ_O (n each), q_I (m).
+    /// Seeded inputs: q, q̇ and τ_O (n each), q_I (m).
     pub(super) q: Vec<Dual<K>>,
     pub(super) v: Vec<Dual<K>>,
-    pub(super) qdd: Vec<Dual<K>>,
+    /// q̈ (n), held constant: the passes differentiate along q, q̇, q_I and τ_O only.
+    pub(super) qdd: Vec<f64>,
+    /// q̈ as dual numbers, for the general inverse dynamics.
+    qdd_lifted: Vec<Dual<K>>,
     pub(super) q_i: Vec<Dual<K>>,
     pub(super) tau_o: Vec<Dual<K>>,
     /// τ_c, then r.
@@ -41,7 +45,8 @@ impl<const K: usize> ResidualPass<K> {
             data: RobotData::new(model),
             q: zeros(n),
             v: zeros(n),
-            qdd: zeros(n),
+            qdd: vec![0.0; n],
+            qdd_lifted: zeros(n),
             q_i: zeros(m),
             tau_o: zeros(n),
             residual: zeros(n),
@@ -76,7 +81,22 @@ impl<const K: usize> ResidualPass<K> {
         control_torque(params, &self.data, &point, &mut self.residual);
         // With gravity compensation G(q) is in both ID and τ_c: it cancels from r.
         let gravity = !params.gravity_compensation;
-        rnea_from_kinematics(model, &mut self.data, &self.q, &self.v, &self.qdd, gravity);
+        if let Some(chain) = model.planar_chain() {
+            inverse_dynamics_at_constant_acceleration(
+                model,
+                chain,
+                &mut self.data,
+                &self.v,
+                &self.qdd,
+                gravity,
+            );
+        } else {
+            for (lifted, &qdd) in self.qdd_lifted.iter_mut().zip(&self.qdd) {
+                *lifted = Dual::constant(qdd);
+            }
+            let (q, v, qdd) = (&self.q, &self.v, &self.qdd_lifted);
+            rnea_from_kinematics(model, &mut self.data, q, v, qdd, gravity);
+        }
         for (r, id) in self.residual.iter_mut().zip(self.data.tau.iter()) {
             *r = *id - *r;
         }
@@ -102,7 +122,7 @@ impl AlongS<'_> {
     ) {
         let n = self.model.dof();
         for j in 0..n {
-            pass.qdd[j] = Dual::<K>::constant(rates.stiff.qdd[j]);
+            pass.qdd[j] = rates.stiff.qdd[j];
         }
         if n == K {
             // All of S's columns in one pass, its width a compile-time constant.
@@ -210,6 +230,84 @@ mod tests {
     use crate::control::closed_loop::Linearization;
     use crate::control::ObstacleObservation;
     use crate::planar::paper_slave;
+    use crate::scalar::Dual;
+
+    /// A planar chain with what the paper's slave lacks: a joint about −z, a turned joint frame,
+    /// offsets out of the plane and centres of mass off the link lines.
+    fn turned_planar_chain() -> RobotModel {
+        use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
+        let joint = |i: usize, xyz: [f64; 3], turn: f64, axis: f64, com: [f64; 3]| {
+            let origin = Isometry3::from_parts(
+                Translation3::new(xyz[0], xyz[1], xyz[2]),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, turn),
+            );
+            let body = crate::Inertial {
+                mass: 0.4 + 0.3 * i as f64,
+                com: Vector3::from(com),
+                inertia: Matrix3::new(0.01, 0.001, 0.002, 0.001, 0.02, 0.003, 0.002, 0.003, 0.015),
+            };
+            crate::Joint::revolute(format!("j{i}"), origin, Vector3::z() * axis, body)
+                .unwrap()
+                .with_damping(0.1 * (i + 1) as f64)
+                .unwrap()
+                .with_armature(0.002 * (i + 1) as f64)
+                .unwrap()
+        };
+        let joints = vec![
+            joint(0, [0.05, -0.02, 0.1], 0.0, 1.0, [0.1, 0.02, 0.03]),
+            joint(1, [0.3, 0.01, 0.05], 0.7, -1.0, [0.12, -0.03, 0.0]),
+            joint(2, [0.25, -0.04, 0.0], -1.9, 1.0, [0.08, 0.05, -0.02]),
+        ];
+        let tool = Isometry3::translation(0.1, 0.0, 0.0);
+        let model = RobotModel::new(
+            "turned",
+            "base",
+            "tool",
+            joints,
+            tool,
+            [0.5, -9.81, 0.3].into(),
+        )
+        .unwrap();
+        assert!(model.planar_chain().is_some());
+        model
+    }
+
+    /// The pass's planar inverse dynamics (q̈ constant, the first body's parent motion the base's)
+    /// gives what the general planar inverse dynamics on dual numbers gives, bit for bit, value
+    /// and derivatives, with and without gravity.
+    #[test]
+    fn the_inverse_dynamics_at_constant_acceleration_is_the_dual_inverse_dynamics() {
+        use crate::dynamics::planar_chain::inverse_dynamics_at_constant_acceleration;
+        use crate::Real;
+        for model in [paper_slave(), turned_planar_chain()] {
+            let chain = model.planar_chain().unwrap();
+            for state in 0..4 {
+                let x =
+                    |j: usize, scale: f64| scale * ((1.3 * j as f64 + 0.7 * state as f64).sin());
+                let eps = |j: usize| [x(j, 0.3), x(j + 5, 0.2), x(j + 11, 0.4)];
+                let q: Vec<Dual<3>> = (0..3).map(|j| seeded(x(j, 2.0), eps(j))).collect();
+                let v: Vec<Dual<3>> = (0..3).map(|j| seeded(x(j + 3, 1.5), eps(j + 7))).collect();
+                let a: Vec<f64> = (0..3).map(|j| x(j + 9, 4.0)).collect();
+                let a_dual: Vec<Dual<3>> = a.iter().map(|&a| Dual::constant(a)).collect();
+                for gravity in [true, false] {
+                    let mut general = RobotData::<Dual<3>>::new(&model);
+                    for (sc, qj) in general.sin_cos.iter_mut().zip(&q) {
+                        *sc = qj.sin_cos();
+                    }
+                    let mut fast = general.clone();
+                    rnea_from_kinematics(&model, &mut general, &q, &v, &a_dual, gravity);
+                    inverse_dynamics_at_constant_acceleration(
+                        &model, chain, &mut fast, &v, &a, gravity,
+                    );
+                    for (j, (g, f)) in general.tau.iter().zip(fast.tau.iter()).enumerate() {
+                        assert!(g.eps.iter().all(|e| e.abs() > 1e-6), "τ{j} moves");
+                        let bits = |d: &Dual<3>| (d.re.to_bits(), d.eps.map(f64::to_bits));
+                        assert_eq!(bits(g), bits(f), "τ{j}, state {state}, gravity {gravity}");
+                    }
+                }
+            }
+        }
+    }
 
     /// The pass along S of the paper's slave with three directions (one pass of a compile-time
     /// width) gives what the passes of four and eight directions give (a width read at run time).

@@ -121,6 +121,12 @@ impl<T: Real> PlanarTransform<T> {
         (self.cos * x + self.sin * y, self.cos * y - self.sin * x)
     }
 
+    /// Rᵀ u for a constant in-plane u.
+    #[inline(always)]
+    fn turn_back_constant(&self, x: f64, y: f64) -> (T, T) {
+        (self.cos * x + self.sin * y, self.cos * y - self.sin * x)
+    }
+
     /// X m: a parent motion in the child frame (angular part unchanged).
     #[inline(always)]
     fn motion_to_child(&self, m: &Planar<T>) -> Planar<T> {
@@ -436,6 +442,90 @@ fn inverse_dynamics_at_transforms<T: Real>(
         if i > 0 {
             let f_parent = body.transform.force_to_parent(&f);
             let parent = &mut data.planar[i - 1].force;
+            *parent = parent.add(f_parent);
+        }
+    }
+}
+
+/// [`inverse_dynamics`] at accelerations `a` (n) held constant, for the dual-number passes that
+/// differentiate along q and q̇ only: the same operations on every part that is not an exact
+/// zero, so the same numbers (up to the sign of a zero).
+///
+/// What it leaves out: the derivative parts of q̈ (zero: `a` is `f64`) and, for the first body,
+/// the parent's motion, which is the base's: its velocity is zero, so X v_λ = 0 and
+/// v_1 = S q̇_1 = [σ q̇_1; 0; 0], and its acceleration [0; −g] has no derivative parts. For
+/// v = [ω; 0; 0]: v ×ₘ S q̇ = 0, I v = [Î ω; −h_y ω; h_x ω] and
+/// v ×* I v = [0; −ω (h_x ω); ω (−h_y ω)].
+pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+    v: &[T],
+    a: &[f64],
+    with_gravity: bool,
+) {
+    transforms(chain, data);
+    // Every buffer cut to n, so that the loops index without bounds checks.
+    let n = chain.joints.len();
+    let (joints, planar, v, a) = (&model.joints[..n], &chain.joints[..n], &v[..n], &a[..n]);
+    let (bodies, tau) = (&mut data.planar[..n], &mut data.tau.as_mut_slice()[..n]);
+    let base: Planar<f64> = base_acceleration(model, with_gravity);
+    let (mut vel_p, mut acc_p) = (Planar::<T>::zero(), Planar::<T>::zero());
+    for i in 0..n {
+        let body = &mut bodies[i];
+        let x = &body.transform;
+        let sign = planar[i].sign;
+        let rate = signed(sign, v[i]);
+        let inertia = RigidInertia::of(&joints[i].body);
+        let (vel, acc, velocity_product) = if i == 0 {
+            let [rx, ry] = x.offset;
+            let (ax, ay) = x.turn_back_constant(base.x - base.z * ry, base.y + base.z * rx);
+            let acc = Planar {
+                z: T::cst(base.z + signed(sign, a[i])),
+                x: ax,
+                y: ay,
+            };
+            let vel = Planar {
+                z: rate,
+                x: T::zero(),
+                y: T::zero(),
+            };
+            let (hx, hy) = (rate * inertia.hx, -(rate * inertia.hy));
+            let product = Planar {
+                z: T::zero(),
+                x: -(rate * hx),
+                y: rate * hy,
+            };
+            (vel, acc, product)
+        } else {
+            let mut vel = x.motion_to_child(&vel_p);
+            let mut acc = x.motion_to_child(&acc_p);
+            vel.z += rate;
+            // v ×ₘ S q̇ = [0; v_y σ q̇; −v_x σ q̇].
+            acc.x += vel.y * rate;
+            acc.y -= vel.x * rate;
+            acc.z = acc.z + signed(sign, a[i]);
+            (vel, acc, vel.cross_force(&inertia.apply(&vel)))
+        };
+        let force = inertia.apply(&acc);
+        body.force = if i == 0 {
+            Planar {
+                z: force.z,
+                x: force.x + velocity_product.x,
+                y: force.y + velocity_product.y,
+            }
+        } else {
+            force.add(velocity_product)
+        };
+        vel_p = vel;
+        acc_p = acc;
+    }
+    for i in (0..n).rev() {
+        let f = bodies[i].force;
+        tau[i] = signed(planar[i].sign, f.z) + v[i] * joints[i].damping + a[i] * joints[i].armature;
+        if i > 0 {
+            let f_parent = bodies[i].transform.force_to_parent(&f);
+            let parent = &mut bodies[i - 1].force;
             *parent = parent.add(f_parent);
         }
     }
