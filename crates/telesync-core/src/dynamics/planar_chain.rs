@@ -451,11 +451,14 @@ fn inverse_dynamics_at_transforms<T: Real>(
 /// differentiate along q and q̇ only: the same operations on every part that is not an exact
 /// zero, so the same numbers (up to the sign of a zero).
 ///
-/// What it leaves out: the derivative parts of q̈ (zero: `a` is `f64`) and, for the first body,
-/// the parent's motion, which is the base's: its velocity is zero, so X v_λ = 0 and
-/// v_1 = S q̇_1 = [σ q̇_1; 0; 0], and its acceleration [0; −g] has no derivative parts. For
-/// v = [ω; 0; 0]: v ×ₘ S q̇ = 0, I v = [Î ω; −h_y ω; h_x ω] and
-/// v ×* I v = [0; −ω (h_x ω); ω (−h_y ω)].
+/// What it leaves out: the derivative parts of q̈ (zero: `a` is `f64`); for the first body, the
+/// parent's motion, which is the base's: its velocity is zero, so X v_λ = 0 and
+/// v_1 = S q̇_1 = [σ q̇_1; 0; 0] (then v_1 ×ₘ S q̇_1 = 0), and its acceleration [0; −g] has no
+/// derivative parts; and the first body's own force along x and y, which nothing reads
+/// (τ_1 = σ n_1 + b_1 q̇_1 + J_1 q̈_1, and the base takes no torque): for v_1 = [ω; 0; 0] the
+/// velocity product v_1 ×* I v_1 = [0; −ω (h_x ω); −ω (h_y ω)] has no n, and of I a_1 only n
+/// is kept. `data.planar[0].force` thus holds n_1 with the outboard bodies' force, but only the
+/// outboard bodies' x and y.
 pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
     model: &RobotModel,
     chain: &PlanarChain,
@@ -490,13 +493,7 @@ pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
                 x: T::zero(),
                 y: T::zero(),
             };
-            let (hx, hy) = (rate * inertia.hx, -(rate * inertia.hy));
-            let product = Planar {
-                z: T::zero(),
-                x: -(rate * hx),
-                y: rate * hy,
-            };
-            (vel, acc, product)
+            (vel, acc, Planar::zero())
         } else {
             let mut vel = x.motion_to_child(&vel_p);
             let mut acc = x.motion_to_child(&acc_p);
@@ -511,8 +508,7 @@ pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
         body.force = if i == 0 {
             Planar {
                 z: force.z,
-                x: force.x + velocity_product.x,
-                y: force.y + velocity_product.y,
+                ..Planar::zero()
             }
         } else {
             force.add(velocity_product)
