@@ -63,13 +63,14 @@ impl<const K: usize> ResidualPass<K> {
         target: &TaskTarget,
     ) {
         let q = &self.q;
-        lift_kinematics(
-            model,
-            kinematics,
-            |k, i| q[i].eps[k],
-            Lift::Jacobian,
-            &mut self.data,
-        );
+        // The planar tool Jacobian reads the points only (its axes are ±e_z); the general one
+        // also the axes.
+        let parts = if model.planar_chain().is_some() {
+            Lift::Points
+        } else {
+            Lift::Jacobian
+        };
+        lift_kinematics(model, kinematics, |k, i| q[i].eps[k], parts, &mut self.data);
         tool_jacobian(model, &mut self.data);
         let point = OperatingPoint {
             target,
@@ -305,6 +306,32 @@ mod tests {
                         assert_eq!(bits(g), bits(f), "τ{j}, state {state}, gravity {gravity}");
                     }
                 }
+            }
+        }
+    }
+
+    /// On a planar chain the tool Jacobian of the kinematics lifted without the joint axes (what
+    /// the passes lift) is the one lifted with them, bit for bit.
+    #[test]
+    fn the_planar_tool_jacobian_needs_no_lifted_axes() {
+        use crate::kinematics::forward_kinematics;
+        for model in [paper_slave(), turned_planar_chain()] {
+            let mut kinematics = RobotData::<f64>::new(&model);
+            forward_kinematics(&model, &mut kinematics, &[0.4, -1.1, 0.8]);
+            let direction = |k: usize, i: usize| 0.3 * (k as f64 + 1.0) - 0.2 * i as f64;
+            let lifted = |parts| {
+                let mut data = RobotData::<Dual<3>>::new(&model);
+                lift_kinematics(&model, &kinematics, direction, parts, &mut data);
+                tool_jacobian(&model, &mut data);
+                data.jacobian
+            };
+            let (points, with_axes) = (lifted(Lift::Points), lifted(Lift::Jacobian));
+            assert!(with_axes
+                .iter()
+                .all(|x| x.eps.iter().any(|e| e.abs() > 1e-3) || x.re == 0.0));
+            let bits = |d: &Dual<3>| (d.re.to_bits(), d.eps.map(f64::to_bits));
+            for (p, a) in points.iter().zip(with_axes.iter()) {
+                assert_eq!(bits(p), bits(a));
             }
         }
     }
