@@ -457,8 +457,8 @@ fn inverse_dynamics_at_transforms<T: Real>(
 /// derivative parts; and the first body's own force along x and y, which nothing reads
 /// (τ_1 = σ n_1 + b_1 q̇_1 + J_1 q̈_1, and the base takes no torque): for v_1 = [ω; 0; 0] the
 /// velocity product v_1 ×* I v_1 = [0; −ω (h_x ω); −ω (h_y ω)] has no n, and of I a_1 only n
-/// is kept. `data.planar[0].force` thus holds n_1 with the outboard bodies' force, but only the
-/// outboard bodies' x and y.
+/// is kept. `data.planar[0].force` thus holds the moment n_1 with the outboard bodies' about the
+/// first joint, and zero along x and y.
 pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
     model: &RobotModel,
     chain: &PlanarChain,
@@ -519,10 +519,12 @@ pub(crate) fn inverse_dynamics_at_constant_acceleration<T: Real>(
     for i in (0..n).rev() {
         let f = bodies[i].force;
         tau[i] = signed(planar[i].sign, f.z) + v[i] * joints[i].damping + a[i] * joints[i].armature;
-        if i > 0 {
+        if i > 1 {
             let f_parent = bodies[i].transform.force_to_parent(&f);
             let parent = &mut bodies[i - 1].force;
             *parent = parent.add(f_parent);
+        } else if i == 1 {
+            bodies[0].force.z += bodies[1].transform.force_to_parent(&f).z;
         }
     }
 }
