@@ -448,8 +448,8 @@ fn inverse_dynamics_at_transforms<T: Real>(
 }
 
 /// [`inverse_dynamics`] at accelerations `a` (n) held constant, for the dual-number passes that
-/// differentiate along q and q̇ only: the same operations on every part that is not an exact
-/// zero, so the same numbers (up to the sign of a zero).
+/// differentiate along q and q̇ only: the same operations on every part that is read and not an
+/// exact zero, so the same torques (up to the sign of a zero).
 ///
 /// What it leaves out: the derivative parts of q̈ (zero: `a` is `f64`); for the first body, the
 /// parent's motion, which is the base's: its velocity is zero, so X v_λ = 0 and
