@@ -304,6 +304,7 @@ impl Controller {
             input.q,
             input.v,
             self.closed_loop.data(),
+            self.closed_loop.torque.as_slice(),
             self.report.tau.as_mut_slice(),
         );
         if let Some(j) = self

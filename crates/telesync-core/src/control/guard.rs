@@ -327,6 +327,12 @@ impl LimitGuard {
         }
         // q̈_c = M⁻¹ (τ_c − N): the speed each joint would have one control period on.
         forward_dynamics(model, &mut self.data, q, v, tau)?;
+        if self
+            .params
+            .clear_of_envelope(params, q, v, self.data.qdd.as_slice())
+        {
+            return Ok(GuardAction::silent());
+        }
         self.work.command.copy_from(&self.data.qdd);
         let at_state = AtState {
             q,
@@ -338,11 +344,14 @@ impl LimitGuard {
     }
 
     /// [`LimitGuard::apply`] with the model's dynamics at the measured (q, q̇) already in
-    /// `dynamics`: M in `mass_matrix`, its factor in `mass_cholesky` and N = C q̇ + B q̇ + G in
-    /// `tau`, as [`forward_dynamics`] at this (q, q̇) leaves them (whatever its torque).
-    /// q̈_c = M⁻¹ (τ_c − N) is then one solve with that factor: the same operations as
-    /// [`LimitGuard::apply`]'s, so the same torque, bit for bit. Dynamics at another state give
-    /// a wrong torque: only the controller, which has just factored M at this state, calls it.
+    /// `dynamics`: M in `mass_matrix`, its factor in `mass_cholesky`, N = C q̇ + B q̇ + G in
+    /// `tau` and q̈ = M⁻¹ (τ_d − N) in `qdd`, as [`forward_dynamics`] at this (q, q̇) under the
+    /// torque τ_d = `dynamics_torque` leaves them. q̈_c = M⁻¹ (τ_c − N) is then `dynamics.qdd`
+    /// itself where τ_c is τ_d to the bit (no joint was cut to its effort), one solve with that
+    /// factor otherwise: the same operations as [`LimitGuard::apply`]'s, so the same torque, bit
+    /// for bit. Dynamics at another state give a wrong torque: only the controller, which has
+    /// just factored M at this state, calls it.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn apply_at_dynamics(
         &mut self,
         model: &RobotModel,
@@ -350,16 +359,38 @@ impl LimitGuard {
         q: &[f64],
         v: &[f64],
         dynamics: &RobotData<f64>,
+        dynamics_torque: &[f64],
         tau: &mut [f64],
     ) -> GuardAction {
         if !self.params.enabled {
             return GuardAction::silent();
         }
+        let same_torque = tau.len() == dynamics_torque.len()
+            && tau
+                .iter()
+                .zip(dynamics_torque)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
         let command = &mut self.work.command;
-        for i in 0..tau.len() {
-            command[i] = tau[i] - dynamics.tau[i];
+        if same_torque {
+            if self
+                .params
+                .clear_of_envelope(params, q, v, dynamics.qdd.as_slice())
+            {
+                return GuardAction::silent();
+            }
+            command.copy_from(&dynamics.qdd);
+        } else {
+            for i in 0..tau.len() {
+                command[i] = tau[i] - dynamics.tau[i];
+            }
+            cholesky::solve_in_place(&dynamics.mass_cholesky, command);
+            if self
+                .params
+                .clear_of_envelope(params, q, v, command.as_slice())
+            {
+                return GuardAction::silent();
+            }
         }
-        cholesky::solve_in_place(&dynamics.mass_cholesky, command);
         let at_state = AtState {
             q,
             v,
@@ -367,6 +398,59 @@ impl LimitGuard {
             bias: &dynamics.tau,
         };
         self.work.act(&self.params, model, params, &at_state, tau)
+    }
+}
+
+/// Relative slack of [`LimitGuardParams::clear_of_envelope`]'s comparisons: far more than the
+/// rounding of their own operations (2⁻⁵³ each).
+const CLEAR_SLACK: f64 = 1e-12;
+
+impl LimitGuardParams {
+    /// Whether no joint can reach its braking band, position or speed, this period: a
+    /// sufficient condition for the guard to be silent (every σ_i = 0, so τ = τ_c), without
+    /// its shares' divisions, clamps and brakes, for the commanded accelerations `qdd` (n) at the
+    /// measured (q, q̇). `false` says only that it does not hold; the guard's full computation
+    /// then decides.
+    ///
+    /// With the shares' own speeds u⁺ (towards each line, and |q̇_i|⁺ for the speed limit) and
+    /// distances d, formed by the same floating-point operations: u⁺ + w ≤ √(2 a_i d) gives
+    /// u⁺ − ū(d) ≤ −w, so σ = 1 + (u⁺ − ū) / w ≤ 0 after rounding (rounding is monotone, and −w
+    /// and −1 are exact); |q̇_i|⁺ + min(w, v̄_i / 2) ≤ v̄_i gives σ_v ≤ 0 likewise. The
+    /// comparisons are made with the relative slack [`CLEAR_SLACK`] for their own rounding; a
+    /// joint beyond its inner line (a square root of a negative) and NaN anywhere fail them.
+    #[inline]
+    pub(crate) fn clear_of_envelope(
+        &self,
+        params: &ControllerParams,
+        q: &[f64],
+        v: &[f64],
+        qdd: &[f64],
+    ) -> bool {
+        let period = params.period;
+        let ahead = |speed: f64, accel: f64| speed + period * accel.max(0.0);
+        let joints = q
+            .iter()
+            .zip(v)
+            .zip(qdd)
+            .zip(&params.joint_center)
+            .zip(&params.joint_limit)
+            .zip(&self.deceleration)
+            .zip(&self.speed_limit);
+        let within = |speed: f64, room: f64| speed <= room * (1.0 - CLEAR_SLACK);
+        let mut clear = true;
+        for ((((((&q, &v), &qdd), &center), &limit), &a), &speed) in joints {
+            let x = q - center;
+            let reach = limit - self.margin;
+            let width = a * self.band;
+            let upper = ahead(v, qdd) + width;
+            let lower = ahead(-v, -qdd) + width;
+            let moving = ahead(v.abs(), v.signum() * qdd) + width.min(0.5 * speed);
+            // `&` rather than `&&`: no branch per joint.
+            clear &= within(upper, (2.0 * a * (reach - x)).sqrt())
+                & within(lower, (2.0 * a * (reach + x)).sqrt())
+                & within(moving, speed);
+        }
+        clear
     }
 }
 
@@ -597,6 +681,7 @@ mod tests {
             let mut shared = LimitGuard::new(&model, guard_params);
             let mut closed_loop = RobotData::new(&model);
             let (mut braked, mut scaled) = (0, 0);
+            let (mut cut_braked, mut whole_braked) = (0, 0);
             for (q, v, command) in cases(n, params.joint_limit[0]) {
                 let effort: Vec<f64> = model.effort_limits().collect();
                 let tau: Vec<f64> = command
@@ -608,16 +693,99 @@ mod tests {
                 forward_dynamics(&model, &mut closed_loop, &q, &v, &command).unwrap();
                 let (mut expected, mut got) = (tau.clone(), tau.clone());
                 let a = own.apply(&model, &params, &q, &v, &mut expected).unwrap();
-                let b = shared.apply_at_dynamics(&model, &params, &q, &v, &closed_loop, &mut got);
+                let b = shared.apply_at_dynamics(
+                    &model,
+                    &params,
+                    &q,
+                    &v,
+                    &closed_loop,
+                    &command,
+                    &mut got,
+                );
                 assert_eq!(a, b, "n = {n}, q = {q:?}, v = {v:?}");
                 assert_eq!(expected, got, "n = {n}, q = {q:?}, v = {v:?}");
                 braked += (a.braking > 0) as usize;
                 scaled += (a.command_scale < 1.0) as usize;
+                // q̈ under the closed loop's torque serves where the guard's input is that torque.
+                let cut = tau != command;
+                (cut_braked, whole_braked) = (
+                    cut_braked + (cut && a.braking > 0) as usize,
+                    whole_braked + (!cut && a.braking > 0) as usize,
+                );
             }
-            // The cases reach the brake and the scaled-back command, where M and N enter.
+            // The cases reach the brake and the scaled-back command, where M and N enter, with
+            // the command cut to the effort limits and whole.
             assert!(
-                braked >= 10 && scaled >= 3,
-                "n = {n}: {braked} braked, {scaled} scaled"
+                braked >= 10 && scaled >= 3 && cut_braked >= 3 && whole_braked >= 3,
+                "n = {n}: {braked} braked ({cut_braked} cut, {whole_braked} whole), {scaled} scaled"
+            );
+        }
+    }
+
+    /// The bound that proves the guard silent holds only where the guard's own shares are all
+    /// zero: wherever it holds, the full computation brakes no joint and leaves τ as it was, bit
+    /// for bit. The states sweep each joint up to and past its envelope (position and speed),
+    /// with commanded accelerations of either sign, so that the bound both holds and fails.
+    #[test]
+    fn the_bound_that_proves_the_guard_silent_holds_only_where_it_is_silent() {
+        for model in [paper_slave(), uniform_chain(7)] {
+            let n = model.dof();
+            let params = ControllerParams::paper(n);
+            let mut g = LimitGuardParams::for_model(&model, &params);
+            // A finite speed limit within reach of the sweep, so that σ_v is exercised too.
+            g.speed_limit = vec![3.0; n];
+            let mut guard = LimitGuard::new(&model, g.clone());
+            let (mass_matrix, bias) = (DMatrix::identity(n, n), DVector::zeros(n));
+            let (mut proven, mut braked, mut silent_unproven) = (0, 0, 0);
+            for k in 0..4000 {
+                let phase = k as f64 * 0.618;
+                // One joint swept up to and past its envelope, the others well inside it.
+                let active = k % n;
+                let sweep = |i: usize, far: f64, near: f64| if i == active { far } else { near };
+                let q: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let side = (1.7 * phase - i as f64).cos();
+                        let depth = 0.2 + 0.85 * (phase + i as f64).sin().abs();
+                        let reach =
+                            params.joint_limit[i] * sweep(i, depth * side.signum(), 0.3 * side);
+                        params.joint_center[i] + reach
+                    })
+                    .collect();
+                let speed = [0.0, 0.3, 1.0, 2.5, 4.0][(k / n) % 5];
+                let v: Vec<f64> = (0..n)
+                    .map(|i| sweep(i, speed, 0.1) * (2.3 * phase + i as f64).sin())
+                    .collect();
+                let push = [0.0, 1.0, 30.0, 300.0][(k / (5 * n)) % 4];
+                let qdd: Vec<f64> = (0..n)
+                    .map(|i| sweep(i, push, 1.0) * (0.7 * phase - 3.0 * i as f64).cos())
+                    .collect();
+                let clear = g.clear_of_envelope(&params, &q, &v, &qdd);
+                let tau: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + phase).sin()).collect();
+                let mut got = tau.clone();
+                guard.work.command.copy_from_slice(&qdd);
+                let at_state = AtState {
+                    q: &q,
+                    v: &v,
+                    mass_matrix: &mass_matrix,
+                    bias: &bias,
+                };
+                let action = guard.work.act(&g, &model, &params, &at_state, &mut got);
+                if clear {
+                    proven += 1;
+                    assert_eq!(
+                        action,
+                        GuardAction::silent(),
+                        "q = {q:?}, v = {v:?}, q̈ = {qdd:?}"
+                    );
+                    assert_eq!(got, tau);
+                }
+                braked += (action.braking > 0) as usize;
+                silent_unproven += (!clear && action.braking == 0) as usize;
+            }
+            // The sweep reaches both sides of the bound and of the guard's own decision.
+            assert!(
+                proven > 200 && braked > 200 && silent_unproven > 0,
+                "n = {n}: {proven} proven silent, {braked} braked, {silent_unproven} silent unproven"
             );
         }
     }
