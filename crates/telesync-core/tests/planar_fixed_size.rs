@@ -7,8 +7,8 @@
 
 use nalgebra::{Isometry3, Vector3};
 use proptest::prelude::*;
-use telesync_core::dynamics::articulated_body_forward_dynamics;
-use telesync_core::dynamics::planar_chain::PlanarArticulatedBody;
+use telesync_core::dynamics::planar_chain::{PlanarArticulatedBody, PlanarMassMatrixAndBias};
+use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics_at_kinematics};
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::planar::paper_slave;
 use telesync_core::{Inertial, ModelError, RobotData, RobotModel};
@@ -111,4 +111,44 @@ fn the_kernel_is_made_for_planar_chains_of_its_size_only() {
     assert!(PlanarArticulatedBody::<2>::of(&slave).is_none());
     assert!(PlanarArticulatedBody::<4>::of(&slave).is_none());
     assert!(PlanarArticulatedBody::<3>::of(&slave.clone().without_planar_kernel()).is_none());
+}
+
+/// The stack mass matrix and bias of N joints ([`PlanarMassMatrixAndBias`], the controller's)
+/// against those forward dynamics leaves on `RobotData`, at the kinematics' sines and cosines.
+fn assert_same_mass_matrix_and_bias<const N: usize>(model: &RobotModel, q: [f64; N], v: [f64; N]) {
+    let kernel = PlanarMassMatrixAndBias::<N>::of(model).expect("a planar chain of N joints");
+    let mut data = RobotData::new(model);
+    forward_kinematics(model, &mut data, &q);
+    let sin_cos = data.sin_cos.as_slice().try_into().unwrap();
+    let (mut mass_matrix, mut bias) = (vec![f64::NAN; N * N], [f64::NAN; N]);
+    kernel.mass_matrix_and_bias(&sin_cos, &v, &mut mass_matrix, &mut bias);
+    forward_dynamics_at_kinematics(model, &mut data, &q, &v, &[0.0; N]).unwrap();
+    assert_eq!(mass_matrix, data.mass_matrix.as_slice(), "M at q {q:?}");
+    assert_eq!(
+        bias.as_slice(),
+        data.tau.as_slice(),
+        "bias at q {q:?}, v {v:?}"
+    );
+}
+
+proptest! {
+    #[test]
+    fn the_stack_mass_matrix_and_bias_are_those_on_robot_data(
+        links in prop::collection::vec(link(), 7),
+        gravity in prop::array::uniform3(-10.0..10.0f64),
+        (q, v, _) in state::<7>(),
+    ) {
+        let model = |n: usize| chain_of(&links[..n], gravity);
+        assert_same_mass_matrix_and_bias::<1>(&model(1), [q[0]], [v[0]]);
+        assert_same_mass_matrix_and_bias::<2>(&model(2), [q[0], q[1]], [v[0], v[1]]);
+        assert_same_mass_matrix_and_bias::<3>(&model(3), [q[0], q[1], q[2]], [v[0], v[1], v[2]]);
+        assert_same_mass_matrix_and_bias::<7>(&model(7), q, v);
+    }
+}
+
+#[test]
+fn the_stack_mass_matrix_and_bias_are_made_only_for_planar_chains_of_their_size() {
+    assert!(PlanarMassMatrixAndBias::<3>::of(&paper_slave()).is_some());
+    assert!(PlanarMassMatrixAndBias::<2>::of(&paper_slave()).is_none());
+    assert!(PlanarMassMatrixAndBias::<3>::of(&paper_slave().without_planar_kernel()).is_none());
 }

@@ -18,12 +18,17 @@
 //! ∂q̈/∂q_I = M⁻¹ Jᵀ K_I, ∂q̈/∂τ_O = M⁻¹, ∂q̇_I/∂q = −J. The passes themselves are in
 //! [`super::derivative_passes`].
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
 use super::stiff_part::stiff_part;
 use super::{ControllerParams, TaskTarget};
 use crate::cholesky;
+use crate::dynamics::forward::{
+    fixed_size_mass_matrix_and_bias, forward_dynamics_at_kinematics_with, MassMatrixAndBias,
+};
 use crate::dynamics::{forward_dynamics_at_kinematics, gravity_at_kinematics};
 use crate::kinematics::{forward_kinematics, tool_jacobian};
 use crate::scalar::{derivative, seeded, Dual};
@@ -130,6 +135,9 @@ pub struct ClosedLoop {
     unit_pass: ResidualPass<DERIVATIVE_CHUNK>,
     s_pass: SPass,
     rates: SensitivityRates,
+    /// M and N at the measured state on the stack, for a planar chain of a fixed size (the
+    /// general recursions otherwise): the same bits.
+    measured_dynamics: Option<Arc<dyn MassMatrixAndBias>>,
 }
 
 /// Rows of the tool Jacobian on the task axes (m × n).
@@ -202,6 +210,7 @@ impl ClosedLoop {
                 gradient: DVector::zeros(n),
                 objective: 0.0,
             },
+            measured_dynamics: fixed_size_mass_matrix_and_bias(&model),
             model,
             params,
         })
@@ -293,7 +302,13 @@ impl ClosedLoop {
     /// and [`ClosedLoop::torque_at_kinematics`] calls: M, its Cholesky factor, the bias
     /// N = C q̇ + B q̇ + G and q̈ = M⁻¹ (τ_c − N), into [`ClosedLoop::data`].
     pub(crate) fn dynamics_at_torque(&mut self, q: &[f64], v: &[f64]) -> Result<(), ModelError> {
-        forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, self.torque.as_slice())
+        let tau = self.torque.as_slice();
+        match &self.measured_dynamics {
+            Some(kernel) => {
+                forward_dynamics_at_kinematics_with(kernel.as_ref(), &mut self.data, v, tau)
+            }
+            None => forward_dynamics_at_kinematics(&self.model, &mut self.data, q, v, tau),
+        }
     }
 
     /// [`ClosedLoop::linearize_at_torque`] after [`ClosedLoop::dynamics_at_torque`] at the same

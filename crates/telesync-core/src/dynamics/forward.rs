@@ -45,12 +45,76 @@ pub fn forward_dynamics_at_kinematics<T: Real>(
         let zeros = [T::zero(); MAX_STACK_DOF];
         rnea_from_kinematics(model, data, q, v, &zeros[..n], true);
     }
-    for i in 0..n {
+    solve_at_mass_matrix_and_bias(data, tau)
+}
+
+/// q̈ = M⁻¹ (τ − N) into `data.qdd` from M and N in `data.mass_matrix` and `data.tau`, its
+/// factor into `data.mass_cholesky`.
+#[inline(always)]
+fn solve_at_mass_matrix_and_bias<T: Real>(
+    data: &mut RobotData<T>,
+    tau: &[T],
+) -> Result<(), ModelError> {
+    for i in 0..data.qdd.len() {
         data.qdd[i] = tau[i] - data.tau[i];
     }
     cholesky::factor(&data.mass_matrix, &mut data.mass_cholesky)?;
     cholesky::solve_in_place(&data.mass_cholesky, &mut data.qdd);
     Ok(())
+}
+
+/// The mass matrix and bias of one model, made for it once: what
+/// [`forward_dynamics_at_kinematics`] forms first, in f64.
+pub(crate) trait MassMatrixAndBias: std::fmt::Debug + Send + Sync {
+    /// M into `data.mass_matrix` and N = C v + B v + G into `data.tau` at the joints' sines and
+    /// cosines in `data.sin_cos` (the kernel's model's `data`), the same bits as
+    /// [`forward_dynamics_at_kinematics`] leaves there.
+    fn mass_matrix_and_bias(&self, data: &mut RobotData<f64>, v: &[f64]);
+}
+
+impl<const N: usize> MassMatrixAndBias for planar_chain::PlanarMassMatrixAndBias<N> {
+    #[inline]
+    fn mass_matrix_and_bias(&self, data: &mut RobotData<f64>, v: &[f64]) {
+        let sin_cos: &[(f64, f64); N] = data.sin_cos[..N].try_into().expect("N joints");
+        let v: &[f64; N] = v[..N].try_into().expect("N joints");
+        let mut bias = [0.0; N];
+        self.mass_matrix_and_bias(sin_cos, v, data.mass_matrix.as_mut_slice(), &mut bias);
+        data.tau.as_mut_slice()[..N].copy_from_slice(&bias);
+    }
+}
+
+/// The fixed-size kernel ([`planar_chain::PlanarMassMatrixAndBias`]) of a planar chain of up to
+/// [`cholesky::FIXED_MAX`] joints, `None` for other models (which keep the general recursions).
+pub(crate) fn fixed_size_mass_matrix_and_bias(
+    model: &RobotModel,
+) -> Option<std::sync::Arc<dyn MassMatrixAndBias>> {
+    use planar_chain::PlanarMassMatrixAndBias as Kernel;
+    use std::sync::Arc;
+    fn made<const N: usize>(model: &RobotModel) -> Option<Arc<dyn MassMatrixAndBias>> {
+        Kernel::<N>::of(model).map(|k| Arc::new(k) as Arc<dyn MassMatrixAndBias>)
+    }
+    match model.dof() {
+        1 => made::<1>(model),
+        2 => made::<2>(model),
+        3 => made::<3>(model),
+        4 => made::<4>(model),
+        5 => made::<5>(model),
+        6 => made::<6>(model),
+        7 => made::<7>(model),
+        _ => None,
+    }
+}
+
+/// [`forward_dynamics_at_kinematics`] with M and N formed by `kernel`, made for `data`'s model:
+/// the same operations, so the same M, factor, N and q̈, bit for bit.
+pub(crate) fn forward_dynamics_at_kinematics_with(
+    kernel: &dyn MassMatrixAndBias,
+    data: &mut RobotData<f64>,
+    v: &[f64],
+    tau: &[f64],
+) -> Result<(), ModelError> {
+    kernel.mass_matrix_and_bias(data, v);
+    solve_at_mass_matrix_and_bias(data, tau)
 }
 
 #[cfg(test)]
@@ -73,5 +137,56 @@ mod tests {
         assert!(apart.tau.amax() > 0.1 && apart.mass_matrix.amax() > 0.01);
         assert_eq!(together.mass_matrix, apart.mass_matrix);
         assert_eq!(together.tau, apart.tau);
+    }
+
+    /// The fixed-size kernel, behind [`fixed_size_mass_matrix_and_bias`], gives the general
+    /// kernel's M, factor, N and q̈, bit for bit, on chains of 1 to 7 joints (with friction,
+    /// rotor inertia and centres of mass off the link's line) at states across the circle, at
+    /// rest and fast (`tests/planar_fixed_size.rs` checks random chains).
+    #[test]
+    fn the_fixed_size_mass_matrix_and_bias_are_the_general_kernels_bit_for_bit() {
+        use crate::planar::uniform_chain;
+        let mut models = vec![paper_slave()];
+        models.extend((1..=7).map(uniform_chain));
+        models.extend((1..=7).map(|n| {
+            let mut model = uniform_chain(n);
+            for (i, joint) in model.joints.iter_mut().enumerate() {
+                joint.damping = 0.3 + 0.1 * i as f64;
+                joint.armature = 0.02 * (i + 1) as f64;
+                joint.body.com.y = 0.05 * (i as f64 - 1.0);
+                joint.body.inertia[(2, 2)] += 0.01 * i as f64;
+            }
+            model
+        }));
+        let mut checked = 0;
+        for model in &models {
+            let n = model.dof();
+            let kernel = fixed_size_mass_matrix_and_bias(model).expect("a planar chain of ≤ 7");
+            for k in 0..50 {
+                let phase = 0.37 * k as f64;
+                let q: Vec<f64> = (0..n)
+                    .map(|i| 3.0 * (phase + 1.3 * i as f64).sin())
+                    .collect();
+                let speed = [0.0, 0.5, 8.0][k % 3];
+                let v: Vec<f64> = (0..n).map(|i| speed * (phase - i as f64).cos()).collect();
+                let tau: Vec<f64> = (0..n)
+                    .map(|i| 2.0 * (0.5 * phase + i as f64).cos())
+                    .collect();
+                let mut general = RobotData::<f64>::new(model);
+                forward_kinematics(model, &mut general, &q);
+                let mut fixed = general.clone();
+                forward_dynamics_at_kinematics(model, &mut general, &q, &v, &tau).unwrap();
+                forward_dynamics_at_kinematics_with(kernel.as_ref(), &mut fixed, &v, &tau).unwrap();
+                assert_eq!(general.mass_matrix, fixed.mass_matrix, "n = {n}, q = {q:?}");
+                assert_eq!(general.tau, fixed.tau, "n = {n}, q = {q:?}, v = {v:?}");
+                assert_eq!(general.mass_cholesky, fixed.mass_cholesky, "n = {n}");
+                assert_eq!(general.qdd, fixed.qdd, "n = {n}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 50 * models.len());
+        // Not a planar chain, or longer than the fixed sizes: no kernel.
+        assert!(fixed_size_mass_matrix_and_bias(&paper_slave().without_planar_kernel()).is_none());
+        assert!(fixed_size_mass_matrix_and_bias(&crate::planar::uniform_chain(8)).is_none());
     }
 }

@@ -484,7 +484,9 @@ fn mass_matrix_at_transforms<T: Real>(
 }
 
 mod fixed_size;
+mod fixed_size_mass_matrix;
 pub use fixed_size::PlanarArticulatedBody;
+pub use fixed_size_mass_matrix::PlanarMassMatrixAndBias;
 
 /// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd` by the articulated-body
 /// algorithm, from q directly: writes `data.sin_cos`; M, its factor and `data.tau` are left
