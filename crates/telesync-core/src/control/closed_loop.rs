@@ -185,6 +185,67 @@ pub(crate) fn control_torque<T: Real>(
     super::null_space::add_null_space_damping(params, data, v, tau);
 }
 
+/// [`control_torque`] in f64, with n = N known when compiled for chains of up to
+/// [`cholesky::FIXED_MAX`] joints (N = 0: the generic loops): the same operations in the same
+/// order, so the same bits, with the task rows of J gathered once and no index checks.
+fn control_torque_f64(
+    params: &ControllerParams,
+    data: &RobotData<f64>,
+    point: &OperatingPoint,
+    tau: &mut [f64],
+) {
+    cholesky::with_fixed_size!(
+        point.v.len(),
+        control_torque_fixed(params, data, point, tau)
+    )
+}
+
+/// [`control_torque_f64`] for N joints (N = 0: [`control_torque`] itself).
+#[inline(always)]
+fn control_torque_fixed<const N: usize>(
+    params: &ControllerParams,
+    data: &RobotData<f64>,
+    point: &OperatingPoint,
+    tau: &mut [f64],
+) {
+    if N == 0 {
+        return control_torque(params, data, point, tau);
+    }
+    let (v, tau_o): (&[f64; N], &[f64; N]) = (
+        point.v[..N].try_into().expect("N joints"),
+        point.tau_o[..N].try_into().expect("N joints"),
+    );
+    let (target, target_velocity) = (&point.target.position, &point.target.velocity);
+    let jacobian = &data.jacobian.as_slice()[..3 * N];
+    // The task rows of J (m × N, m ≤ 3) and the force F on them.
+    let mut rows = [[0.0; N]; 3];
+    let mut force = [0.0; 3];
+    let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
+    let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
+    for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
+        let row = &mut rows[k];
+        for j in 0..N {
+            row[j] = jacobian[axis + 3 * j];
+        }
+        let e = target[k] - data.tool_position[axis];
+        let mut tool_velocity = 0.0;
+        for j in 0..N {
+            tool_velocity += row[j] * v[j];
+        }
+        let e_dot = target_velocity[k] - tool_velocity;
+        force[k] = e * kp + e_dot * kd + q_i * ki;
+    }
+    let m = params.task_axes.len().min(3);
+    for j in 0..N {
+        let mut t = tau_o[j];
+        for k in 0..m {
+            t += rows[k][j] * force[k];
+        }
+        tau[j] = t;
+    }
+    super::null_space::add_null_space_damping(params, data, point.v, tau);
+}
+
 impl ClosedLoop {
     /// Builds the closed loop of `model` under `params` (validated).
     pub fn new(model: RobotModel, params: ControllerParams) -> Result<Self, super::ParamError> {
@@ -248,7 +309,7 @@ impl ClosedLoop {
     /// The control torque at `point` into `self.torque`, at the kinematics of the last
     /// [`ClosedLoop::kinematics`] call (which must have been made at `point.q`).
     pub fn torque_at_kinematics(&mut self, point: &OperatingPoint) {
-        control_torque(&self.params, &self.data, point, self.torque.as_mut_slice());
+        control_torque_f64(&self.params, &self.data, point, self.torque.as_mut_slice());
         if self.params.gravity_compensation {
             gravity_at_kinematics(&self.model, &mut self.data);
             self.torque += &self.data.tau;
@@ -409,5 +470,74 @@ impl ClosedLoop {
         self.s_pass.run(&along, rates);
         cholesky::solve_columns_in_place(&self.data.mass_cholesky, &mut rates.rate_v);
         &self.rates
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::{paper_slave, uniform_chain};
+
+    /// The f64 control torque with the chain's size known when compiled is the generic one, bit
+    /// for bit: chains of 1 to 9 joints (the fixed sizes and past them), one to three task
+    /// axes, the null-space damping off and on, moving targets and non-zero q_I and τ_O.
+    #[test]
+    fn the_fixed_size_control_torque_is_the_generic_one_bit_for_bit() {
+        let mut models = vec![paper_slave()];
+        models.extend((1..=9).map(uniform_chain));
+        let (mut checked, mut pushed) = (0, 0);
+        for model in models {
+            let n = model.dof();
+            for (axes, damping) in [(vec![0, 1], 0.0), (vec![1], 0.0), (vec![0, 1, 2], 0.4)] {
+                let m = axes.len();
+                if m > n {
+                    continue;
+                }
+                let params = ControllerParams {
+                    task_axes: axes,
+                    kp: vec![1000.0, 800.0, 600.0][..m].to_vec(),
+                    kd: vec![40.0, 30.0, 20.0][..m].to_vec(),
+                    ki: vec![5.0, 3.0, 1.0][..m].to_vec(),
+                    null_space_damping: damping,
+                    master_offset: vec![0.05, -0.1, 0.0][..m].to_vec(),
+                    ..ControllerParams::paper(n)
+                };
+                let mut closed_loop = ClosedLoop::new(model.clone(), params.clone()).unwrap();
+                for k in 0..20 {
+                    let phase = 0.41 * k as f64;
+                    let q: Vec<f64> = (0..n).map(|i| 2.0 * (phase + i as f64).sin()).collect();
+                    let v: Vec<f64> = (0..n)
+                        .map(|i| 3.0 * (phase - 2.0 * i as f64).cos())
+                        .collect();
+                    let tau_o: Vec<f64> = (0..n).map(|i| (0.3 * phase + i as f64).sin()).collect();
+                    let q_i = [0.01 * phase, -0.02, 0.003 * k as f64];
+                    let target = TaskTarget {
+                        position: [0.2 * phase.cos(), -0.3, 0.05],
+                        velocity: [0.1, -0.2 * phase.sin(), 0.3],
+                    };
+                    let point = OperatingPoint {
+                        target: &target,
+                        q: &q,
+                        v: &v,
+                        error_integral: &q_i[..m],
+                        tau_o: &tau_o,
+                    };
+                    closed_loop.kinematics(&q);
+                    let (mut generic, mut fixed) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                    control_torque(&params, closed_loop.data(), &point, &mut generic);
+                    control_torque_f64(&params, closed_loop.data(), &point, &mut fixed);
+                    assert_eq!(fixed, generic, "n = {n}, {:?}, q = {q:?}", params.task_axes);
+                    assert!(generic.iter().all(|t| t.is_finite()));
+                    pushed += generic.iter().any(|t| t.abs() > 1e-3) as usize;
+                    checked += 1;
+                }
+            }
+        }
+        // Every chain with every axis set it has joints for (one joint: one axis).
+        assert_eq!(checked, (10 * 3 - 2 - 1) * 20);
+        assert!(
+            pushed + 5 >= checked,
+            "{pushed} of {checked} torques not zero"
+        );
     }
 }
