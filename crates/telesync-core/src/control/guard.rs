@@ -279,6 +279,8 @@ struct Workspace {
     brake: Vec<f64>,
     /// q̈_c = M⁻¹ (τ_c − N), the commanded acceleration.
     command: DVector<f64>,
+    /// −q̇_i / T_s, the velocity decay's acceleration.
+    settle: Vec<f64>,
     accel: DVector<f64>,
     /// τ = M q̈ + N of the last trial (λ, κ), and of the trial at the end of the share solved for.
     trial: DVector<f64>,
@@ -305,6 +307,7 @@ impl LimitGuard {
                 speeding: vec![false; n],
                 brake: vec![0.0; n],
                 command: DVector::zeros(n),
+                settle: vec![0.0; n],
                 accel: DVector::zeros(n),
                 trial: DVector::zeros(n),
                 trial_end: DVector::zeros(n),
@@ -504,25 +507,12 @@ impl Workspace {
             return action;
         }
         // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
+        for (settle, &v) in self.settle.iter_mut().zip(v) {
+            *settle = -v / (SETTLE_BANDS * g.band);
+        }
+        let n = tau.len();
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
-            for i in 0..guard.sigma.len() {
-                let s = guard.sigma[i];
-                let settle = -v[i] / (SETTLE_BANDS * g.band);
-                // The speed brakes yield with the decay: the position brakes come first.
-                let held = if guard.speeding[i] { decay } else { 1.0 };
-                guard.accel[i] = (1.0 - s.abs())
-                    * (scale * guard.command[i] + (1.0 - scale) * decay * settle)
-                    + held * s * guard.brake[i];
-            }
-            guard.trial.copy_from(at_state.bias);
-            guard
-                .trial
-                .gemv(1.0, at_state.mass_matrix, &guard.accel, 1.0);
-            guard
-                .trial
-                .iter()
-                .zip(&model.joints)
-                .all(|(t, j)| t.abs() <= j.limits.effort)
+            cholesky::with_fixed_size!(n, trial_fits(guard, at_state, model, scale, decay))
         };
         if !fits(self, 1.0, 1.0) {
             // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
@@ -552,6 +542,54 @@ impl Workspace {
             tau[i] = self.trial[i].clamp(-effort, effort);
         }
         action
+    }
+}
+
+/// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`) into `work.trial`; whether
+/// it is within every joint's effort limit. n = N known when compiled (N = 0: read at run time).
+#[inline(always)]
+fn trial_fits<const N: usize>(
+    work: &mut Workspace,
+    at_state: &AtState,
+    model: &RobotModel,
+    scale: f64,
+    decay: f64,
+) -> bool {
+    let n = if N == 0 { work.sigma.len() } else { N };
+    let (sigma, speeding, brake) = (&work.sigma[..n], &work.speeding[..n], &work.brake[..n]);
+    let (command, settle) = (&work.command.as_slice()[..n], &work.settle[..n]);
+    let accel = &mut work.accel.as_mut_slice()[..n];
+    for i in 0..n {
+        let s = sigma[i];
+        // The speed brakes yield with the decay: the position brakes come first.
+        let held = if speeding[i] { decay } else { 1.0 };
+        accel[i] = (1.0 - s.abs()) * (scale * command[i] + (1.0 - scale) * decay * settle[i])
+            + held * s * brake[i];
+    }
+    let trial = &mut work.trial.as_mut_slice()[..n];
+    mass_times_plus_bias::<N>(at_state, accel, trial);
+    let joints = &model.joints[..n];
+    let mut within = true;
+    for i in 0..n {
+        within &= trial[i].abs() <= joints[i].limits.effort;
+    }
+    within
+}
+
+/// τ = N + M q̈ into `out` (n) for the accelerations `accel` (n), with M and N of `at_state`: the
+/// operations of nalgebra's `gemv(1, M, q̈, 1)` on N (column by column, τ_i ← M_ij q̈_j + τ_i; the
+/// products by 1 exact), so the same bits, on the column-major storage without its checks.
+/// n = N known when compiled (N = 0: read at run time).
+#[inline(always)]
+fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: &mut [f64]) {
+    let n = if N == 0 { out.len() } else { N };
+    let (mass_matrix, out) = (&at_state.mass_matrix.as_slice()[..n * n], &mut out[..n]);
+    out.copy_from_slice(&at_state.bias.as_slice()[..n]);
+    for j in 0..n {
+        let x = accel[j];
+        for i in 0..n {
+            out[i] = mass_matrix[i + j * n] * x + out[i];
+        }
     }
 }
 
@@ -787,6 +825,37 @@ mod tests {
                 proven > 200 && braked > 200 && silent_unproven > 0,
                 "n = {n}: {proven} proven silent, {braked} braked, {silent_unproven} silent unproven"
             );
+        }
+    }
+
+    /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
+    #[test]
+    fn the_guards_mass_times_acceleration_is_nalgebras_gemv_bit_for_bit() {
+        for n in 1..=9 {
+            for k in 0..20 {
+                let phase = 0.7 * k as f64 + n as f64;
+                let mass_matrix =
+                    DMatrix::from_fn(n, n, |i, j| (phase + 1.3 * i as f64 - 0.7 * j as f64).sin());
+                let bias = DVector::from_fn(n, |i, _| 10.0 * (phase * i as f64).cos());
+                let accel = DVector::from_fn(n, |i, _| 300.0 * (2.0 * phase - i as f64).sin());
+                let mut expected = bias.clone();
+                expected.gemv(1.0, &mass_matrix, &accel, 1.0);
+                let at_state = AtState {
+                    q: &[],
+                    v: &[],
+                    mass_matrix: &mass_matrix,
+                    bias: &bias,
+                };
+                let mut got = vec![f64::NAN; n];
+                cholesky::with_fixed_size!(
+                    n,
+                    mass_times_plus_bias(&at_state, accel.as_slice(), &mut got)
+                );
+                assert_eq!(got, expected.as_slice(), "n = {n}, k = {k}");
+                let mut run_time = vec![f64::NAN; n];
+                mass_times_plus_bias::<0>(&at_state, accel.as_slice(), &mut run_time);
+                assert_eq!(run_time, got, "n = {n}, k = {k}");
+            }
         }
     }
 
