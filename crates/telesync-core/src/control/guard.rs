@@ -236,7 +236,7 @@ type Share = fn(f64) -> f64;
 
 /// The largest x ∈ [0, 1] for which τ₀ + x (τ₁ − τ₀) is within every joint's effort limit, given
 /// that τ₀ (`start`, n) is; τ₁ is `end` (n). Exact, where a bisection would stop short of it.
-fn largest_fitting_share(start: &DVector<f64>, end: &DVector<f64>, model: &RobotModel) -> f64 {
+fn largest_fitting_share(start: &[f64], end: &[f64], model: &RobotModel) -> f64 {
     let mut share = 1.0_f64;
     for ((&t0, &t1), joint) in start.iter().zip(end.iter()).zip(&model.joints) {
         let effort = joint.limits.effort;
@@ -478,31 +478,9 @@ impl Workspace {
         tau: &mut [f64],
     ) -> GuardAction {
         let (q, v) = (at_state.q, at_state.v);
+        let n = tau.len();
         let mut action = GuardAction::silent();
-        let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
-        for i in 0..tau.len() {
-            let x = q[i] - params.joint_center[i];
-            let reach = params.joint_limit[i] - g.margin;
-            let a = g.deceleration[i];
-            let width = a * g.band;
-            let qdd = self.command[i];
-            let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
-            let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
-            // Signed: the braking acceleration is −σ b towards the upper line, +σ b the lower.
-            (self.sigma[i], self.brake[i]) = if upper >= lower {
-                (-upper, braking_deceleration(reach - x, v[i], a))
-            } else {
-                (lower, braking_deceleration(reach + x, -v[i], a))
-            };
-            let speed = g.speed_limit[i];
-            let towards = v[i].signum();
-            let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed, width);
-            self.speeding[i] = fast > self.sigma[i].abs();
-            if self.speeding[i] {
-                (self.sigma[i], self.brake[i]) = (-towards * fast, a);
-            }
-            action.braking += (self.sigma[i] != 0.0) as usize;
-        }
+        action.braking = cholesky::with_fixed_size!(n, shares(self, g, params, q, v));
         if action.braking == 0 {
             return action;
         }
@@ -510,7 +488,6 @@ impl Workspace {
         for (settle, &v) in self.settle.iter_mut().zip(v) {
             *settle = -v / (SETTLE_BANDS * g.band);
         }
-        let n = tau.len();
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
             cholesky::with_fixed_size!(n, trial_fits(guard, at_state, model, scale, decay))
         };
@@ -527,7 +504,8 @@ impl Workspace {
                 (|_| 0.0, |x| x)
             };
             if lambda_fits || fits(self, 0.0, 0.0) {
-                let share = largest_fitting_share(&self.trial, &self.trial_end, model);
+                let share =
+                    largest_fitting_share(self.trial.as_slice(), self.trial_end.as_slice(), model);
                 fits(self, scale_of(share), decay_of(share));
                 action.command_scale = scale_of(share);
             } else {
@@ -543,6 +521,50 @@ impl Workspace {
         }
         action
     }
+}
+
+/// Each joint's share σ_i (signed: −σ b towards the upper line, +σ b the lower), its brake b_i and
+/// whether it is the speed share into `work`, from q̈_c in `work.command` at the measured (q, q̇)
+/// (see the module doc); returns the number of joints with σ_i ≠ 0. n = N known when compiled
+/// (N = 0: read at run time).
+#[inline(always)]
+fn shares<const N: usize>(
+    work: &mut Workspace,
+    g: &LimitGuardParams,
+    params: &ControllerParams,
+    q: &[f64],
+    v: &[f64],
+) -> usize {
+    let n = if N == 0 { work.sigma.len() } else { N };
+    let (q, v, command) = (&q[..n], &v[..n], &work.command.as_slice()[..n]);
+    let (center, limit) = (&params.joint_center[..n], &params.joint_limit[..n]);
+    let (deceleration, speed_limit) = (&g.deceleration[..n], &g.speed_limit[..n]);
+    let (sigma, brake) = (&mut work.sigma[..n], &mut work.brake[..n]);
+    let speeding = &mut work.speeding[..n];
+    let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
+    let mut braking = 0;
+    for i in 0..n {
+        let x = q[i] - center[i];
+        let reach = limit[i] - g.margin;
+        let a = deceleration[i];
+        let width = a * g.band;
+        let qdd = command[i];
+        let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
+        let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
+        (sigma[i], brake[i]) = if upper >= lower {
+            (-upper, braking_deceleration(reach - x, v[i], a))
+        } else {
+            (lower, braking_deceleration(reach + x, -v[i], a))
+        };
+        let towards = v[i].signum();
+        let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed_limit[i], width);
+        speeding[i] = fast > sigma[i].abs();
+        if speeding[i] {
+            (sigma[i], brake[i]) = (-towards * fast, a);
+        }
+        braking += (sigma[i] != 0.0) as usize;
+    }
+    braking
 }
 
 /// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`) into `work.trial`; whether
@@ -826,6 +848,51 @@ mod tests {
                 "n = {n}: {proven} proven silent, {braked} braked, {silent_unproven} silent unproven"
             );
         }
+    }
+
+    /// The guard's shares and trial torques with the chain's size known when compiled are those
+    /// with the size read at run time, bit for bit, on silent, braking and scaled-back cases.
+    #[test]
+    fn the_fixed_size_shares_and_trials_are_the_run_time_size_ones() {
+        fn compare<const N: usize>(model: &RobotModel) -> usize {
+            let params = ControllerParams::paper(N);
+            let g = LimitGuardParams::for_model(model, &params);
+            let (mut fixed, mut general) = (
+                LimitGuard::new(model, g.clone()),
+                LimitGuard::new(model, g.clone()),
+            );
+            let mut data = RobotData::new(model);
+            let mut braked = 0;
+            for (q, v, tau) in cases(N, params.joint_limit[0]) {
+                forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+                let at_state = AtState {
+                    q: &q,
+                    v: &v,
+                    mass_matrix: &data.mass_matrix,
+                    bias: &data.tau,
+                };
+                let (a, b) = (&mut fixed.work, &mut general.work);
+                a.command.copy_from(&data.qdd);
+                b.command.copy_from(&data.qdd);
+                let braking = shares::<N>(a, &g, &params, &q, &v);
+                assert_eq!(braking, shares::<0>(b, &g, &params, &q, &v));
+                assert_eq!(
+                    (&a.sigma, &a.brake, &a.speeding),
+                    (&b.sigma, &b.brake, &b.speeding)
+                );
+                a.settle.iter_mut().zip(&v).for_each(|(s, v)| *s = -v);
+                b.settle.copy_from_slice(&a.settle);
+                for (scale, decay) in [(1.0, 1.0), (0.3, 1.0), (0.0, 0.6), (0.0, 0.0)] {
+                    let fits = trial_fits::<N>(a, &at_state, model, scale, decay);
+                    assert_eq!(fits, trial_fits::<0>(b, &at_state, model, scale, decay));
+                    assert_eq!(a.trial, b.trial);
+                }
+                braked += (braking > 0) as usize;
+            }
+            braked
+        }
+        assert!(compare::<3>(&paper_slave()) > 10);
+        assert!(compare::<7>(&uniform_chain(7)) > 10);
     }
 
     /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
