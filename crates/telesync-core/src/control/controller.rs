@@ -81,6 +81,8 @@ struct Optimized {
     reset: Option<ResetReason>,
     /// Whether the optimal term was held off after an earlier reset.
     held: bool,
+    /// The largest |S| entry, where it is known and S has not changed since.
+    largest_sensitivity: Option<f64>,
 }
 
 /// Obstacles held per step; more are ignored beyond this many (preallocated).
@@ -348,15 +350,20 @@ impl Controller {
             SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
         };
         let params = self.closed_loop.params();
+        let (largest, s_finite) = largest_and_finite(self.sensitivity.s.as_slice());
         let finite = self
             .report
             .gradient
             .as_slice()
             .iter()
             .all(|g| g.is_finite())
-            && self.sensitivity.s.as_slice().iter().all(|s| s.is_finite())
+            && s_finite
             && objective.is_finite();
-        let clamped = finite && self.sensitivity.clamp(params.sensitivity_limit);
+        // SensitivityIntegrator::clamp, with the largest entry of the scan above.
+        let clamped = finite && largest > params.sensitivity_limit;
+        if clamped {
+            self.sensitivity.s *= params.sensitivity_limit / largest;
+        }
         let mut at_bound = 0;
         if finite {
             for j in 0..self.state.tau_o.len() {
@@ -380,6 +387,7 @@ impl Controller {
             self.sensitivity.reset();
             self.state.tau_o.fill(0.0);
         }
+        let unchanged = !clamped && reset.is_none();
         Ok((
             objective,
             Optimized {
@@ -387,6 +395,7 @@ impl Controller {
                 at_bound,
                 reset,
                 held: false,
+                largest_sensitivity: unchanged.then_some(largest),
             },
         ))
     }
@@ -450,7 +459,9 @@ impl Controller {
         r.objective = objective;
         r.saturated_joints = saturated;
         r.limit_violation = limit_violation;
-        r.max_abs_sensitivity = self.sensitivity.max_abs();
+        r.max_abs_sensitivity = optimized
+            .largest_sensitivity
+            .unwrap_or_else(|| self.sensitivity.max_abs());
         r.sensitivity_clamped = optimized.clamped;
         r.guarded_joints = guarded.braking;
         r.guard_command_scale = guarded.command_scale;
@@ -469,6 +480,19 @@ impl Controller {
         r.step_interval = h;
         Ok(&self.report)
     }
+}
+
+/// The largest |entry| of `s`, found as [`SensitivityIntegrator::max_abs`] finds it (NaN
+/// skipped: the same value), and whether every entry is finite (x · 0 is 0 exactly for finite x,
+/// NaN otherwise), in one pass.
+fn largest_and_finite(s: &[f64]) -> (f64, bool) {
+    let (mut largest, mut zero) = (0.0, 0.0);
+    for &x in s {
+        let a = x.abs();
+        largest = if a > largest { a } else { largest };
+        zero += x * 0.0;
+    }
+    (largest, zero == 0.0)
 }
 
 impl SlaveController for Controller {
@@ -502,6 +526,36 @@ mod tests {
     use crate::control::{SensitivityScheme, StepStatus, TaskTarget};
     use crate::planar::paper_slave;
     use nalgebra::Vector3;
+
+    /// The one pass over S finds the largest entry [`SensitivityIntegrator::max_abs`] finds,
+    /// bit for bit, and says whether every entry is finite, with NaN and infinities anywhere.
+    #[test]
+    fn the_one_pass_over_s_finds_its_largest_entry_and_whether_it_is_finite() {
+        let mut sensitivity = SensitivityIntegrator::new(3, 2);
+        let entries = sensitivity.s.len();
+        for k in 0..200 {
+            for (i, s) in sensitivity.s.iter_mut().enumerate() {
+                *s = 1e3
+                    * ((k * 7 + i * 13) as f64 * 0.37).sin().powi(3)
+                    * [1.0, -0.0, 1e-300][k % 3];
+            }
+            let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][k % 3];
+            if k % 4 == 1 {
+                sensitivity.s[(k * 5) % entries] = bad;
+            }
+            let (largest, finite) = largest_and_finite(sensitivity.s.as_slice());
+            assert_eq!(
+                largest.to_bits(),
+                sensitivity.max_abs().to_bits(),
+                "k = {k}"
+            );
+            assert_eq!(
+                finite,
+                sensitivity.s.iter().all(|s| s.is_finite()),
+                "k = {k}"
+            );
+        }
+    }
 
     /// The controller's torque is its control torque, cut to the effort limits, through a guard
     /// that computes its own forward dynamics at the measured state: sharing the closed loop's
