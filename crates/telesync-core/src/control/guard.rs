@@ -599,9 +599,9 @@ fn trial_fits<const N: usize>(
 }
 
 /// τ = N + M q̈ into `out` (n) for the accelerations `accel` (n), with M and N of `at_state`: the
-/// operations of nalgebra's `gemv(1, M, q̈, 1)` on N (column by column, τ_i ← M_ij q̈_j + τ_i; the
-/// products by 1 exact), so the same bits, on the column-major storage without its checks.
-/// n = N known when compiled (N = 0: read at run time).
+/// operations of nalgebra's `gemv(1, M, q̈, 1)` on N (column by column, τ_i ← M_ij q̈_j + τ_i, a
+/// sum of two, so in either order; the products by 1 exact), so the same bits, on the
+/// column-major storage without its checks. n = N known when compiled (N = 0: read at run time).
 #[inline(always)]
 fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: &mut [f64]) {
     let n = if N == 0 { out.len() } else { N };
@@ -610,7 +610,7 @@ fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: 
     for j in 0..n {
         let x = accel[j];
         for i in 0..n {
-            out[i] = mass_matrix[i + j * n] * x + out[i];
+            out[i] += mass_matrix[i + j * n] * x;
         }
     }
 }
