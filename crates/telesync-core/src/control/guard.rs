@@ -236,7 +236,7 @@ type Share = fn(f64) -> f64;
 
 /// The largest x ∈ [0, 1] for which τ₀ + x (τ₁ − τ₀) is within every joint's effort limit, given
 /// that τ₀ (`start`, n) is; τ₁ is `end` (n). Exact, where a bisection would stop short of it.
-fn largest_fitting_share(start: &DVector<f64>, end: &DVector<f64>, model: &RobotModel) -> f64 {
+fn largest_fitting_share(start: &[f64], end: &[f64], model: &RobotModel) -> f64 {
     let mut share = 1.0_f64;
     for ((&t0, &t1), joint) in start.iter().zip(end.iter()).zip(&model.joints) {
         let effort = joint.limits.effort;
@@ -279,6 +279,8 @@ struct Workspace {
     brake: Vec<f64>,
     /// q̈_c = M⁻¹ (τ_c − N), the commanded acceleration.
     command: DVector<f64>,
+    /// −q̇_i / T_s, the velocity decay's acceleration.
+    settle: Vec<f64>,
     accel: DVector<f64>,
     /// τ = M q̈ + N of the last trial (λ, κ), and of the trial at the end of the share solved for.
     trial: DVector<f64>,
@@ -305,6 +307,7 @@ impl LimitGuard {
                 speeding: vec![false; n],
                 brake: vec![0.0; n],
                 command: DVector::zeros(n),
+                settle: vec![0.0; n],
                 accel: DVector::zeros(n),
                 trial: DVector::zeros(n),
                 trial_end: DVector::zeros(n),
@@ -327,6 +330,12 @@ impl LimitGuard {
         }
         // q̈_c = M⁻¹ (τ_c − N): the speed each joint would have one control period on.
         forward_dynamics(model, &mut self.data, q, v, tau)?;
+        if self
+            .params
+            .clear_of_envelope(params, q, v, self.data.qdd.as_slice())
+        {
+            return Ok(GuardAction::silent());
+        }
         self.work.command.copy_from(&self.data.qdd);
         let at_state = AtState {
             q,
@@ -338,11 +347,14 @@ impl LimitGuard {
     }
 
     /// [`LimitGuard::apply`] with the model's dynamics at the measured (q, q̇) already in
-    /// `dynamics`: M in `mass_matrix`, its factor in `mass_cholesky` and N = C q̇ + B q̇ + G in
-    /// `tau`, as [`forward_dynamics`] at this (q, q̇) leaves them (whatever its torque).
-    /// q̈_c = M⁻¹ (τ_c − N) is then one solve with that factor: the same operations as
-    /// [`LimitGuard::apply`]'s, so the same torque, bit for bit. Dynamics at another state give
-    /// a wrong torque: only the controller, which has just factored M at this state, calls it.
+    /// `dynamics`: M in `mass_matrix`, its factor in `mass_cholesky`, N = C q̇ + B q̇ + G in
+    /// `tau` and q̈ = M⁻¹ (τ_d − N) in `qdd`, as [`forward_dynamics`] at this (q, q̇) under the
+    /// torque τ_d = `dynamics_torque` leaves them. q̈_c = M⁻¹ (τ_c − N) is then `dynamics.qdd`
+    /// itself where τ_c is τ_d to the bit (no joint was cut to its effort), one solve with that
+    /// factor otherwise: the same operations as [`LimitGuard::apply`]'s, so the same torque, bit
+    /// for bit. Dynamics at another state give a wrong torque: only the controller, which has
+    /// just factored M at this state, calls it.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn apply_at_dynamics(
         &mut self,
         model: &RobotModel,
@@ -350,16 +362,38 @@ impl LimitGuard {
         q: &[f64],
         v: &[f64],
         dynamics: &RobotData<f64>,
+        dynamics_torque: &[f64],
         tau: &mut [f64],
     ) -> GuardAction {
         if !self.params.enabled {
             return GuardAction::silent();
         }
+        let same_torque = tau.len() == dynamics_torque.len()
+            && tau
+                .iter()
+                .zip(dynamics_torque)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
         let command = &mut self.work.command;
-        for i in 0..tau.len() {
-            command[i] = tau[i] - dynamics.tau[i];
+        if same_torque {
+            if self
+                .params
+                .clear_of_envelope(params, q, v, dynamics.qdd.as_slice())
+            {
+                return GuardAction::silent();
+            }
+            command.copy_from(&dynamics.qdd);
+        } else {
+            for i in 0..tau.len() {
+                command[i] = tau[i] - dynamics.tau[i];
+            }
+            cholesky::solve_in_place(&dynamics.mass_cholesky, command);
+            if self
+                .params
+                .clear_of_envelope(params, q, v, command.as_slice())
+            {
+                return GuardAction::silent();
+            }
         }
-        cholesky::solve_in_place(&dynamics.mass_cholesky, command);
         let at_state = AtState {
             q,
             v,
@@ -367,6 +401,59 @@ impl LimitGuard {
             bias: &dynamics.tau,
         };
         self.work.act(&self.params, model, params, &at_state, tau)
+    }
+}
+
+/// Relative slack of [`LimitGuardParams::clear_of_envelope`]'s comparisons: far more than the
+/// rounding of their own operations (2⁻⁵³ each).
+const CLEAR_SLACK: f64 = 1e-12;
+
+impl LimitGuardParams {
+    /// Whether no joint can reach its braking band, position or speed, this period: a
+    /// sufficient condition for the guard to be silent (every σ_i = 0, so τ = τ_c), without
+    /// its shares' divisions, clamps and brakes, for the commanded accelerations `qdd` (n) at the
+    /// measured (q, q̇). `false` says only that it does not hold; the guard's full computation
+    /// then decides.
+    ///
+    /// With the shares' own speeds u⁺ (towards each line, and |q̇_i|⁺ for the speed limit) and
+    /// distances d, formed by the same floating-point operations: u⁺ + w ≤ √(2 a_i d) gives
+    /// u⁺ − ū(d) ≤ −w, so σ = 1 + (u⁺ − ū) / w ≤ 0 after rounding (rounding is monotone, and −w
+    /// and −1 are exact); |q̇_i|⁺ + min(w, v̄_i / 2) ≤ v̄_i gives σ_v ≤ 0 likewise. The
+    /// comparisons are made with the relative slack [`CLEAR_SLACK`] for their own rounding; a
+    /// joint beyond its inner line (a square root of a negative) and NaN anywhere fail them.
+    #[inline]
+    pub(crate) fn clear_of_envelope(
+        &self,
+        params: &ControllerParams,
+        q: &[f64],
+        v: &[f64],
+        qdd: &[f64],
+    ) -> bool {
+        let period = params.period;
+        let ahead = |speed: f64, accel: f64| speed + period * accel.max(0.0);
+        let joints = q
+            .iter()
+            .zip(v)
+            .zip(qdd)
+            .zip(&params.joint_center)
+            .zip(&params.joint_limit)
+            .zip(&self.deceleration)
+            .zip(&self.speed_limit);
+        let within = |speed: f64, room: f64| speed <= room * (1.0 - CLEAR_SLACK);
+        let mut clear = true;
+        for ((((((&q, &v), &qdd), &center), &limit), &a), &speed) in joints {
+            let x = q - center;
+            let reach = limit - self.margin;
+            let width = a * self.band;
+            let upper = ahead(v, qdd) + width;
+            let lower = ahead(-v, -qdd) + width;
+            let moving = ahead(v.abs(), v.signum() * qdd) + width.min(0.5 * speed);
+            // `&` rather than `&&`: no branch per joint.
+            clear &= within(upper, (2.0 * a * (reach - x)).sqrt())
+                & within(lower, (2.0 * a * (reach + x)).sqrt())
+                & within(moving, speed);
+        }
+        clear
     }
 }
 
@@ -391,54 +478,18 @@ impl Workspace {
         tau: &mut [f64],
     ) -> GuardAction {
         let (q, v) = (at_state.q, at_state.v);
+        let n = tau.len();
         let mut action = GuardAction::silent();
-        let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
-        for i in 0..tau.len() {
-            let x = q[i] - params.joint_center[i];
-            let reach = params.joint_limit[i] - g.margin;
-            let a = g.deceleration[i];
-            let width = a * g.band;
-            let qdd = self.command[i];
-            let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
-            let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
-            // Signed: the braking acceleration is −σ b towards the upper line, +σ b the lower.
-            (self.sigma[i], self.brake[i]) = if upper >= lower {
-                (-upper, braking_deceleration(reach - x, v[i], a))
-            } else {
-                (lower, braking_deceleration(reach + x, -v[i], a))
-            };
-            let speed = g.speed_limit[i];
-            let towards = v[i].signum();
-            let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed, width);
-            self.speeding[i] = fast > self.sigma[i].abs();
-            if self.speeding[i] {
-                (self.sigma[i], self.brake[i]) = (-towards * fast, a);
-            }
-            action.braking += (self.sigma[i] != 0.0) as usize;
-        }
+        action.braking = cholesky::with_fixed_size!(n, shares(self, g, params, q, v));
         if action.braking == 0 {
             return action;
         }
         // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
+        for (settle, &v) in self.settle.iter_mut().zip(v) {
+            *settle = -v / (SETTLE_BANDS * g.band);
+        }
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
-            for i in 0..guard.sigma.len() {
-                let s = guard.sigma[i];
-                let settle = -v[i] / (SETTLE_BANDS * g.band);
-                // The speed brakes yield with the decay: the position brakes come first.
-                let held = if guard.speeding[i] { decay } else { 1.0 };
-                guard.accel[i] = (1.0 - s.abs())
-                    * (scale * guard.command[i] + (1.0 - scale) * decay * settle)
-                    + held * s * guard.brake[i];
-            }
-            guard.trial.copy_from(at_state.bias);
-            guard
-                .trial
-                .gemv(1.0, at_state.mass_matrix, &guard.accel, 1.0);
-            guard
-                .trial
-                .iter()
-                .zip(&model.joints)
-                .all(|(t, j)| t.abs() <= j.limits.effort)
+            cholesky::with_fixed_size!(n, trial_fits(guard, at_state, model, scale, decay))
         };
         if !fits(self, 1.0, 1.0) {
             // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
@@ -453,7 +504,8 @@ impl Workspace {
                 (|_| 0.0, |x| x)
             };
             if lambda_fits || fits(self, 0.0, 0.0) {
-                let share = largest_fitting_share(&self.trial, &self.trial_end, model);
+                let share =
+                    largest_fitting_share(self.trial.as_slice(), self.trial_end.as_slice(), model);
                 fits(self, scale_of(share), decay_of(share));
                 action.command_scale = scale_of(share);
             } else {
@@ -468,6 +520,98 @@ impl Workspace {
             tau[i] = self.trial[i].clamp(-effort, effort);
         }
         action
+    }
+}
+
+/// Each joint's share σ_i (signed: −σ b towards the upper line, +σ b the lower), its brake b_i and
+/// whether it is the speed share into `work`, from q̈_c in `work.command` at the measured (q, q̇)
+/// (see the module doc); returns the number of joints with σ_i ≠ 0. n = N known when compiled
+/// (N = 0: read at run time).
+#[inline(always)]
+fn shares<const N: usize>(
+    work: &mut Workspace,
+    g: &LimitGuardParams,
+    params: &ControllerParams,
+    q: &[f64],
+    v: &[f64],
+) -> usize {
+    let n = if N == 0 { work.sigma.len() } else { N };
+    let (q, v, command) = (&q[..n], &v[..n], &work.command.as_slice()[..n]);
+    let (center, limit) = (&params.joint_center[..n], &params.joint_limit[..n]);
+    let (deceleration, speed_limit) = (&g.deceleration[..n], &g.speed_limit[..n]);
+    let (sigma, brake) = (&mut work.sigma[..n], &mut work.brake[..n]);
+    let speeding = &mut work.speeding[..n];
+    let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
+    let mut braking = 0;
+    for i in 0..n {
+        let x = q[i] - center[i];
+        let reach = limit[i] - g.margin;
+        let a = deceleration[i];
+        let width = a * g.band;
+        let qdd = command[i];
+        let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
+        let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
+        (sigma[i], brake[i]) = if upper >= lower {
+            (-upper, braking_deceleration(reach - x, v[i], a))
+        } else {
+            (lower, braking_deceleration(reach + x, -v[i], a))
+        };
+        let towards = v[i].signum();
+        let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed_limit[i], width);
+        speeding[i] = fast > sigma[i].abs();
+        if speeding[i] {
+            (sigma[i], brake[i]) = (-towards * fast, a);
+        }
+        braking += (sigma[i] != 0.0) as usize;
+    }
+    braking
+}
+
+/// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`) into `work.trial`; whether
+/// it is within every joint's effort limit. n = N known when compiled (N = 0: read at run time).
+#[inline(always)]
+fn trial_fits<const N: usize>(
+    work: &mut Workspace,
+    at_state: &AtState,
+    model: &RobotModel,
+    scale: f64,
+    decay: f64,
+) -> bool {
+    let n = if N == 0 { work.sigma.len() } else { N };
+    let (sigma, speeding, brake) = (&work.sigma[..n], &work.speeding[..n], &work.brake[..n]);
+    let (command, settle) = (&work.command.as_slice()[..n], &work.settle[..n]);
+    let accel = &mut work.accel.as_mut_slice()[..n];
+    for i in 0..n {
+        let s = sigma[i];
+        // The speed brakes yield with the decay: the position brakes come first.
+        let held = if speeding[i] { decay } else { 1.0 };
+        accel[i] = (1.0 - s.abs()) * (scale * command[i] + (1.0 - scale) * decay * settle[i])
+            + held * s * brake[i];
+    }
+    let trial = &mut work.trial.as_mut_slice()[..n];
+    mass_times_plus_bias::<N>(at_state, accel, trial);
+    let joints = &model.joints[..n];
+    let mut within = true;
+    for i in 0..n {
+        within &= trial[i].abs() <= joints[i].limits.effort;
+    }
+    within
+}
+
+/// τ = N + M q̈ into `out` (n) for the accelerations `accel` (n), with M and N of `at_state`: the
+/// operations of nalgebra's `gemv(1, M, q̈, 1)` on N (column by column, τ_i ← M_ij q̈_j + τ_i, a
+/// sum of two, so in either order; the products by 1 exact), so the same bits, on the
+/// column-major storage without its checks. n = N known when compiled (N = 0: read at run time).
+#[inline(always)]
+fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: &mut [f64]) {
+    let n = if N == 0 { out.len() } else { N };
+    let (mass_matrix, out) = (&at_state.mass_matrix.as_slice()[..n * n], &mut out[..n]);
+    out.copy_from_slice(&at_state.bias.as_slice()[..n]);
+    for j in 0..n {
+        let x = accel[j];
+        for i in 0..n {
+            out[i] += mass_matrix[i + j * n] * x;
+        }
     }
 }
 
@@ -597,6 +741,7 @@ mod tests {
             let mut shared = LimitGuard::new(&model, guard_params);
             let mut closed_loop = RobotData::new(&model);
             let (mut braked, mut scaled) = (0, 0);
+            let (mut cut_braked, mut whole_braked) = (0, 0);
             for (q, v, command) in cases(n, params.joint_limit[0]) {
                 let effort: Vec<f64> = model.effort_limits().collect();
                 let tau: Vec<f64> = command
@@ -608,17 +753,176 @@ mod tests {
                 forward_dynamics(&model, &mut closed_loop, &q, &v, &command).unwrap();
                 let (mut expected, mut got) = (tau.clone(), tau.clone());
                 let a = own.apply(&model, &params, &q, &v, &mut expected).unwrap();
-                let b = shared.apply_at_dynamics(&model, &params, &q, &v, &closed_loop, &mut got);
+                let b = shared.apply_at_dynamics(
+                    &model,
+                    &params,
+                    &q,
+                    &v,
+                    &closed_loop,
+                    &command,
+                    &mut got,
+                );
                 assert_eq!(a, b, "n = {n}, q = {q:?}, v = {v:?}");
                 assert_eq!(expected, got, "n = {n}, q = {q:?}, v = {v:?}");
                 braked += (a.braking > 0) as usize;
                 scaled += (a.command_scale < 1.0) as usize;
+                // q̈ under the closed loop's torque serves where the guard's input is that torque.
+                let cut = tau != command;
+                (cut_braked, whole_braked) = (
+                    cut_braked + (cut && a.braking > 0) as usize,
+                    whole_braked + (!cut && a.braking > 0) as usize,
+                );
             }
-            // The cases reach the brake and the scaled-back command, where M and N enter.
+            // The cases reach the brake and the scaled-back command, where M and N enter, with
+            // the command cut to the effort limits and whole.
             assert!(
-                braked >= 10 && scaled >= 3,
-                "n = {n}: {braked} braked, {scaled} scaled"
+                braked >= 10 && scaled >= 3 && cut_braked >= 3 && whole_braked >= 3,
+                "n = {n}: {braked} braked ({cut_braked} cut, {whole_braked} whole), {scaled} scaled"
             );
+        }
+    }
+
+    /// The bound that proves the guard silent holds only where the guard's own shares are all
+    /// zero: wherever it holds, the full computation brakes no joint and leaves τ as it was, bit
+    /// for bit. The states sweep each joint up to and past its envelope (position and speed),
+    /// with commanded accelerations of either sign, so that the bound both holds and fails.
+    #[test]
+    fn the_bound_that_proves_the_guard_silent_holds_only_where_it_is_silent() {
+        for model in [paper_slave(), uniform_chain(7)] {
+            let n = model.dof();
+            let params = ControllerParams::paper(n);
+            let mut g = LimitGuardParams::for_model(&model, &params);
+            // A finite speed limit within reach of the sweep, so that σ_v is exercised too.
+            g.speed_limit = vec![3.0; n];
+            let mut guard = LimitGuard::new(&model, g.clone());
+            let (mass_matrix, bias) = (DMatrix::identity(n, n), DVector::zeros(n));
+            let (mut proven, mut braked, mut silent_unproven) = (0, 0, 0);
+            for k in 0..4000 {
+                let phase = k as f64 * 0.618;
+                // One joint swept up to and past its envelope, the others well inside it.
+                let active = k % n;
+                let sweep = |i: usize, far: f64, near: f64| if i == active { far } else { near };
+                let q: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let side = (1.7 * phase - i as f64).cos();
+                        let depth = 0.2 + 0.85 * (phase + i as f64).sin().abs();
+                        let reach =
+                            params.joint_limit[i] * sweep(i, depth * side.signum(), 0.3 * side);
+                        params.joint_center[i] + reach
+                    })
+                    .collect();
+                let speed = [0.0, 0.3, 1.0, 2.5, 4.0][(k / n) % 5];
+                let v: Vec<f64> = (0..n)
+                    .map(|i| sweep(i, speed, 0.1) * (2.3 * phase + i as f64).sin())
+                    .collect();
+                let push = [0.0, 1.0, 30.0, 300.0][(k / (5 * n)) % 4];
+                let qdd: Vec<f64> = (0..n)
+                    .map(|i| sweep(i, push, 1.0) * (0.7 * phase - 3.0 * i as f64).cos())
+                    .collect();
+                let clear = g.clear_of_envelope(&params, &q, &v, &qdd);
+                let tau: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + phase).sin()).collect();
+                let mut got = tau.clone();
+                guard.work.command.copy_from_slice(&qdd);
+                let at_state = AtState {
+                    q: &q,
+                    v: &v,
+                    mass_matrix: &mass_matrix,
+                    bias: &bias,
+                };
+                let action = guard.work.act(&g, &model, &params, &at_state, &mut got);
+                if clear {
+                    proven += 1;
+                    assert_eq!(
+                        action,
+                        GuardAction::silent(),
+                        "q = {q:?}, v = {v:?}, q̈ = {qdd:?}"
+                    );
+                    assert_eq!(got, tau);
+                }
+                braked += (action.braking > 0) as usize;
+                silent_unproven += (!clear && action.braking == 0) as usize;
+            }
+            // The sweep reaches both sides of the bound and of the guard's own decision.
+            assert!(
+                proven > 200 && braked > 200 && silent_unproven > 0,
+                "n = {n}: {proven} proven silent, {braked} braked, {silent_unproven} silent unproven"
+            );
+        }
+    }
+
+    /// The guard's shares and trial torques with the chain's size known when compiled are those
+    /// with the size read at run time, bit for bit, on silent, braking and scaled-back cases.
+    #[test]
+    fn the_fixed_size_shares_and_trials_are_the_run_time_size_ones() {
+        fn compare<const N: usize>(model: &RobotModel) -> usize {
+            let params = ControllerParams::paper(N);
+            let g = LimitGuardParams::for_model(model, &params);
+            let (mut fixed, mut general) = (
+                LimitGuard::new(model, g.clone()),
+                LimitGuard::new(model, g.clone()),
+            );
+            let mut data = RobotData::new(model);
+            let mut braked = 0;
+            for (q, v, tau) in cases(N, params.joint_limit[0]) {
+                forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+                let at_state = AtState {
+                    q: &q,
+                    v: &v,
+                    mass_matrix: &data.mass_matrix,
+                    bias: &data.tau,
+                };
+                let (a, b) = (&mut fixed.work, &mut general.work);
+                a.command.copy_from(&data.qdd);
+                b.command.copy_from(&data.qdd);
+                let braking = shares::<N>(a, &g, &params, &q, &v);
+                assert_eq!(braking, shares::<0>(b, &g, &params, &q, &v));
+                assert_eq!(
+                    (&a.sigma, &a.brake, &a.speeding),
+                    (&b.sigma, &b.brake, &b.speeding)
+                );
+                a.settle.iter_mut().zip(&v).for_each(|(s, v)| *s = -v);
+                b.settle.copy_from_slice(&a.settle);
+                for (scale, decay) in [(1.0, 1.0), (0.3, 1.0), (0.0, 0.6), (0.0, 0.0)] {
+                    let fits = trial_fits::<N>(a, &at_state, model, scale, decay);
+                    assert_eq!(fits, trial_fits::<0>(b, &at_state, model, scale, decay));
+                    assert_eq!(a.trial, b.trial);
+                }
+                braked += (braking > 0) as usize;
+            }
+            braked
+        }
+        assert!(compare::<3>(&paper_slave()) > 10);
+        assert!(compare::<7>(&uniform_chain(7)) > 10);
+    }
+
+    /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
+    #[test]
+    fn the_guards_mass_times_acceleration_is_nalgebras_gemv_bit_for_bit() {
+        for n in 1..=9 {
+            for k in 0..20 {
+                let phase = 0.7 * k as f64 + n as f64;
+                let mass_matrix =
+                    DMatrix::from_fn(n, n, |i, j| (phase + 1.3 * i as f64 - 0.7 * j as f64).sin());
+                let bias = DVector::from_fn(n, |i, _| 10.0 * (phase * i as f64).cos());
+                let accel = DVector::from_fn(n, |i, _| 300.0 * (2.0 * phase - i as f64).sin());
+                let mut expected = bias.clone();
+                expected.gemv(1.0, &mass_matrix, &accel, 1.0);
+                let at_state = AtState {
+                    q: &[],
+                    v: &[],
+                    mass_matrix: &mass_matrix,
+                    bias: &bias,
+                };
+                let mut got = vec![f64::NAN; n];
+                cholesky::with_fixed_size!(
+                    n,
+                    mass_times_plus_bias(&at_state, accel.as_slice(), &mut got)
+                );
+                assert_eq!(got, expected.as_slice(), "n = {n}, k = {k}");
+                let mut run_time = vec![f64::NAN; n];
+                mass_times_plus_bias::<0>(&at_state, accel.as_slice(), &mut run_time);
+                assert_eq!(run_time, got, "n = {n}, k = {k}");
+            }
         }
     }
 
