@@ -350,7 +350,7 @@ impl Controller {
             SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
         };
         let params = self.closed_loop.params();
-        let (largest, s_finite) = largest_and_finite(self.sensitivity.s.as_slice());
+        let (largest, s_finite) = (self.sensitivity.max_abs(), self.sensitivity.is_finite());
         let finite = self
             .report
             .gradient
@@ -359,10 +359,10 @@ impl Controller {
             .all(|g| g.is_finite())
             && s_finite
             && objective.is_finite();
-        // SensitivityIntegrator::clamp, with the largest entry of the scan above.
+        // SensitivityIntegrator::clamp, with the largest entry found above.
         let clamped = finite && largest > params.sensitivity_limit;
         if clamped {
-            self.sensitivity.s *= params.sensitivity_limit / largest;
+            self.sensitivity.scale(params.sensitivity_limit / largest);
         }
         let mut at_bound = 0;
         if finite {
@@ -482,19 +482,6 @@ impl Controller {
     }
 }
 
-/// The largest |entry| of `s`, found as [`SensitivityIntegrator::max_abs`] finds it (NaN
-/// skipped: the same value), and whether every entry is finite (x · 0 is 0 exactly for finite x,
-/// NaN otherwise), in one pass.
-fn largest_and_finite(s: &[f64]) -> (f64, bool) {
-    let (mut largest, mut zero) = (0.0, 0.0);
-    for &x in s {
-        let a = x.abs();
-        largest = if a > largest { a } else { largest };
-        zero += x * 0.0;
-    }
-    (largest, zero == 0.0)
-}
-
 impl SlaveController for Controller {
     fn name(&self) -> &'static str {
         match self.closed_loop.params().obstacle_distance {
@@ -526,36 +513,6 @@ mod tests {
     use crate::control::{SensitivityScheme, StepStatus, TaskTarget};
     use crate::planar::paper_slave;
     use nalgebra::Vector3;
-
-    /// The one pass over S finds the largest entry [`SensitivityIntegrator::max_abs`] finds,
-    /// bit for bit, and says whether every entry is finite, with NaN and infinities anywhere.
-    #[test]
-    fn the_one_pass_over_s_finds_its_largest_entry_and_whether_it_is_finite() {
-        let mut sensitivity = SensitivityIntegrator::new(3, 2);
-        let entries = sensitivity.s.len();
-        for k in 0..200 {
-            for (i, s) in sensitivity.s.iter_mut().enumerate() {
-                *s = 1e3
-                    * ((k * 7 + i * 13) as f64 * 0.37).sin().powi(3)
-                    * [1.0, -0.0, 1e-300][k % 3];
-            }
-            let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][k % 3];
-            if k % 4 == 1 {
-                sensitivity.s[(k * 5) % entries] = bad;
-            }
-            let (largest, finite) = largest_and_finite(sensitivity.s.as_slice());
-            assert_eq!(
-                largest.to_bits(),
-                sensitivity.max_abs().to_bits(),
-                "k = {k}"
-            );
-            assert_eq!(
-                finite,
-                sensitivity.s.iter().all(|s| s.is_finite()),
-                "k = {k}"
-            );
-        }
-    }
 
     /// The controller's torque is its control torque, cut to the effort limits, through a guard
     /// that computes its own forward dynamics at the measured state: sharing the closed loop's

@@ -290,15 +290,18 @@ impl SensitivityIntegrator {
     pub fn clamp(&mut self, limit: f64) -> bool {
         let max = self.max_abs();
         if max > limit {
-            // On the contiguous storage, as `self.s *= limit / max` (the same products) without
-            // its walk by columns.
-            let scale = limit / max;
-            for s in self.s.as_mut_slice() {
-                *s *= scale;
-            }
+            self.scale(limit / max);
             true
         } else {
             false
+        }
+    }
+
+    /// S ← factor · S, on the contiguous storage: the products of `self.s *= factor` without
+    /// its walk by columns.
+    pub fn scale(&mut self, factor: f64) {
+        for s in self.s.as_mut_slice() {
+            *s *= factor;
         }
     }
 }
