@@ -1,5 +1,6 @@
 //! Runs the paper slave's controller step in a loop, for profilers:
-//! `profile_step [ITERATIONS] [imex]`.
+//! `profile_step [ITERATIONS] [imex] [guarded]`: with `guarded`, at the state of `telesync
+//! bench`'s first line, where the joint-limit guard acts on every step.
 use nalgebra::Vector3;
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, TaskTarget,
@@ -12,6 +13,7 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(200_000);
     let mut params = ControllerParams::paper(3);
+    let guarded = std::env::args().any(|a| a == "guarded");
     if std::env::args().nth(2).as_deref() == Some("imex") {
         params.sensitivity_scheme = telesync_core::control::SensitivityScheme::ImplicitExplicit;
     }
@@ -20,9 +22,13 @@ fn main() {
     let mut safety = SafetyParams::for_model(&paper_slave(), &params);
     safety.monitor.enabled = false;
     let mut ctrl = Controller::with_safety(paper_slave(), params, safety).unwrap();
-    let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
+    let (q, v, obstacle) = if guarded {
+        ([0.3, 0.9, 1.1], [0.05; 3], Vector3::new(0.05, -0.28, 0.0))
+    } else {
+        ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1], Vector3::new(0.05, -0.2, 0.0))
+    };
     let obstacles = [ObstacleObservation {
-        position: Vector3::new(0.05, -0.2, 0.0),
+        position: obstacle,
         radius: 0.02,
         stamp: 0.0,
     }];
