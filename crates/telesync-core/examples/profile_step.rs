@@ -25,7 +25,11 @@ fn main() {
     let (q, v, obstacle) = if guarded {
         ([0.3, 0.9, 1.1], [0.05; 3], Vector3::new(0.05, -0.28, 0.0))
     } else {
-        ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1], Vector3::new(0.05, -0.2, 0.0))
+        (
+            [0.3, 0.4, 0.5],
+            [0.2, 0.15, 0.1],
+            Vector3::new(0.05, -0.2, 0.0),
+        )
     };
     let obstacles = [ObstacleObservation {
         position: obstacle,
