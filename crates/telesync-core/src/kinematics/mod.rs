@@ -25,16 +25,6 @@ pub trait Kinematics {
     fn tool_position(&self, q: &[f64]) -> Vector3<f64>;
 }
 
-/// `r · v` for a matrix of scalars `T` and a constant vector.
-#[inline(always)]
-pub(crate) fn mat_const_vec<T: Real>(r: &Matrix3<T>, v: &Vector3<f64>) -> Vector3<T> {
-    Vector3::new(
-        r[(0, 0)] * v.x + r[(0, 1)] * v.y + r[(0, 2)] * v.z,
-        r[(1, 0)] * v.x + r[(1, 1)] * v.y + r[(1, 2)] * v.z,
-        r[(2, 0)] * v.x + r[(2, 1)] * v.y + r[(2, 2)] * v.z,
-    )
-}
-
 /// `m · v` for a constant matrix and a vector of scalars `T`.
 #[inline(always)]
 pub(crate) fn const_mat_vec<T: Real>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector3<T> {
@@ -66,9 +56,12 @@ pub(crate) fn mat_tr_vec<T: Real>(a: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> 
     )
 }
 
-/// `a · v` for a matrix and vector of scalars `T`.
+/// `a · v` for a matrix of scalars `T` and a vector of `T` or constant (`f64`).
 #[inline(always)]
-pub(crate) fn mat_vec<T: Real>(a: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+pub(crate) fn mat_vec<T: Real + std::ops::Mul<U, Output = T>, U: nalgebra::Scalar + Copy>(
+    a: &Matrix3<T>,
+    v: &Vector3<U>,
+) -> Vector3<T> {
     Vector3::new(
         a[(0, 0)] * v.x + a[(0, 1)] * v.y + a[(0, 2)] * v.z,
         a[(1, 0)] * v.x + a[(1, 1)] * v.y + a[(1, 2)] * v.z,
@@ -155,7 +148,7 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
     let mut r_parent: Matrix3<T> = Matrix3::identity();
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for (i, joint) in model.joints.iter().enumerate() {
-        let joint_point = p_parent + mat_const_vec(&r_parent, &joint.origin.translation.vector);
+        let joint_point = p_parent + mat_vec(&r_parent, &joint.origin.translation.vector);
         let (rotation, axis) = match joint.kind {
             JointKind::Revolute { .. } => {
                 let (s, c) = q[i].sin_cos();
@@ -171,21 +164,21 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
                                 + joint.rot_const[(r, k)]
                         });
                         let rotation = mat_mul(&r_parent, &local);
-                        (rotation, mat_const_vec(&rotation, &joint.axis))
+                        (rotation, mat_vec(&rotation, &joint.axis))
                     }
                 }
             }
             JointKind::Prismatic => {
                 data.sin_cos[i] = (T::zero(), T::one());
                 let rotation = mat_mul(&r_parent, &joint.rot_const.map(T::cst));
-                (rotation, mat_const_vec(&rotation, &joint.axis))
+                (rotation, mat_vec(&rotation, &joint.axis))
             }
         };
         let position = match joint.kind {
             JointKind::Revolute { .. } => joint_point,
             JointKind::Prismatic => joint_point + axis * q[i],
         };
-        data.com[i] = position + mat_const_vec(&rotation, &joint.body.com);
+        data.com[i] = position + mat_vec(&rotation, &joint.body.com);
         data.link_start[i] = joint_point;
         data.rotation[i] = rotation;
         data.position[i] = position;
@@ -194,7 +187,7 @@ pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, 
         p_parent = position;
     }
     let tool_rotation = model.tool_offset.rotation.to_rotation_matrix().into_inner();
-    data.tool_position = p_parent + mat_const_vec(&r_parent, &model.tool_offset.translation.vector);
+    data.tool_position = p_parent + mat_vec(&r_parent, &model.tool_offset.translation.vector);
     data.tool_rotation = mat_mul(&r_parent, &tool_rotation);
     let n = model.dof();
     for i in 0..n - 1 {
@@ -415,7 +408,7 @@ mod tests {
                         _ => turned_about_axis::<2, f64>(&parent, sign, s, c),
                     };
                     assert_eq!(turned, general, "axis {k}, sign {sign}, q = {q}");
-                    assert_eq!(z, mat_const_vec(&general, &joint.axis), "axis {k}, q = {q}");
+                    assert_eq!(z, mat_vec(&general, &joint.axis), "axis {k}, q = {q}");
                 }
             }
         }
