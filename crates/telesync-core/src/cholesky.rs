@@ -122,6 +122,14 @@ pub fn solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
     with_fixed_size!(n, solve_columns(l.as_slice(), n, x.as_mut_slice()))
 }
 
+/// [`solve_in_place`] with the size N ≥ 1 known at compile time, on the column-major storage of
+/// the factor `l` (N × N) and of `x` (N, holds b on entry): the same operations, without the
+/// dispatch on N.
+#[inline(always)]
+pub(crate) fn solve_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
+    solve_slice::<N, f64>(l, N, x)
+}
+
 /// [`solve_columns_in_place`] with the size N ≥ 1 known at compile time, on the column-major
 /// storage of the factor `l` (N × N) and of the right sides `x` (N rows): for callers that know
 /// N already, without the dispatch on it.

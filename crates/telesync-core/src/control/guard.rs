@@ -231,15 +231,13 @@ impl LimitGuardParams {
 /// their velocity terms do not load the braking joint.
 pub const SETTLE_BANDS: f64 = 10.0;
 
-/// A map from the share solved for to (λ, κ).
-type Share = fn(f64) -> f64;
-
-/// The largest x ∈ [0, 1] for which τ₀ + x (τ₁ − τ₀) is within every joint's effort limit, given
-/// that τ₀ (`start`, n) is; τ₁ is `end` (n). Exact, where a bisection would stop short of it.
-fn largest_fitting_share(start: &[f64], end: &[f64], model: &RobotModel) -> f64 {
+/// The largest x ∈ [0, 1] for which τ₀ + x (τ₁ − τ₀) is within every joint's effort limit
+/// (`effort`), given that τ₀ (`start`, n) is; τ₁ is `end` (n). Exact, where a bisection would
+/// stop short of it.
+#[inline(always)]
+fn largest_fitting_share(start: &[f64], end: &[f64], effort: impl Iterator<Item = f64>) -> f64 {
     let mut share = 1.0_f64;
-    for ((&t0, &t1), joint) in start.iter().zip(end.iter()).zip(&model.joints) {
-        let effort = joint.limits.effort;
+    for ((&t0, &t1), effort) in start.iter().zip(end.iter()).zip(effort) {
         let slope = t1 - t0;
         if slope > 0.0 {
             share = share.min((effort - t0) / slope);
@@ -368,6 +366,25 @@ impl LimitGuard {
         if !self.params.enabled {
             return GuardAction::silent();
         }
+        let n = tau.len();
+        cholesky::with_fixed_size!(
+            n,
+            at_dynamics_sized(self, model, params, q, v, dynamics, dynamics_torque, tau)
+        )
+    }
+
+    /// [`LimitGuard::apply_at_dynamics`] of an enabled guard with n read at run time.
+    #[allow(clippy::too_many_arguments)]
+    fn apply_at_dynamics_general(
+        &mut self,
+        model: &RobotModel,
+        params: &ControllerParams,
+        q: &[f64],
+        v: &[f64],
+        dynamics: &RobotData<f64>,
+        dynamics_torque: &[f64],
+        tau: &mut [f64],
+    ) -> GuardAction {
         let same_torque = tau.len() == dynamics_torque.len()
             && tau
                 .iter()
@@ -402,6 +419,60 @@ impl LimitGuard {
         };
         self.work.act(&self.params, model, params, &at_state, tau)
     }
+}
+
+/// [`LimitGuard::apply_at_dynamics_general`] for N = 0; for n = N ≥ 1 known when compiled, its
+/// operations with q̈_c on the stack (one solve by the factor without the dispatch on n), the
+/// silent bound on it and, where that does not hold, [`act_fixed`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn at_dynamics_sized<const N: usize>(
+    guard: &mut LimitGuard,
+    model: &RobotModel,
+    params: &ControllerParams,
+    q: &[f64],
+    v: &[f64],
+    dynamics: &RobotData<f64>,
+    dynamics_torque: &[f64],
+    tau: &mut [f64],
+) -> GuardAction {
+    if N == 0 {
+        return guard.apply_at_dynamics_general(
+            model,
+            params,
+            q,
+            v,
+            dynamics,
+            dynamics_torque,
+            tau,
+        );
+    }
+    let same_torque = dynamics_torque.len() == N
+        && tau[..N]
+            .iter()
+            .zip(dynamics_torque)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+    let command = if same_torque {
+        array::<N>(dynamics.qdd.as_slice())
+    } else {
+        let (tau, bias) = (array::<N>(tau), array::<N>(dynamics.tau.as_slice()));
+        let mut command: [f64; N] = std::array::from_fn(|i| tau[i] - bias[i]);
+        cholesky::solve_fixed::<N>(dynamics.mass_cholesky.as_slice(), &mut command);
+        command
+    };
+    if guard
+        .params
+        .clear_of_envelope(params, &q[..N], &v[..N], &command)
+    {
+        return GuardAction::silent();
+    }
+    let at_state = AtState {
+        q,
+        v,
+        mass_matrix: &dynamics.mass_matrix,
+        bias: &dynamics.tau,
+    };
+    act_fixed::<N>(&guard.params, model, params, &at_state, &command, tau)
 }
 
 /// Relative slack of [`LimitGuardParams::clear_of_envelope`]'s comparisons: far more than the
@@ -468,7 +539,9 @@ impl GuardAction {
 }
 
 impl Workspace {
-    /// The guard on `tau` from q̈_c in `self.command` and the state and dynamics `at_state`.
+    /// The guard on `tau` from q̈_c in `self.command` and the state and dynamics `at_state`: for
+    /// n ≤ [`cholesky::FIXED_MAX`] by [`act_fixed`] (one dispatch on n), else by
+    /// [`Workspace::act_general`].
     fn act(
         &mut self,
         g: &LimitGuardParams,
@@ -477,19 +550,31 @@ impl Workspace {
         at_state: &AtState,
         tau: &mut [f64],
     ) -> GuardAction {
-        let (q, v) = (at_state.q, at_state.v);
         let n = tau.len();
+        cholesky::with_fixed_size!(n, act_sized(self, g, model, params, at_state, tau))
+    }
+
+    /// [`Workspace::act`] with n read at run time, on the workspace's buffers.
+    fn act_general(
+        &mut self,
+        g: &LimitGuardParams,
+        model: &RobotModel,
+        params: &ControllerParams,
+        at_state: &AtState,
+        tau: &mut [f64],
+    ) -> GuardAction {
+        let (q, v) = (at_state.q, at_state.v);
         let mut action = GuardAction::silent();
-        action.braking = cholesky::with_fixed_size!(n, shares(self, g, params, q, v));
+        action.braking = shares(self, g, params, q, v);
         if action.braking == 0 {
             return action;
         }
         // τ = M q̈ + N for (λ, κ): λ the share of the command, κ that of the velocity decay.
         for (settle, &v) in self.settle.iter_mut().zip(v) {
-            *settle = -v / (SETTLE_BANDS * g.band);
+            *settle = settle_acceleration(v, g);
         }
         let fits = |guard: &mut Self, scale: f64, decay: f64| -> bool {
-            cholesky::with_fixed_size!(n, trial_fits(guard, at_state, model, scale, decay))
+            trial_fits(guard, at_state, model, scale, decay)
         };
         if !fits(self, 1.0, 1.0) {
             // The largest λ that fits with the full decay; failing that, the largest κ at λ = 0.
@@ -497,17 +582,18 @@ impl Workspace {
             // trial at share 0 to that at share 1 first meets an effort limit.
             self.trial_end.copy_from(&self.trial);
             let lambda_fits = fits(self, 0.0, 1.0);
-            let (scale_of, decay_of): (Share, Share) = if lambda_fits {
-                (|x| x, |_| 1.0)
-            } else {
+            if !lambda_fits {
                 self.trial_end.copy_from(&self.trial);
-                (|_| 0.0, |x| x)
-            };
+            }
             if lambda_fits || fits(self, 0.0, 0.0) {
-                let share =
-                    largest_fitting_share(self.trial.as_slice(), self.trial_end.as_slice(), model);
-                fits(self, scale_of(share), decay_of(share));
-                action.command_scale = scale_of(share);
+                let share = largest_fitting_share(
+                    self.trial.as_slice(),
+                    self.trial_end.as_slice(),
+                    model.effort_limits(),
+                );
+                let (scale, decay) = shares_of(lambda_fits, share);
+                fits(self, scale, decay);
+                action.command_scale = scale;
             } else {
                 // Outside the domain: the brake with the full decay, cut to the effort limits.
                 fits(self, 0.0, 1.0);
@@ -515,81 +601,297 @@ impl Workspace {
                 action.saturated = true;
             }
         }
-        for (i, joint) in model.joints.iter().enumerate() {
-            let effort = joint.limits.effort;
+        for (i, effort) in model.effort_limits().enumerate() {
             tau[i] = self.trial[i].clamp(-effort, effort);
         }
         action
     }
 }
 
-/// Each joint's share σ_i (signed: −σ b towards the upper line, +σ b the lower), its brake b_i and
-/// whether it is the speed share into `work`, from q̈_c in `work.command` at the measured (q, q̇)
-/// (see the module doc); returns the number of joints with σ_i ≠ 0. n = N known when compiled
-/// (N = 0: read at run time).
+/// (λ, κ) for the share x solved for: (x, 1) where λ is (the command scaled back beside the full
+/// decay), (0, x) where κ is (the decay scaled back at λ = 0).
 #[inline(always)]
-fn shares<const N: usize>(
+fn shares_of(lambda_fits: bool, share: f64) -> (f64, f64) {
+    if lambda_fits {
+        (share, 1.0)
+    } else {
+        (0.0, share)
+    }
+}
+
+/// −q̇_i / T_s, the velocity decay's acceleration for the joint speed `v`.
+#[inline(always)]
+fn settle_acceleration(v: f64, g: &LimitGuardParams) -> f64 {
+    -v / (SETTLE_BANDS * g.band)
+}
+
+/// [`act_fixed`] for N ≥ 1, [`Workspace::act_general`] for N = 0.
+#[inline(always)]
+fn act_sized<const N: usize>(
+    work: &mut Workspace,
+    g: &LimitGuardParams,
+    model: &RobotModel,
+    params: &ControllerParams,
+    at_state: &AtState,
+    tau: &mut [f64],
+) -> GuardAction {
+    if N == 0 {
+        work.act_general(g, model, params, at_state, tau)
+    } else {
+        act_fixed::<N>(g, model, params, at_state, work.command.as_slice(), tau)
+    }
+}
+
+/// A slice's first N entries as an array (one length check).
+#[inline(always)]
+fn array<const N: usize>(x: &[f64]) -> [f64; N] {
+    let mut out = [0.0; N];
+    out.copy_from_slice(&x[..N]);
+    out
+}
+
+/// The guard's shares and what its trials read, for n = N joints on the stack.
+struct FixedShares<const N: usize> {
+    sigma: [f64; N],
+    speeding: [bool; N],
+    brake: [f64; N],
+    command: [f64; N],
+    settle: [f64; N],
+    /// M by columns: `mass_matrix[j][i]` = M_ij.
+    mass_matrix: [[f64; N]; N],
+    bias: [f64; N],
+    effort: [f64; N],
+}
+
+impl<const N: usize> FixedShares<N> {
+    /// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`), as [`trial_fits`]
+    /// forms it.
+    #[inline(always)]
+    fn trial(&self, scale: f64, decay: f64) -> [f64; N] {
+        let mut accel = [0.0; N];
+        for (i, a) in accel.iter_mut().enumerate() {
+            *a = joint_acceleration(
+                self.sigma[i],
+                self.speeding[i],
+                self.brake[i],
+                self.command[i],
+                self.settle[i],
+                scale,
+                decay,
+            );
+        }
+        let mut out = self.bias;
+        for (column, &x) in self.mass_matrix.iter().zip(&accel) {
+            for (o, &m) in out.iter_mut().zip(column) {
+                *o += m * x;
+            }
+        }
+        out
+    }
+
+    /// Whether `trial` is within every joint's effort limit.
+    #[inline(always)]
+    fn fits(&self, trial: &[f64; N]) -> bool {
+        let mut within = true;
+        for (t, &effort) in trial.iter().zip(&self.effort) {
+            within &= t.abs() <= effort;
+        }
+        within
+    }
+}
+
+/// [`Workspace::act_general`] for n = N ≥ 1 joints known when compiled: the state, q̈_c
+/// (`command`), M, N and the effort limits copied onto the stack once, the shares and the trials
+/// held in arrays, every loop unrolled and without index checks. The per-joint operations are
+/// those of the run-time-size path ([`joint_share`], [`joint_acceleration`], the product
+/// column by column), in its order, so the torque is the same, bit for bit.
+#[inline(always)]
+fn act_fixed<const N: usize>(
+    g: &LimitGuardParams,
+    model: &RobotModel,
+    params: &ControllerParams,
+    at_state: &AtState,
+    command: &[f64],
+    tau: &mut [f64],
+) -> GuardAction {
+    let (q, v, command) = (
+        array::<N>(at_state.q),
+        array::<N>(at_state.v),
+        array(command),
+    );
+    let (center, limit) = (
+        array::<N>(&params.joint_center),
+        array::<N>(&params.joint_limit),
+    );
+    let (deceleration, speed_limit) = (array::<N>(&g.deceleration), array::<N>(&g.speed_limit));
+    let mut action = GuardAction::silent();
+    let (mut sigma, mut speeding, mut brake) = ([0.0; N], [false; N], [0.0; N]);
+    for i in 0..N {
+        (sigma[i], brake[i], speeding[i]) = joint_share(
+            g,
+            params.period,
+            q[i] - center[i],
+            limit[i],
+            deceleration[i],
+            v[i],
+            command[i],
+            speed_limit[i],
+        );
+        action.braking += (sigma[i] != 0.0) as usize;
+    }
+    if action.braking == 0 {
+        return action;
+    }
+    let joints = &model.joints[..N];
+    let mass_matrix = &at_state.mass_matrix.as_slice()[..N * N];
+    let work = FixedShares {
+        sigma,
+        speeding,
+        brake,
+        command,
+        settle: std::array::from_fn(|i| settle_acceleration(v[i], g)),
+        mass_matrix: std::array::from_fn(|j| array(&mass_matrix[j * N..])),
+        bias: array(at_state.bias.as_slice()),
+        effort: std::array::from_fn(|i| joints[i].limits.effort),
+    };
+    let mut trial = work.trial(1.0, 1.0);
+    if !work.fits(&trial) {
+        // As in the run-time-size path.
+        let mut trial_end = trial;
+        trial = work.trial(0.0, 1.0);
+        let lambda_fits = work.fits(&trial);
+        if !lambda_fits {
+            trial_end = trial;
+            trial = work.trial(0.0, 0.0);
+        }
+        if lambda_fits || work.fits(&trial) {
+            let share = largest_fitting_share(&trial, &trial_end, work.effort.iter().copied());
+            let (scale, decay) = shares_of(lambda_fits, share);
+            trial = work.trial(scale, decay);
+            action.command_scale = scale;
+        } else {
+            trial = work.trial(0.0, 1.0);
+            action.command_scale = 0.0;
+            action.saturated = true;
+        }
+    }
+    let tau = &mut tau[..N];
+    for i in 0..N {
+        tau[i] = trial[i].clamp(-work.effort[i], work.effort[i]);
+    }
+    action
+}
+
+/// Joint i's share σ_i (signed: −σ b towards the upper line, +σ b the lower), its brake b_i and
+/// whether σ_i is its speed share (see the module doc), at x = q_i − c_i, the range q*_i
+/// (`limit`), a_i, q̇_i, q̈_c,i and v̄_i.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn joint_share(
+    g: &LimitGuardParams,
+    period: f64,
+    x: f64,
+    limit: f64,
+    a: f64,
+    v: f64,
+    qdd: f64,
+    speed_limit: f64,
+) -> (f64, f64, bool) {
+    let ahead = |speed: f64, accel: f64| speed + period * accel.max(0.0);
+    let reach = limit - g.margin;
+    let width = a * g.band;
+    let upper = brake_fraction(reach - x, ahead(v, qdd), a, width);
+    let lower = brake_fraction(reach + x, ahead(-v, -qdd), a, width);
+    let (sigma, brake) = if upper >= lower {
+        (-upper, braking_deceleration(reach - x, v, a))
+    } else {
+        (lower, braking_deceleration(reach + x, -v, a))
+    };
+    let towards = v.signum();
+    let fast = speed_fraction(ahead(v.abs(), towards * qdd), speed_limit, width);
+    if fast > sigma.abs() {
+        (-towards * fast, a, true)
+    } else {
+        (sigma, brake, false)
+    }
+}
+
+/// Each joint's [`joint_share`] into `work`, from q̈_c in `work.command` at the measured (q, q̇),
+/// n read at run time; returns the number of joints with σ_i ≠ 0.
+fn shares(
     work: &mut Workspace,
     g: &LimitGuardParams,
     params: &ControllerParams,
     q: &[f64],
     v: &[f64],
 ) -> usize {
-    let n = if N == 0 { work.sigma.len() } else { N };
+    let n = work.sigma.len();
     let (q, v, command) = (&q[..n], &v[..n], &work.command.as_slice()[..n]);
     let (center, limit) = (&params.joint_center[..n], &params.joint_limit[..n]);
     let (deceleration, speed_limit) = (&g.deceleration[..n], &g.speed_limit[..n]);
     let (sigma, brake) = (&mut work.sigma[..n], &mut work.brake[..n]);
     let speeding = &mut work.speeding[..n];
-    let ahead = |speed: f64, accel: f64| speed + params.period * accel.max(0.0);
     let mut braking = 0;
     for i in 0..n {
-        let x = q[i] - center[i];
-        let reach = limit[i] - g.margin;
-        let a = deceleration[i];
-        let width = a * g.band;
-        let qdd = command[i];
-        let upper = brake_fraction(reach - x, ahead(v[i], qdd), a, width);
-        let lower = brake_fraction(reach + x, ahead(-v[i], -qdd), a, width);
-        (sigma[i], brake[i]) = if upper >= lower {
-            (-upper, braking_deceleration(reach - x, v[i], a))
-        } else {
-            (lower, braking_deceleration(reach + x, -v[i], a))
-        };
-        let towards = v[i].signum();
-        let fast = speed_fraction(ahead(v[i].abs(), towards * qdd), speed_limit[i], width);
-        speeding[i] = fast > sigma[i].abs();
-        if speeding[i] {
-            (sigma[i], brake[i]) = (-towards * fast, a);
-        }
+        (sigma[i], brake[i], speeding[i]) = joint_share(
+            g,
+            params.period,
+            q[i] - center[i],
+            limit[i],
+            deceleration[i],
+            v[i],
+            command[i],
+            speed_limit[i],
+        );
         braking += (sigma[i] != 0.0) as usize;
     }
     braking
 }
 
-/// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`) into `work.trial`; whether
-/// it is within every joint's effort limit. n = N known when compiled (N = 0: read at run time).
+/// q̈_i of the trial (λ, κ) = (`scale`, `decay`) for joint i's share σ_i (`sigma`), brake b_i,
+/// q̈_c,i (`command`) and decay −q̇_i / T_s (`settle`): (1 − |σ_i|) (λ q̈_c,i + (1 − λ) κ (−q̇_i / T_s))
+/// − σ_i b_i, the speed brakes yielding with κ.
 #[inline(always)]
-fn trial_fits<const N: usize>(
+fn joint_acceleration(
+    sigma: f64,
+    speeding: bool,
+    brake: f64,
+    command: f64,
+    settle: f64,
+    scale: f64,
+    decay: f64,
+) -> f64 {
+    // The speed brakes yield with the decay: the position brakes come first.
+    let held = if speeding { decay } else { 1.0 };
+    (1.0 - sigma.abs()) * (scale * command + (1.0 - scale) * decay * settle) + held * sigma * brake
+}
+
+/// The trial τ = M q̈ + N for the shares (λ, κ) = (`scale`, `decay`) into `work.trial`; whether
+/// it is within every joint's effort limit. n read at run time.
+fn trial_fits(
     work: &mut Workspace,
     at_state: &AtState,
     model: &RobotModel,
     scale: f64,
     decay: f64,
 ) -> bool {
-    let n = if N == 0 { work.sigma.len() } else { N };
+    let n = work.sigma.len();
     let (sigma, speeding, brake) = (&work.sigma[..n], &work.speeding[..n], &work.brake[..n]);
     let (command, settle) = (&work.command.as_slice()[..n], &work.settle[..n]);
     let accel = &mut work.accel.as_mut_slice()[..n];
     for i in 0..n {
-        let s = sigma[i];
-        // The speed brakes yield with the decay: the position brakes come first.
-        let held = if speeding[i] { decay } else { 1.0 };
-        accel[i] = (1.0 - s.abs()) * (scale * command[i] + (1.0 - scale) * decay * settle[i])
-            + held * s * brake[i];
+        accel[i] = joint_acceleration(
+            sigma[i],
+            speeding[i],
+            brake[i],
+            command[i],
+            settle[i],
+            scale,
+            decay,
+        );
     }
     let trial = &mut work.trial.as_mut_slice()[..n];
-    mass_times_plus_bias::<N>(at_state, accel, trial);
+    mass_times_plus_bias(at_state, accel, trial);
     let joints = &model.joints[..n];
     let mut within = true;
     for i in 0..n {
@@ -601,10 +903,9 @@ fn trial_fits<const N: usize>(
 /// τ = N + M q̈ into `out` (n) for the accelerations `accel` (n), with M and N of `at_state`: the
 /// operations of nalgebra's `gemv(1, M, q̈, 1)` on N (column by column, τ_i ← M_ij q̈_j + τ_i, a
 /// sum of two, so in either order; the products by 1 exact), so the same bits, on the
-/// column-major storage without its checks. n = N known when compiled (N = 0: read at run time).
-#[inline(always)]
-fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: &mut [f64]) {
-    let n = if N == 0 { out.len() } else { N };
+/// column-major storage without its checks.
+fn mass_times_plus_bias(at_state: &AtState, accel: &[f64], out: &mut [f64]) {
+    let n = out.len();
     let (mass_matrix, out) = (&at_state.mass_matrix.as_slice()[..n * n], &mut out[..n]);
     out.copy_from_slice(&at_state.bias.as_slice()[..n]);
     for j in 0..n {
@@ -614,7 +915,6 @@ fn mass_times_plus_bias<const N: usize>(at_state: &AtState, accel: &[f64], out: 
         }
     }
 }
-
 /// Most the guard asks of a joint's brake, in multiples of its a_i: twice what the default a_i
 /// keeps in reserve.
 pub const MAX_BRAKE_FACTOR: f64 = 2.0;
@@ -850,20 +1150,25 @@ mod tests {
         }
     }
 
-    /// The guard's shares and trial torques with the chain's size known when compiled are those
-    /// with the size read at run time, bit for bit, on silent, braking and scaled-back cases.
+    /// The guard with the chain's size known when compiled gives the torque and the action of
+    /// the guard with the size read at run time, bit for bit, on silent, braking, scaled-back
+    /// (the command, and at λ = 0 the decay) and saturated ticks.
     #[test]
-    fn the_fixed_size_shares_and_trials_are_the_run_time_size_ones() {
-        fn compare<const N: usize>(model: &RobotModel) -> usize {
+    fn the_fixed_size_guard_is_the_run_time_size_guard() {
+        fn compare<const N: usize>(model: &RobotModel) -> [usize; 4] {
             let params = ControllerParams::paper(N);
             let g = LimitGuardParams::for_model(model, &params);
-            let (mut fixed, mut general) = (
-                LimitGuard::new(model, g.clone()),
-                LimitGuard::new(model, g.clone()),
-            );
+            let mut general = LimitGuard::new(model, g.clone());
             let mut data = RobotData::new(model);
-            let mut braked = 0;
-            for (q, v, tau) in cases(N, params.joint_limit[0]) {
+            // Braked, λ < 1, κ < 1 at λ = 0, saturated.
+            let mut paths = [0; 4];
+            let fast = cases(N, params.joint_limit[0])
+                .into_iter()
+                .map(|(q, v, tau)| {
+                    let v = v.iter().map(|v| 5.0 * v).collect();
+                    (q, v, tau.iter().map(|t| 10.0 * t).collect())
+                });
+            for (q, v, tau) in cases(N, params.joint_limit[0]).into_iter().chain(fast) {
                 forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
                 let at_state = AtState {
                     q: &q,
@@ -871,28 +1176,64 @@ mod tests {
                     mass_matrix: &data.mass_matrix,
                     bias: &data.tau,
                 };
-                let (a, b) = (&mut fixed.work, &mut general.work);
-                a.command.copy_from(&data.qdd);
-                b.command.copy_from(&data.qdd);
-                let braking = shares::<N>(a, &g, &params, &q, &v);
-                assert_eq!(braking, shares::<0>(b, &g, &params, &q, &v));
-                assert_eq!(
-                    (&a.sigma, &a.brake, &a.speeding),
-                    (&b.sigma, &b.brake, &b.speeding)
-                );
-                a.settle.iter_mut().zip(&v).for_each(|(s, v)| *s = -v);
-                b.settle.copy_from_slice(&a.settle);
-                for (scale, decay) in [(1.0, 1.0), (0.3, 1.0), (0.0, 0.6), (0.0, 0.0)] {
-                    let fits = trial_fits::<N>(a, &at_state, model, scale, decay);
-                    assert_eq!(fits, trial_fits::<0>(b, &at_state, model, scale, decay));
-                    assert_eq!(a.trial, b.trial);
+                general.work.command.copy_from(&data.qdd);
+                let (mut fixed_tau, mut general_tau) = (tau.clone(), tau.clone());
+                let command = data.qdd.as_slice();
+                let a = act_fixed::<N>(&g, model, &params, &at_state, command, &mut fixed_tau);
+                let b = general
+                    .work
+                    .act_general(&g, model, &params, &at_state, &mut general_tau);
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(a, b, "q = {q:?}, v = {v:?}, τ = {tau:?}");
+                assert_eq!(bits(&fixed_tau), bits(&general_tau), "q = {q:?}, v = {v:?}");
+                // The whole guard on the closed loop's dynamics, under the command cut to the
+                // effort limits (one more solve) and whole.
+                let effort: Vec<f64> = model.effort_limits().collect();
+                let cut: Vec<f64> = tau
+                    .iter()
+                    .zip(&effort)
+                    .map(|(t, e)| t.clamp(-e, *e))
+                    .collect();
+                for input in [&cut, &tau] {
+                    let (mut fixed_tau, mut general_tau) = (input.clone(), input.clone());
+                    let (q, v) = (q.as_slice(), v.as_slice());
+                    let (a, b) = (
+                        general.apply_at_dynamics(
+                            model,
+                            &params,
+                            q,
+                            v,
+                            &data,
+                            &tau,
+                            &mut fixed_tau,
+                        ),
+                        general.apply_at_dynamics_general(
+                            model,
+                            &params,
+                            q,
+                            v,
+                            &data,
+                            &tau,
+                            &mut general_tau,
+                        ),
+                    );
+                    assert_eq!(a, b, "q = {q:?}, v = {v:?}, τ = {input:?}");
+                    assert_eq!(bits(&fixed_tau), bits(&general_tau), "q = {q:?}, v = {v:?}");
                 }
-                braked += (braking > 0) as usize;
+                paths[0] += (a.braking > 0) as usize;
+                paths[1] += (a.command_scale > 0.0 && a.command_scale < 1.0) as usize;
+                paths[2] += (a.braking > 0 && a.command_scale == 0.0 && !a.saturated) as usize;
+                paths[3] += a.saturated as usize;
             }
-            braked
+            paths
         }
-        assert!(compare::<3>(&paper_slave()) > 10);
-        assert!(compare::<7>(&uniform_chain(7)) > 10);
+        let paper = compare::<3>(&paper_slave());
+        let seven = compare::<7>(&uniform_chain(7));
+        for (n, paths) in [(3, paper), (7, seven)] {
+            assert!(paths[0] > 10 && paths[1] > 3, "n = {n}: {paths:?}");
+        }
+        let both = |k: usize| paper[k] + seven[k];
+        assert!(both(2) > 0 && both(3) > 0, "{paper:?}, {seven:?}");
     }
 
     /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
@@ -914,14 +1255,8 @@ mod tests {
                     bias: &bias,
                 };
                 let mut got = vec![f64::NAN; n];
-                cholesky::with_fixed_size!(
-                    n,
-                    mass_times_plus_bias(&at_state, accel.as_slice(), &mut got)
-                );
+                mass_times_plus_bias(&at_state, accel.as_slice(), &mut got);
                 assert_eq!(got, expected.as_slice(), "n = {n}, k = {k}");
-                let mut run_time = vec![f64::NAN; n];
-                mass_times_plus_bias::<0>(&at_state, accel.as_slice(), &mut run_time);
-                assert_eq!(run_time, got, "n = {n}, k = {k}");
             }
         }
     }
