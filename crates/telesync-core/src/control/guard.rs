@@ -460,19 +460,56 @@ fn at_dynamics_sized<const N: usize>(
         cholesky::solve_fixed::<N>(dynamics.mass_cholesky.as_slice(), &mut command);
         command
     };
-    if guard
-        .params
-        .clear_of_envelope(params, &q[..N], &v[..N], &command)
-    {
+    let g = &guard.params;
+    let joints = [
+        &params.joint_center[..N],
+        &params.joint_limit[..N],
+        &g.deceleration[..N],
+        &g.speed_limit[..N],
+    ];
+    if g.joints_clear(params.period, [&q[..N], &v[..N], &command], joints) {
         return GuardAction::silent();
     }
+    let state = FixedState::<N>::new(g, params, q, v);
     let at_state = AtState {
         q,
         v,
         mass_matrix: &dynamics.mass_matrix,
         bias: &dynamics.tau,
     };
-    act_fixed::<N>(&guard.params, model, params, &at_state, &command, tau)
+    act_fixed::<N>(
+        &guard.params,
+        model,
+        params,
+        &at_state,
+        &state,
+        &command,
+        tau,
+    )
+}
+
+/// The measured (q, q̇) and each joint's c, q*, a and v̄ on the stack, for n = N joints.
+struct FixedState<const N: usize> {
+    q: [f64; N],
+    v: [f64; N],
+    center: [f64; N],
+    limit: [f64; N],
+    deceleration: [f64; N],
+    speed_limit: [f64; N],
+}
+
+impl<const N: usize> FixedState<N> {
+    #[inline(always)]
+    fn new(g: &LimitGuardParams, params: &ControllerParams, q: &[f64], v: &[f64]) -> Self {
+        Self {
+            q: array(q),
+            v: array(v),
+            center: array(&params.joint_center),
+            limit: array(&params.joint_limit),
+            deceleration: array(&g.deceleration),
+            speed_limit: array(&g.speed_limit),
+        }
+    }
 }
 
 /// Relative slack of [`LimitGuardParams::clear_of_envelope`]'s comparisons: far more than the
@@ -500,16 +537,33 @@ impl LimitGuardParams {
         v: &[f64],
         qdd: &[f64],
     ) -> bool {
-        let period = params.period;
+        self.joints_clear(
+            params.period,
+            [q, v, qdd],
+            [
+                &params.joint_center,
+                &params.joint_limit,
+                &self.deceleration,
+                &self.speed_limit,
+            ],
+        )
+    }
+
+    /// [`LimitGuardParams::clear_of_envelope`] for the control period `period`, (q, q̇, q̈_c)
+    /// in `state` and (c, q*, a, v̄) in `joints` (n each).
+    #[inline(always)]
+    fn joints_clear(&self, period: f64, state: [&[f64]; 3], joints: [&[f64]; 4]) -> bool {
         let ahead = |speed: f64, accel: f64| speed + period * accel.max(0.0);
+        let [q, v, qdd] = state;
+        let [center, limit, deceleration, speed_limit] = joints;
         let joints = q
             .iter()
             .zip(v)
             .zip(qdd)
-            .zip(&params.joint_center)
-            .zip(&params.joint_limit)
-            .zip(&self.deceleration)
-            .zip(&self.speed_limit);
+            .zip(center)
+            .zip(limit)
+            .zip(deceleration)
+            .zip(speed_limit);
         let within = |speed: f64, room: f64| speed <= room * (1.0 - CLEAR_SLACK);
         let mut clear = true;
         for ((((((&q, &v), &qdd), &center), &limit), &a), &speed) in joints {
@@ -638,7 +692,16 @@ fn act_sized<const N: usize>(
     if N == 0 {
         work.act_general(g, model, params, at_state, tau)
     } else {
-        act_fixed::<N>(g, model, params, at_state, work.command.as_slice(), tau)
+        let state = FixedState::new(g, params, at_state.q, at_state.v);
+        act_fixed::<N>(
+            g,
+            model,
+            params,
+            at_state,
+            &state,
+            work.command.as_slice(),
+            tau,
+        )
     }
 }
 
@@ -711,19 +774,19 @@ fn act_fixed<const N: usize>(
     model: &RobotModel,
     params: &ControllerParams,
     at_state: &AtState,
+    state: &FixedState<N>,
     command: &[f64],
     tau: &mut [f64],
 ) -> GuardAction {
-    let (q, v, command) = (
-        array::<N>(at_state.q),
-        array::<N>(at_state.v),
-        array(command),
-    );
-    let (center, limit) = (
-        array::<N>(&params.joint_center),
-        array::<N>(&params.joint_limit),
-    );
-    let (deceleration, speed_limit) = (array::<N>(&g.deceleration), array::<N>(&g.speed_limit));
+    let command = array::<N>(command);
+    let FixedState {
+        q,
+        v,
+        center,
+        limit,
+        deceleration,
+        speed_limit,
+    } = state;
     let mut action = GuardAction::silent();
     let (mut sigma, mut speeding, mut brake) = ([0.0; N], [false; N], [0.0; N]);
     for i in 0..N {
@@ -1179,7 +1242,16 @@ mod tests {
                 general.work.command.copy_from(&data.qdd);
                 let (mut fixed_tau, mut general_tau) = (tau.clone(), tau.clone());
                 let command = data.qdd.as_slice();
-                let a = act_fixed::<N>(&g, model, &params, &at_state, command, &mut fixed_tau);
+                let state = FixedState::new(&g, &params, &q, &v);
+                let a = act_fixed::<N>(
+                    &g,
+                    model,
+                    &params,
+                    &at_state,
+                    &state,
+                    command,
+                    &mut fixed_tau,
+                );
                 let b = general
                     .work
                     .act_general(&g, model, &params, &at_state, &mut general_tau);
