@@ -986,35 +986,46 @@ pub const MAX_BRAKE_FACTOR: f64 = 2.0;
 /// towards it: a on or below the parabola, u² / (2d) above it (what stops the joint in d), at
 /// most [`MAX_BRAKE_FACTOR`] a; continuous in (d, u).
 fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
+    let most = MAX_BRAKE_FACTOR * a;
     if u <= 0.0 {
         a
     } else if d <= 0.0 {
-        MAX_BRAKE_FACTOR * a
+        most
     } else {
-        (u * u / (2.0 * d)).clamp(a, MAX_BRAKE_FACTOR * a)
+        // `clamp(a, most)` without its check of a ≤ most (a > 0: validated).
+        let stop = u * u / (2.0 * d);
+        if stop < a {
+            a
+        } else if stop > most {
+            most
+        } else {
+            stop
+        }
     }
 }
 
 /// σ_v of the module doc for a speed `u` (its size) against the speed limit `limit`: the band
 /// is a_i T_w wide, at most half the limit (so that a joint at rest is never braked).
 fn speed_fraction(u: f64, limit: f64, width: f64) -> f64 {
-    let sigma = 1.0 + (u - limit) / width.min(0.5 * limit);
-    if sigma.is_nan() {
-        1.0
-    } else {
-        sigma.clamp(0.0, 1.0)
-    }
+    unit_share(1.0 + (u - limit) / width.min(0.5 * limit))
 }
 
 /// σ of the module doc for a distance `d` to the inner line and a speed `u` towards it.
 fn brake_fraction(d: f64, u: f64, a: f64, width: f64) -> f64 {
     let allowed = (2.0 * a * d.max(0.0)).sqrt();
-    let sigma = 1.0 + (u - allowed) / width;
-    // NaN (from inputs the step has already refused) would pass `clamp`: treat it as braking.
-    if sigma.is_nan() {
-        1.0
+    unit_share(1.0 + (u - allowed) / width)
+}
+
+/// A share σ = 1 + y clamped to [0, 1], NaN (from inputs the step has already refused, which would
+/// pass `clamp`) taken as 1: braking. Two comparisons, `if σ < 1 { σ } else { 1 }` (1 for NaN),
+/// then `if σ > 0 { σ } else { 0 }`: `clamp`'s values, since 1 + y is never −0.
+#[inline(always)]
+fn unit_share(sigma: f64) -> f64 {
+    let below_one = if sigma < 1.0 { sigma } else { 1.0 };
+    if below_one > 0.0 {
+        below_one
     } else {
-        sigma.clamp(0.0, 1.0)
+        0.0
     }
 }
 
@@ -1306,6 +1317,84 @@ mod tests {
         }
         let both = |k: usize| paper[k] + seven[k];
         assert!(both(2) > 0 && both(3) > 0, "{paper:?}, {seven:?}");
+    }
+
+    /// Each joint's share, brake and speed flag are those of the guard's first formulation (its
+    /// clamps and NaN checks, kept here as written), bit for bit, over distances and speeds on
+    /// either side of zero and of the bands, and for NaN and infinite inputs.
+    #[test]
+    fn the_joint_shares_are_those_of_the_clamps_and_nan_checks() {
+        fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
+            if u <= 0.0 {
+                a
+            } else if d <= 0.0 {
+                MAX_BRAKE_FACTOR * a
+            } else {
+                (u * u / (2.0 * d)).clamp(a, MAX_BRAKE_FACTOR * a)
+            }
+        }
+        fn fraction(sigma: f64) -> f64 {
+            if sigma.is_nan() {
+                1.0
+            } else {
+                sigma.clamp(0.0, 1.0)
+            }
+        }
+        let share = |g: &LimitGuardParams, x: f64, limit: f64, a: f64, v: f64, qdd: f64| {
+            let (period, speed_limit) = (0.002, 3.0);
+            let ahead = |speed: f64, accel: f64| speed + period * accel.max(0.0);
+            let reach = limit - g.margin;
+            let width = a * g.band;
+            let brake_fraction =
+                |d: f64, u: f64| fraction(1.0 + (u - (2.0 * a * d.max(0.0)).sqrt()) / width);
+            let upper = brake_fraction(reach - x, ahead(v, qdd));
+            let lower = brake_fraction(reach + x, ahead(-v, -qdd));
+            let (sigma, brake) = if upper >= lower {
+                (-upper, braking_deceleration(reach - x, v, a))
+            } else {
+                (lower, braking_deceleration(reach + x, -v, a))
+            };
+            let towards = v.signum();
+            let u = ahead(v.abs(), towards * qdd);
+            let fast = fraction(1.0 + (u - speed_limit) / width.min(0.5 * speed_limit));
+            let got = joint_share(g, period, x, limit, a, v, qdd, speed_limit);
+            let expected = if fast > sigma.abs() {
+                (-towards * fast, a, true)
+            } else {
+                (sigma, brake, false)
+            };
+            (got, expected)
+        };
+        let model = paper_slave();
+        let params = ControllerParams::paper(3);
+        let g = LimitGuardParams::for_model(&model, &params);
+        let odd = [0.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        let positions = (-40..=40).map(|k| k as f64 * 0.05).chain(odd);
+        let (mut braked, mut fast, mut above) = (0, 0, 0);
+        for x in positions {
+            for v in (-12..=12).map(|k| k as f64 * 0.4).chain(odd) {
+                for qdd in [0.0, -0.0, 3.0, -40.0, 900.0, -5000.0, f64::NAN] {
+                    let a = 0.3 + x.abs().min(5.0);
+                    let ((s, b, f), (s0, b0, f0)) = share(&g, x, 1.5, a, v, qdd);
+                    let same =
+                        |x: f64, y: f64| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan();
+                    assert!(
+                        same(s, s0) && same(b, b0) && f == f0,
+                        "x = {x}, v = {v}, q̈ = {qdd}: {:?} against {:?}",
+                        (s, b, f),
+                        (s0, b0, f0)
+                    );
+                    braked += (s != 0.0) as usize;
+                    fast += f as usize;
+                    above += (b > a) as usize;
+                }
+            }
+        }
+        // The grid reaches the brake, the speed share and the brake above the parabola.
+        assert!(
+            braked > 1000 && fast > 100 && above > 100,
+            "{braked}, {fast}, {above}"
+        );
     }
 
     /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
