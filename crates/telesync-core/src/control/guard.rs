@@ -572,7 +572,9 @@ impl LimitGuardParams {
             let width = a * self.band;
             let upper = ahead(v, qdd) + width;
             let lower = ahead(-v, -qdd) + width;
-            let moving = ahead(v.abs(), v.signum() * qdd) + width.min(0.5 * speed);
+            // signum(q̇) q̈_c, as in the shares (a NaN q̇ fails `upper` already).
+            let towards_qdd = if v.is_sign_negative() { -qdd } else { qdd };
+            let moving = ahead(v.abs(), towards_qdd) + width.min(0.5 * speed);
             // `&` rather than `&&`: no branch per joint.
             clear &= within(upper, (2.0 * a * (reach - x)).sqrt())
                 & within(lower, (2.0 * a * (reach + x)).sqrt())
@@ -870,10 +872,13 @@ fn joint_share(
     } else {
         (lower, braking_deceleration(reach + x, -v, a))
     };
-    let towards = v.signum();
-    let fast = speed_fraction(ahead(v.abs(), towards * qdd), speed_limit, width);
+    // signum(q̇) q̈_c and −signum(q̇) σ_v, the products by ±1 as the sign flips they are (for
+    // a NaN q̇, signum's NaN reaches neither: u⁺ is NaN through |q̇| and σ_v = 1 = |σ|).
+    let backwards = v.is_sign_negative();
+    let towards_qdd = if backwards { -qdd } else { qdd };
+    let fast = speed_fraction(ahead(v.abs(), towards_qdd), speed_limit, width);
     if fast > sigma.abs() {
-        (-towards * fast, a, true)
+        (if backwards { fast } else { -fast }, a, true)
     } else {
         (sigma, brake, false)
     }
@@ -1320,8 +1325,8 @@ mod tests {
     }
 
     /// Each joint's share, brake and speed flag are those of the guard's first formulation (its
-    /// clamps and NaN checks, kept here as written), bit for bit, over distances and speeds on
-    /// either side of zero and of the bands, and for NaN and infinite inputs.
+    /// clamps, NaN checks and signum, kept here as written), bit for bit, over distances and
+    /// speeds on either side of zero and of the bands, for ±0, NaN and infinite inputs.
     #[test]
     fn the_joint_shares_are_those_of_the_clamps_and_nan_checks() {
         fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
@@ -1373,8 +1378,13 @@ mod tests {
         let (mut braked, mut fast, mut above) = (0, 0, 0);
         for x in positions {
             for v in (-12..=12).map(|k| k as f64 * 0.4).chain(odd) {
-                for qdd in [0.0, -0.0, 3.0, -40.0, 900.0, -5000.0, f64::NAN] {
-                    let a = 0.3 + x.abs().min(5.0);
+                let accelerations = [0.0, -0.0, 3.0, -40.0, 900.0, -1600.0, 1600.0, -5000.0];
+                // A hard brake too, so that the speed share leads far from the lines.
+                for (qdd, a) in accelerations
+                    .into_iter()
+                    .chain([f64::NAN])
+                    .flat_map(|qdd| [(qdd, 0.3 + x.abs().min(5.0)), (qdd, 40.0)])
+                {
                     let ((s, b, f), (s0, b0, f0)) = share(&g, x, 1.5, a, v, qdd);
                     let same =
                         |x: f64, y: f64| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan();
