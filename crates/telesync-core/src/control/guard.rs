@@ -574,7 +574,7 @@ impl LimitGuardParams {
             let lower = ahead(-v, -qdd) + width;
             // signum(q̇) q̈_c, as in the shares (a NaN q̇ fails `upper` already).
             let towards_qdd = if v.is_sign_negative() { -qdd } else { qdd };
-            let moving = ahead(v.abs(), towards_qdd) + width.min(0.5 * speed);
+            let moving = ahead(v.abs(), towards_qdd) + speed_band(width, speed);
             // `&` rather than `&&`: no branch per joint.
             clear &= within(upper, (2.0 * a * (reach - x)).sqrt())
                 & within(lower, (2.0 * a * (reach + x)).sqrt())
@@ -1012,7 +1012,20 @@ fn braking_deceleration(d: f64, u: f64, a: f64) -> f64 {
 /// σ_v of the module doc for a speed `u` (its size) against the speed limit `limit`: the band
 /// is a_i T_w wide, at most half the limit (so that a joint at rest is never braked).
 fn speed_fraction(u: f64, limit: f64, width: f64) -> f64 {
-    unit_share(1.0 + (u - limit) / width.min(0.5 * limit))
+    unit_share(1.0 + (u - limit) / speed_band(width, limit))
+}
+
+/// The speed share's band, `width.min(0.5 * limit)` by one comparison: `f64::min`'s value where
+/// the two differ, also where one is NaN (for a NaN `width`, `half`; for a NaN `half` the share is
+/// NaN, so 1, either way).
+#[inline(always)]
+fn speed_band(width: f64, limit: f64) -> f64 {
+    let half = 0.5 * limit;
+    if width < half {
+        width
+    } else {
+        half
+    }
 }
 
 /// σ of the module doc for a distance `d` to the inner line and a speed `u` towards it.
@@ -1379,11 +1392,12 @@ mod tests {
         for x in positions {
             for v in (-12..=12).map(|k| k as f64 * 0.4).chain(odd) {
                 let accelerations = [0.0, -0.0, 3.0, -40.0, 900.0, -1600.0, 1600.0, -5000.0];
-                // A hard brake too, so that the speed share leads far from the lines.
+                // Hard brakes too, so that the speed share leads far from the lines, and with a
+                // band a T_w beyond half the speed limit.
                 for (qdd, a) in accelerations
                     .into_iter()
                     .chain([f64::NAN])
-                    .flat_map(|qdd| [(qdd, 0.3 + x.abs().min(5.0)), (qdd, 40.0)])
+                    .flat_map(|qdd| [(qdd, 0.3 + x.abs().min(5.0)), (qdd, 40.0), (qdd, 400.0)])
                 {
                     let ((s, b, f), (s0, b0, f0)) = share(&g, x, 1.5, a, v, qdd);
                     let same =
