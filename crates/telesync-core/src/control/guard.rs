@@ -236,13 +236,16 @@ pub const SETTLE_BANDS: f64 = 10.0;
 /// stop short of it.
 #[inline(always)]
 fn largest_fitting_share(start: &[f64], end: &[f64], effort: impl Iterator<Item = f64>) -> f64 {
+    // `share.min(ratio)` by one comparison: share is never NaN, so this is f64::min's value (a
+    // NaN ratio leaves share as it is).
+    let smaller = |share: f64, ratio: f64| if ratio < share { ratio } else { share };
     let mut share = 1.0_f64;
     for ((&t0, &t1), effort) in start.iter().zip(end.iter()).zip(effort) {
         let slope = t1 - t0;
         if slope > 0.0 {
-            share = share.min((effort - t0) / slope);
+            share = smaller(share, (effort - t0) / slope);
         } else if slope < 0.0 {
-            share = share.min((-effort - t0) / slope);
+            share = smaller(share, (-effort - t0) / slope);
         }
     }
     share.clamp(0.0, 1.0)
@@ -1419,6 +1422,53 @@ mod tests {
             braked > 1000 && fast > 100 && above > 100,
             "{braked}, {fast}, {above}"
         );
+    }
+
+    /// The largest fitting share is that of `f64::min` as first written, bit for bit, for
+    /// segments that start at, inside and beyond the limits, moving either way or not at all,
+    /// with NaN and infinite torques.
+    #[test]
+    fn the_largest_fitting_share_is_that_of_f64_min() {
+        fn with_min(start: &[f64], end: &[f64], effort: &[f64]) -> f64 {
+            let mut share = 1.0_f64;
+            for ((&t0, &t1), &effort) in start.iter().zip(end).zip(effort) {
+                let slope = t1 - t0;
+                if slope > 0.0 {
+                    share = share.min((effort - t0) / slope);
+                } else if slope < 0.0 {
+                    share = share.min((-effort - t0) / slope);
+                }
+            }
+            share.clamp(0.0, 1.0)
+        }
+        let effort = [10.0, 4.0, f64::INFINITY];
+        let values = [
+            -10.0,
+            10.0,
+            -4.0,
+            4.0,
+            0.0,
+            -0.0,
+            3.7,
+            -25.0,
+            12.0,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        let mut inside = 0;
+        for (k, &a) in values.iter().enumerate() {
+            for (l, &b) in values.iter().enumerate() {
+                for &c in &values {
+                    let start = [a, values[(k + 3) % values.len()], c];
+                    let end = [b, values[(l + 5) % values.len()], a];
+                    let got = largest_fitting_share(&start, &end, effort.iter().copied());
+                    let expected = with_min(&start, &end, &effort);
+                    assert_eq!(got.to_bits(), expected.to_bits(), "{start:?} → {end:?}");
+                    inside += (got > 0.0 && got < 1.0) as usize;
+                }
+            }
+        }
+        assert!(inside > 50, "{inside} shares strictly between 0 and 1");
     }
 
     /// τ = N + M q̈ by the guard's own loop is nalgebra's `gemv` on N, bit for bit.
