@@ -20,7 +20,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
 use super::stiff_part::stiff_part;
@@ -211,15 +211,33 @@ fn control_torque_fixed<const N: usize>(
     if N == 0 {
         return control_torque(params, data, point, tau);
     }
-    let (v, tau_o): (&[f64; N], &[f64; N]) = (
+    let jacobian = &data.jacobian.as_slice()[..3 * N];
+    let task_tau: &mut [f64; N] = (&mut tau[..N]).try_into().expect("N joints");
+    task_torque_fixed(params, jacobian, &data.tool_position, point, task_tau);
+    super::null_space::add_null_space_damping(params, data, point.v, tau);
+}
+
+/// Jᵀ F + τ_O of [`control_torque`] (the null-space damping left to the caller) for N joints
+/// known when compiled, from the 3 × N tool Jacobian `jacobian` (column-major) and the tool
+/// position `tool` at `point.q`, into `tau`: the same operations in the same order, so the
+/// same bits, with the task rows of J gathered once and no index checks.
+#[inline(always)]
+pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
+    params: &ControllerParams,
+    jacobian: &[T],
+    tool: &Vector3<T>,
+    point: &OperatingPoint<T>,
+    tau: &mut [T; N],
+) {
+    let (v, tau_o): (&[T; N], &[T; N]) = (
         point.v[..N].try_into().expect("N joints"),
         point.tau_o[..N].try_into().expect("N joints"),
     );
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
-    let jacobian = &data.jacobian.as_slice()[..3 * N];
+    let jacobian = &jacobian[..3 * N];
     // The task rows of J (m × N, m ≤ 3) and the force F on them.
-    let mut rows = [[0.0; N]; 3];
-    let mut force = [0.0; 3];
+    let mut rows = [[T::zero(); N]; 3];
+    let mut force = [T::zero(); 3];
     let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
     let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
     for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
@@ -227,12 +245,12 @@ fn control_torque_fixed<const N: usize>(
         for j in 0..N {
             row[j] = jacobian[axis + 3 * j];
         }
-        let e = target[k] - data.tool_position[axis];
-        let mut tool_velocity = 0.0;
+        let e = T::cst(target[k]) - tool[axis];
+        let mut tool_velocity = T::zero();
         for j in 0..N {
             tool_velocity += row[j] * v[j];
         }
-        let e_dot = target_velocity[k] - tool_velocity;
+        let e_dot = T::cst(target_velocity[k]) - tool_velocity;
         force[k] = e * kp + e_dot * kd + q_i * ki;
     }
     let m = params.task_axes.len().min(3);
@@ -243,7 +261,6 @@ fn control_torque_fixed<const N: usize>(
         }
         tau[j] = t;
     }
-    super::null_space::add_null_space_damping(params, data, point.v, tau);
 }
 
 impl ClosedLoop {

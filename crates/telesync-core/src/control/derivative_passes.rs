@@ -10,11 +10,16 @@
 use nalgebra::DMatrix;
 
 use super::closed_loop::{
-    control_torque, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK, SENSITIVITY_CHUNK,
+    control_torque, task_torque_fixed, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK,
+    SENSITIVITY_CHUNK,
 };
+use super::objective::{objective_terms_at, LinkPoints};
 use super::{ControllerParams, TaskTarget};
-use crate::dynamics::planar_chain::inverse_dynamics_at_constant_acceleration;
+use crate::dynamics::planar_chain::{
+    inverse_dynamics_at_constant_acceleration, PlanarInverseDynamics,
+};
 use crate::dynamics::rnea_from_kinematics;
+use crate::kinematics::planar::{lift_points, tool_jacobian_of_points};
 use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{RobotData, RobotModel};
@@ -191,13 +196,113 @@ impl AlongS<'_> {
     }
 }
 
+/// [`AlongS::run`] for a planar chain of N joints known when compiled, in one pass of N
+/// directions (all of S's columns), on the stack: [`ResidualPass::evaluate`] and the
+/// objective with the same operations in the same order, so the same bits, where the model's
+/// constants are gathered once ([`PlanarInverseDynamics`]), the seeds, the lifted points, the
+/// Jacobian, τ_c and r live in fixed-size arrays rather than `RobotData`'s vectors, and the
+/// loops carry no index checks. Without the null-space damping (K_N = 0, the default), which
+/// reads the general path's buffers.
+#[derive(Debug, Clone)]
+pub(super) struct PlanarPassAlongS<const N: usize> {
+    dynamics: PlanarInverseDynamics<N>,
+    /// σ_i of each joint's axis σ_i e_z.
+    signs: [f64; N],
+}
+
+impl<const N: usize> PlanarPassAlongS<N> {
+    /// The pass of `model`, or `None` unless it is a planar chain of N joints.
+    pub(super) fn of(model: &RobotModel) -> Option<Self> {
+        let dynamics = PlanarInverseDynamics::of(model)?;
+        Some(Self {
+            signs: dynamics.signs(),
+            dynamics,
+        })
+    }
+
+    /// Whether this pass applies under `params`: without the null-space damping.
+    pub(super) fn applies(params: &ControllerParams) -> bool {
+        params.null_space_damping == 0.0
+    }
+
+    /// Fills `rates.rate_v` (before the M⁻¹ solve), `rates.gradient` and `rates.objective`, as
+    /// [`AlongS::run`] does (the pass of [`Self::applies`] parameters only).
+    pub(super) fn run(&self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
+        let (params, point) = (along.params, along.point);
+        let m = params.task_dim().min(3);
+        // On the column-major storage of S ((2N + m) rows, N columns).
+        let (ld, s) = (along.s.nrows(), along.s.as_slice());
+        let s = &s[..N * ld];
+        let column = |row: usize| -> [f64; N] { std::array::from_fn(|d| s[row + d * ld]) };
+        let q: [Dual<N>; N] = std::array::from_fn(|j| seeded(point.q[j], column(j)));
+        let v: [Dual<N>; N] = std::array::from_fn(|j| seeded(point.v[j], column(N + j)));
+        let tau_o: [Dual<N>; N] = std::array::from_fn(|j| {
+            let mut e = [0.0; N];
+            e[j] = 1.0;
+            seeded(point.tau_o[j], e)
+        });
+        let mut q_i = [Dual::<N>::constant(0.0); 3];
+        for k in 0..m {
+            q_i[k] = seeded(point.error_integral[k], column(2 * N + k));
+        }
+        let directions: [[f64; N]; N] = std::array::from_fn(|j| q[j].eps);
+        let lifted = lift_points(&self.signs, along.data, &directions);
+        let jacobian =
+            tool_jacobian_of_points(&self.signs, &lifted.position, &lifted.tool_position);
+        let dual_point = OperatingPoint {
+            target: point.target,
+            q: &q,
+            v: &v,
+            error_integral: &q_i[..m],
+            tau_o: &tau_o,
+        };
+        // τ_c, then r = ID − τ_c; with gravity compensation G(q) cancels from r.
+        let mut residual = [Dual::<N>::constant(0.0); N];
+        let jacobian = jacobian.as_flattened();
+        task_torque_fixed(
+            params,
+            jacobian,
+            &lifted.tool_position,
+            &dual_point,
+            &mut residual,
+        );
+        let qdd: [f64; N] = std::array::from_fn(|j| rates.stiff.qdd[j]);
+        let mut id = [Dual::<N>::constant(0.0); N];
+        let gravity = !params.gravity_compensation;
+        let (sin_cos, dynamics) = (&lifted.sin_cos, &self.dynamics);
+        dynamics.at_constant_acceleration(sin_cos, &v, &qdd, gravity, &mut id);
+        for (r, id) in residual.iter_mut().zip(&id) {
+            *r = *id - *r;
+        }
+        let rate_v = &mut rates.rate_v.as_mut_slice()[..N * N];
+        for d in 0..N {
+            for j in 0..N {
+                rate_v[j + d * N] = -derivative(&residual[j], d);
+            }
+        }
+        let link_end = lifted.link_end();
+        let points = LinkPoints {
+            tool_position: &lifted.tool_position,
+            link_start: &lifted.position,
+            link_end: &link_end,
+        };
+        let target = &point.target.position;
+        let value = objective_terms_at(params, &points, &q, target, along.obstacles).total();
+        rates.objective = value.re;
+        for d in 0..N {
+            rates.gradient[d] = derivative(&value, d);
+        }
+    }
+}
+
 /// The buffers of the pass along S: as many columns of S a pass as the chain has joints up to
-/// three (no unused directions for the paper's slave), then four, then eight a pass (fewer, wider
-/// passes). Each derivative part is computed by its own operations, whatever the width: the
-/// widths give the same numbers.
+/// three (no unused directions for the paper's slave; on the stack for a planar chain of three
+/// joints), then four, then eight a pass (fewer, wider passes). Each derivative part is
+/// computed by its own operations, whatever the width: the widths give the same numbers.
 #[derive(Debug, Clone)]
 pub(super) enum SPass {
     Three(Box<ResidualPass<3>>),
+    PlanarThree(Box<ResidualPass<3>>, Box<PlanarPassAlongS<3>>),
     Narrow(Box<ResidualPass<SENSITIVITY_CHUNK>>),
     Wide(Box<ResidualPass<DERIVATIVE_CHUNK>>),
 }
@@ -206,7 +311,13 @@ impl SPass {
     /// The pass for `model` with m task axes.
     pub(super) fn new(model: &RobotModel, m: usize) -> Self {
         match model.dof() {
-            0..=3 => Self::Three(Box::new(ResidualPass::new(model, m))),
+            0..=3 => {
+                let pass = Box::new(ResidualPass::new(model, m));
+                match PlanarPassAlongS::of(model) {
+                    Some(planar) => Self::PlanarThree(pass, Box::new(planar)),
+                    None => Self::Three(pass),
+                }
+            }
             n if n <= SENSITIVITY_CHUNK => Self::Narrow(Box::new(ResidualPass::new(model, m))),
             _ => Self::Wide(Box::new(ResidualPass::new(model, m))),
         }
@@ -215,7 +326,10 @@ impl SPass {
     /// [`AlongS::run`] on this pass's buffers.
     pub(super) fn run(&mut self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
         match self {
-            Self::Three(pass) => along.run(pass, rates),
+            Self::PlanarThree(_, planar) if PlanarPassAlongS::<3>::applies(along.params) => {
+                planar.run(along, rates)
+            }
+            Self::Three(pass) | Self::PlanarThree(pass, _) => along.run(pass, rates),
             Self::Narrow(pass) => along.run(pass, rates),
             Self::Wide(pass) => along.run(pass, rates),
         }
@@ -308,6 +422,157 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The fixed-size planar inverse dynamics is the general kernel, bit for bit, value and
+    /// derivatives, with and without gravity.
+    #[test]
+    fn the_fixed_size_inverse_dynamics_is_the_general_kernel_bit_for_bit() {
+        use crate::Real;
+        for model in [paper_slave(), turned_planar_chain()] {
+            let chain = model.planar_chain().unwrap();
+            let kernel = PlanarInverseDynamics::<3>::of(&model).unwrap();
+            for state in 0..4 {
+                let x =
+                    |j: usize, scale: f64| scale * ((1.7 * j as f64 - 0.9 * state as f64).cos());
+                let eps = |j: usize| [x(j, 0.3), x(j + 5, 0.2), x(j + 11, 0.4)];
+                let q: Vec<Dual<3>> = (0..3).map(|j| seeded(x(j, 2.0), eps(j))).collect();
+                let v: [Dual<3>; 3] = std::array::from_fn(|j| seeded(x(j + 3, 1.5), eps(j + 7)));
+                let a: [f64; 3] = std::array::from_fn(|j| x(j + 9, 4.0));
+                for gravity in [true, false] {
+                    let mut general = RobotData::<Dual<3>>::new(&model);
+                    for (sc, qj) in general.sin_cos.iter_mut().zip(&q) {
+                        *sc = qj.sin_cos();
+                    }
+                    let sin_cos: [(Dual<3>, Dual<3>); 3] =
+                        std::array::from_fn(|j| general.sin_cos[j]);
+                    let mut fixed = [Dual::constant(f64::NAN); 3];
+                    kernel.at_constant_acceleration(&sin_cos, &v, &a, gravity, &mut fixed);
+                    inverse_dynamics_at_constant_acceleration(
+                        &model,
+                        chain,
+                        &mut general,
+                        &v,
+                        &a,
+                        gravity,
+                    );
+                    for (j, (g, f)) in general.tau.iter().zip(&fixed).enumerate() {
+                        assert!(g.eps.iter().all(|e| e.abs() > 1e-6), "τ{j} moves");
+                        let bits = |d: &Dual<3>| (d.re.to_bits(), d.eps.map(f64::to_bits));
+                        assert_eq!(bits(g), bits(f), "τ{j}, state {state}, gravity {gravity}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The pass along S of a planar chain of three joints on the stack gives the general pass's
+    /// Ṡ_v, ∇I_a and I_a, bit for bit: the paper's slave and a turned chain, one to three task
+    /// axes, both obstacle distances, with and without gravity compensation, at several states.
+    #[test]
+    fn the_planar_pass_along_s_is_the_general_pass_bit_for_bit() {
+        use crate::control::ObstacleDistance;
+        let mut checked = 0;
+        for model in [paper_slave(), turned_planar_chain()] {
+            let planar = PlanarPassAlongS::<3>::of(&model).unwrap();
+            for (axes, distance, compensation) in [
+                (vec![0, 1], ObstacleDistance::LinkEnd, false),
+                (vec![0, 1], ObstacleDistance::ClosestPoint, true),
+                (vec![1], ObstacleDistance::LinkEnd, true),
+                (vec![0, 1, 2], ObstacleDistance::ClosestPoint, false),
+            ] {
+                let m = axes.len();
+                let params = ControllerParams {
+                    task_axes: axes,
+                    kp: vec![1000.0, 800.0, 600.0][..m].to_vec(),
+                    kd: vec![40.0, 30.0, 20.0][..m].to_vec(),
+                    ki: vec![5.0, 3.0, 1.0][..m].to_vec(),
+                    master_offset: vec![0.05, -0.1, 0.0][..m].to_vec(),
+                    obstacle_distance: distance,
+                    gravity_compensation: compensation,
+                    ..ControllerParams::paper(3)
+                };
+                assert!(PlanarPassAlongS::<3>::applies(&params));
+                let mut closed_loop = ClosedLoop::new(model.clone(), params.clone()).unwrap();
+                for state in 0..5 {
+                    let x = |j: usize, scale: f64| {
+                        scale * ((0.9 * j as f64 + 1.3 * state as f64 + 0.2).sin())
+                    };
+                    let target = TaskTarget {
+                        position: [x(20, 0.3), x(21, 0.3), x(22, 0.1)],
+                        velocity: [x(23, 0.05), x(24, 0.05), x(25, 0.05)],
+                    };
+                    let q: Vec<f64> = (0..3).map(|j| x(j, 1.2)).collect();
+                    let v: Vec<f64> = (0..3).map(|j| x(j + 3, 0.8)).collect();
+                    let q_i: Vec<f64> = (0..m).map(|k| x(k + 6, 0.02)).collect();
+                    let tau_o: Vec<f64> = (0..3).map(|j| x(j + 9, 0.1)).collect();
+                    let point = OperatingPoint {
+                        target: &target,
+                        q: &q,
+                        v: &v,
+                        error_integral: &q_i,
+                        tau_o: &tau_o,
+                    };
+                    closed_loop.evaluate_torque(&point);
+                    closed_loop.dynamics_at_torque(&q, &v).unwrap();
+                    let s = DMatrix::from_fn(6 + m, 3, |i, j| 0.02 * x(i + 7 * j + 30, 1.0));
+                    let obstacles = [
+                        ObstacleObservation {
+                            position: Vector3::new(x(40, 0.3), x(41, 0.3), 0.0),
+                            radius: 0.02,
+                            stamp: 0.0,
+                        },
+                        ObstacleObservation {
+                            position: Vector3::new(x(42, 0.4), x(43, 0.4), x(44, 0.1)),
+                            radius: 0.03,
+                            stamp: 0.0,
+                        },
+                    ];
+                    let along = AlongS {
+                        model: closed_loop.model(),
+                        params: closed_loop.params(),
+                        data: closed_loop.data(),
+                        s: &s,
+                        point: &point,
+                        obstacles: &obstacles,
+                    };
+                    let rates = || {
+                        let mut stiff = Linearization::new(3, m);
+                        stiff.qdd.copy_from(&along.data.qdd);
+                        SensitivityRates {
+                            stiff,
+                            rate_v: DMatrix::from_element(3, 3, f64::NAN),
+                            gradient: DVector::from_element(3, f64::NAN),
+                            objective: f64::NAN,
+                        }
+                    };
+                    let (mut general, mut fixed) = (rates(), rates());
+                    along.run(&mut ResidualPass::<3>::new(along.model, m), &mut general);
+                    planar.run(&along, &mut fixed);
+                    assert!(general.rate_v.iter().all(|r| r.abs() > 1e-9));
+                    assert!(general.gradient.iter().all(|g| g.abs() > 1e-12));
+                    let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let case = format!("{}, {:?}, state {state}", model.name, params.task_axes);
+                    assert_eq!(
+                        bits(fixed.rate_v.as_slice()),
+                        bits(general.rate_v.as_slice()),
+                        "Ṡ_v, {case}"
+                    );
+                    assert_eq!(
+                        bits(fixed.gradient.as_slice()),
+                        bits(general.gradient.as_slice()),
+                        "∇I_a, {case}"
+                    );
+                    assert_eq!(
+                        fixed.objective.to_bits(),
+                        general.objective.to_bits(),
+                        "{case}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 4 * 5);
     }
 
     /// On a planar chain the tool Jacobian of the kinematics lifted without the joint axes (what

@@ -78,9 +78,35 @@ pub fn objective_terms<T: Real>(
     target: &[f64; 3],
     obstacles: &[ObstacleObservation],
 ) -> ObjectiveTerms<T> {
+    let points = LinkPoints {
+        tool_position: &data.tool_position,
+        link_start: &data.link_start,
+        link_end: &data.link_end,
+    };
+    objective_terms_at(params, &points, q, target, obstacles)
+}
+
+/// The points of the kinematics at q that I_a reads (m): the tool position and each link's
+/// start and far end (n each).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LinkPoints<'a, T: Real> {
+    pub(crate) tool_position: &'a Vector3<T>,
+    pub(crate) link_start: &'a [Vector3<T>],
+    pub(crate) link_end: &'a [Vector3<T>],
+}
+
+/// [`objective_terms`] at the points `points` of the kinematics at `q`.
+#[inline(always)]
+pub(crate) fn objective_terms_at<T: Real>(
+    params: &ControllerParams,
+    points: &LinkPoints<T>,
+    q: &[T],
+    target: &[f64; 3],
+    obstacles: &[ObstacleObservation],
+) -> ObjectiveTerms<T> {
     let mut tracking = T::zero();
     for (k, &axis) in params.task_axes.iter().enumerate() {
-        let e = T::cst(target[k]) - data.tool_position[axis];
+        let e = T::cst(target[k]) - points.tool_position[axis];
         tracking += e * e;
     }
     let mut obstacle_term = T::zero();
@@ -89,11 +115,11 @@ pub fn objective_terms<T: Real>(
         for i in 0..q.len() {
             let e_o = match params.obstacle_distance {
                 ObstacleDistance::LinkEnd => {
-                    let d = p - data.link_end[i];
+                    let d = p - points.link_end[i];
                     dot(&d, &d)
                 }
                 ObstacleDistance::ClosestPoint => {
-                    segment_distance_squared(&p, &data.link_start[i], &data.link_end[i])
+                    segment_distance_squared(&p, &points.link_start[i], &points.link_end[i])
                 }
             };
             obstacle_term += T::cst(params.alpha[i]) / (e_o + params.rho[i]);

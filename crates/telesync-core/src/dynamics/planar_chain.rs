@@ -572,8 +572,10 @@ fn mass_matrix_at_transforms<T: Real>(
 }
 
 mod fixed_size;
+mod fixed_size_inverse_dynamics;
 mod fixed_size_mass_matrix;
 pub use fixed_size::PlanarArticulatedBody;
+pub(crate) use fixed_size_inverse_dynamics::PlanarInverseDynamics;
 pub use fixed_size_mass_matrix::PlanarMassMatrixAndBias;
 
 /// Forward dynamics q̈ = M⁻¹ (τ − C v − B v − G) into `data.qdd` by the articulated-body

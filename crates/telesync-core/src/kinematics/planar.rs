@@ -246,3 +246,90 @@ pub(crate) fn lift_kinematics<const N: usize>(
         out.tool_rotation = lifted_rotation(&data.tool_rotation, &omega);
     }
 }
+
+/// What [`lift_kinematics`] lifts for [`Lift::Points`], for a chain of N joints known when
+/// compiled and K directions, on the stack.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LiftedPoints<const N: usize, const K: usize> {
+    /// (sin q_i, cos q_i) of each joint.
+    pub(crate) sin_cos: [(Dual<K>, Dual<K>); N],
+    /// Body origins p_WBi (m): link i starts at body i's and ends at body i + 1's or the tool.
+    pub(crate) position: [Vector3<Dual<K>>; N],
+    /// Tool position p_WE (m).
+    pub(crate) tool_position: Vector3<Dual<K>>,
+}
+
+impl<const N: usize, const K: usize> LiftedPoints<N, K> {
+    /// The far end of each link (N): the next body's origin, the tool for the last link.
+    #[inline(always)]
+    pub(crate) fn link_end(&self) -> [Vector3<Dual<K>>; N] {
+        std::array::from_fn(|i| {
+            if i + 1 < N {
+                self.position[i + 1]
+            } else {
+                self.tool_position
+            }
+        })
+    }
+}
+
+/// [`lift_kinematics`] for [`Lift::Points`] on a chain of N joints known when compiled, along
+/// the K directions `direction[i][k]` (joint i, direction k), of axis signs σ_i `signs`: the
+/// same operations in the same order, so the same bits, into fixed-size arrays rather than
+/// `RobotData`'s vectors.
+#[inline(always)]
+pub(crate) fn lift_points<const N: usize, const K: usize>(
+    signs: &[f64; N],
+    data: &RobotData<f64>,
+    direction: &[[f64; K]; N],
+) -> LiftedPoints<N, K> {
+    let (sin_cos, position) = (&data.sin_cos[..N], &data.position[..N]);
+    let mut lifted = LiftedPoints {
+        sin_cos: [(Dual::constant(0.0), Dual::constant(0.0)); N],
+        position: [Vector3::from_element(Dual::constant(0.0)); N],
+        tool_position: Vector3::from_element(Dual::constant(0.0)),
+    };
+    // Each direction k's angular velocity about z and its body origin's in-plane velocity.
+    let mut omega = [0.0; K];
+    let mut velocity = [[0.0; 2]; K];
+    let mut previous = Vector3::zeros();
+    for i in 0..N {
+        let p = position[i];
+        let to_origin = p - previous;
+        let (sn, cs) = sin_cos[i];
+        let (mut s_jet, mut c_jet) = (Dual::<K>::constant(sn), Dual::<K>::constant(cs));
+        for k in 0..K {
+            let dq = direction[i][k];
+            s_jet.eps[k] = cs * dq;
+            c_jet.eps[k] = -sn * dq;
+            let [dx, dy] = turning(omega[k], &to_origin);
+            velocity[k][0] += dx;
+            velocity[k][1] += dy;
+            omega[k] += signed(signs[i], dq);
+        }
+        lifted.sin_cos[i] = (s_jet, c_jet);
+        lifted.position[i] = lifted_point(&p, |k| velocity[k]);
+        previous = p;
+    }
+    let to_tool = data.tool_position - previous;
+    lifted.tool_position = lifted_point(&data.tool_position, |k| {
+        let [dx, dy] = turning(omega[k], &to_tool);
+        [velocity[k][0] + dx, velocity[k][1] + dy]
+    });
+    lifted
+}
+
+/// [`tool_jacobian`] at lifted points of a chain of N joints known when compiled, of axis
+/// signs σ_i `signs`: column i (3) is σ_i e_z × (p_WE − p_WBi), the same operations as
+/// [`tool_jacobian`], on the stack.
+#[inline(always)]
+pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
+    signs: &[f64; N],
+    position: &[Vector3<T>; N],
+    tool: &Vector3<T>,
+) -> [[T; 3]; N] {
+    std::array::from_fn(|i| {
+        let (dx, dy) = (tool.x - position[i].x, tool.y - position[i].y);
+        [signed(signs[i], -dy), signed(signs[i], dx), T::zero()]
+    })
+}
