@@ -211,20 +211,21 @@ fn control_torque_fixed<const N: usize>(
     if N == 0 {
         return control_torque(params, data, point, tau);
     }
-    let jacobian = &data.jacobian.as_slice()[..3 * N];
+    let (columns, _) = data.jacobian.as_slice()[..3 * N].as_chunks::<3>();
+    let columns: &[[f64; 3]; N] = columns.try_into().expect("N joints");
     let task_tau: &mut [f64; N] = (&mut tau[..N]).try_into().expect("N joints");
-    task_torque_fixed(params, jacobian, &data.tool_position, point, task_tau);
+    task_torque_fixed(params, columns, &data.tool_position, point, task_tau);
     super::null_space::add_null_space_damping(params, data, point.v, tau);
 }
 
 /// Jᵀ F + τ_O of [`control_torque`] (the null-space damping left to the caller) for N joints
-/// known when compiled, from the 3 × N tool Jacobian `jacobian` (column-major) and the tool
-/// position `tool` at `point.q`, into `tau`: the same operations in the same order, so the
-/// same bits, with the task rows of J gathered once and no index checks.
+/// known when compiled, from the columns of the 3 × N tool Jacobian `columns` and the tool
+/// position `tool` at `point.q`, into `tau`: the same operations in the same order, so the same
+/// bits, without index checks in the loops.
 #[inline(always)]
 pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
     params: &ControllerParams,
-    jacobian: &[T],
+    columns: &[[T; 3]; N],
     tool: &Vector3<T>,
     point: &OperatingPoint<T>,
     tau: &mut [T; N],
@@ -234,21 +235,17 @@ pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
         point.tau_o[..N].try_into().expect("N joints"),
     );
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
-    let jacobian = &jacobian[..3 * N];
-    // The task rows of J (m × N, m ≤ 3) and the force F on them.
-    let mut rows = [[T::zero(); N]; 3];
+    // The task axes (m ≤ 3) and the force F on them.
+    let mut axes = [0; 3];
     let mut force = [T::zero(); 3];
     let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
     let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
     for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
-        let row = &mut rows[k];
-        for j in 0..N {
-            row[j] = jacobian[axis + 3 * j];
-        }
+        axes[k] = axis;
         let e = T::cst(target[k]) - tool[axis];
         let mut tool_velocity = T::zero();
         for j in 0..N {
-            tool_velocity += row[j] * v[j];
+            tool_velocity += columns[j][axis] * v[j];
         }
         let e_dot = T::cst(target_velocity[k]) - tool_velocity;
         force[k] = e * kp + e_dot * kd + q_i * ki;
@@ -257,7 +254,7 @@ pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
     for j in 0..N {
         let mut t = tau_o[j];
         for k in 0..m {
-            t += rows[k][j] * force[k];
+            t += columns[j][axes[k]] * force[k];
         }
         tau[j] = t;
     }

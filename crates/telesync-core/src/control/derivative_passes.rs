@@ -230,12 +230,21 @@ impl<const N: usize> PlanarPassAlongS<N> {
     pub(super) fn run(&self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
         let (params, point) = (along.params, along.point);
         let m = params.task_dim().min(3);
-        // On the column-major storage of S ((2N + m) rows, N columns).
-        let (ld, s) = (along.s.nrows(), along.s.as_slice());
-        let s = &s[..N * ld];
-        let column = |row: usize| -> [f64; N] { std::array::from_fn(|d| s[row + d * ld]) };
-        let q: [Dual<N>; N] = std::array::from_fn(|j| seeded(point.q[j], column(j)));
-        let v: [Dual<N>; N] = std::array::from_fn(|j| seeded(point.v[j], column(N + j)));
+        // On the column-major storage of S ((2N + m) rows, N columns): column d's q and q̇
+        // rows, and its q_I rows.
+        let ld = along.s.nrows();
+        let columns: [&[f64]; N] = std::array::from_fn(|d| &along.s.as_slice()[d * ld..][..ld]);
+        let rows = |d: usize, from: usize| -> &[f64; N] {
+            columns[d][from..from + N].try_into().expect("N rows")
+        };
+        let (q_rows, v_rows): ([&[f64; N]; N], [&[f64; N]; N]) = (
+            std::array::from_fn(|d| rows(d, 0)),
+            std::array::from_fn(|d| rows(d, N)),
+        );
+        let q: [Dual<N>; N] =
+            std::array::from_fn(|j| seeded(point.q[j], std::array::from_fn(|d| q_rows[d][j])));
+        let v: [Dual<N>; N] =
+            std::array::from_fn(|j| seeded(point.v[j], std::array::from_fn(|d| v_rows[d][j])));
         let tau_o: [Dual<N>; N] = std::array::from_fn(|j| {
             let mut e = [0.0; N];
             e[j] = 1.0;
@@ -243,7 +252,8 @@ impl<const N: usize> PlanarPassAlongS<N> {
         });
         let mut q_i = [Dual::<N>::constant(0.0); 3];
         for k in 0..m {
-            q_i[k] = seeded(point.error_integral[k], column(2 * N + k));
+            let eps = std::array::from_fn(|d| columns[d][2 * N + k]);
+            q_i[k] = seeded(point.error_integral[k], eps);
         }
         let directions: [[f64; N]; N] = std::array::from_fn(|j| q[j].eps);
         let lifted = lift_points(&self.signs, along.data, &directions);
@@ -258,14 +268,8 @@ impl<const N: usize> PlanarPassAlongS<N> {
         };
         // τ_c, then r = ID − τ_c; with gravity compensation G(q) cancels from r.
         let mut residual = [Dual::<N>::constant(0.0); N];
-        let jacobian = jacobian.as_flattened();
-        task_torque_fixed(
-            params,
-            jacobian,
-            &lifted.tool_position,
-            &dual_point,
-            &mut residual,
-        );
+        let tool = &lifted.tool_position;
+        task_torque_fixed(params, &jacobian, tool, &dual_point, &mut residual);
         let qdd: [f64; N] = std::array::from_fn(|j| rates.stiff.qdd[j]);
         let mut id = [Dual::<N>::constant(0.0); N];
         let gravity = !params.gravity_compensation;
