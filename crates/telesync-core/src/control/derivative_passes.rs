@@ -19,7 +19,7 @@ use crate::dynamics::planar_chain::{
     inverse_dynamics_at_constant_acceleration, PlanarInverseDynamics,
 };
 use crate::dynamics::rnea_from_kinematics;
-use crate::kinematics::planar::{lift_points, tool_jacobian_of_points};
+use crate::kinematics::planar::{lift_points, tool_jacobian_of_points, LiftedPoints};
 use crate::kinematics::{lift_kinematics, tool_jacobian, Lift};
 use crate::scalar::{derivative, seeded, Dual};
 use crate::{RobotData, RobotModel};
@@ -208,6 +208,8 @@ pub(super) struct PlanarPassAlongS<const N: usize> {
     dynamics: PlanarInverseDynamics<N>,
     /// σ_i of each joint's axis σ_i e_z.
     signs: [f64; N],
+    /// The kinematics lifted along S's q rows.
+    lifted: LiftedPoints<N, N>,
 }
 
 impl<const N: usize> PlanarPassAlongS<N> {
@@ -217,6 +219,7 @@ impl<const N: usize> PlanarPassAlongS<N> {
         Some(Self {
             signs: dynamics.signs(),
             dynamics,
+            lifted: LiftedPoints::zero(),
         })
     }
 
@@ -227,7 +230,7 @@ impl<const N: usize> PlanarPassAlongS<N> {
 
     /// Fills `rates.rate_v` (before the M⁻¹ solve), `rates.gradient` and `rates.objective`, as
     /// [`AlongS::run`] does (the pass of [`Self::applies`] parameters only).
-    pub(super) fn run(&self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
+    pub(super) fn run(&mut self, along: &AlongS<'_>, rates: &mut SensitivityRates) {
         let (params, point) = (along.params, along.point);
         let m = params.task_dim().min(3);
         // On the column-major storage of S ((2N + m) rows, N columns): column d's q and q̇
@@ -256,7 +259,8 @@ impl<const N: usize> PlanarPassAlongS<N> {
             q_i[k] = seeded(point.error_integral[k], eps);
         }
         let directions: [[f64; N]; N] = std::array::from_fn(|j| q[j].eps);
-        let lifted = lift_points(&self.signs, along.data, &directions);
+        let lifted = &mut self.lifted;
+        lift_points(&self.signs, along.data, &directions, lifted);
         let jacobian =
             tool_jacobian_of_points(&self.signs, &lifted.position, &lifted.tool_position);
         let dual_point = OperatingPoint {
@@ -284,11 +288,11 @@ impl<const N: usize> PlanarPassAlongS<N> {
                 rate_v[j + d * N] = -derivative(&residual[j], d);
             }
         }
-        let link_end = lifted.link_end();
+        let lifted = &self.lifted;
         let points = LinkPoints {
             tool_position: &lifted.tool_position,
-            link_start: &lifted.position,
-            link_end: &link_end,
+            link_start: |i| &lifted.position[i],
+            link_end: |i| lifted.link_end(i),
         };
         let target = &point.target.position;
         let value = objective_terms_at(params, &points, &q, target, along.obstacles).total();
@@ -478,7 +482,7 @@ mod tests {
         use crate::control::ObstacleDistance;
         let mut checked = 0;
         for model in [paper_slave(), turned_planar_chain()] {
-            let planar = PlanarPassAlongS::<3>::of(&model).unwrap();
+            let mut planar = PlanarPassAlongS::<3>::of(&model).unwrap();
             for (axes, distance, compensation) in [
                 (vec![0, 1], ObstacleDistance::LinkEnd, false),
                 (vec![0, 1], ObstacleDistance::ClosestPoint, true),

@@ -80,30 +80,39 @@ pub fn objective_terms<T: Real>(
 ) -> ObjectiveTerms<T> {
     let points = LinkPoints {
         tool_position: &data.tool_position,
-        link_start: &data.link_start,
-        link_end: &data.link_end,
+        link_start: |i| &data.link_start[i],
+        link_end: |i| &data.link_end[i],
     };
     objective_terms_at(params, &points, q, target, obstacles)
 }
 
 /// The points of the kinematics at q that I_a reads (m): the tool position and each link's
-/// start and far end (n each).
+/// start and far end (link i < n).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct LinkPoints<'a, T: Real> {
+pub(crate) struct LinkPoints<'a, T: Real, S, E> {
     pub(crate) tool_position: &'a Vector3<T>,
-    pub(crate) link_start: &'a [Vector3<T>],
-    pub(crate) link_end: &'a [Vector3<T>],
+    pub(crate) link_start: S,
+    pub(crate) link_end: E,
 }
 
 /// [`objective_terms`] at the points `points` of the kinematics at `q`.
 #[inline(always)]
-pub(crate) fn objective_terms_at<T: Real>(
+pub(crate) fn objective_terms_at<'a, T: Real, S, E>(
     params: &ControllerParams,
-    points: &LinkPoints<T>,
+    points: &LinkPoints<'a, T, S, E>,
     q: &[T],
     target: &[f64; 3],
     obstacles: &[ObstacleObservation],
-) -> ObjectiveTerms<T> {
+) -> ObjectiveTerms<T>
+where
+    S: Fn(usize) -> &'a Vector3<T>,
+    E: Fn(usize) -> &'a Vector3<T>,
+{
+    // The per-joint parameters cut to n, so that the loops index without bounds checks.
+    let n = q.len();
+    let (alpha, rho) = (&params.alpha[..n], &params.rho[..n]);
+    let (center, mu) = (&params.joint_center[..n], &params.mu[..n]);
+    let limit = &params.joint_limit[..n];
     let mut tracking = T::zero();
     for (k, &axis) in params.task_axes.iter().enumerate() {
         let e = T::cst(target[k]) - points.tool_position[axis];
@@ -112,27 +121,23 @@ pub(crate) fn objective_terms_at<T: Real>(
     let mut obstacle_term = T::zero();
     for obstacle in obstacles {
         let p = lift_vec::<T>(&obstacle.position);
-        for i in 0..q.len() {
+        for i in 0..n {
             let e_o = match params.obstacle_distance {
                 ObstacleDistance::LinkEnd => {
-                    let d = p - points.link_end[i];
+                    let d = p - (points.link_end)(i);
                     dot(&d, &d)
                 }
                 ObstacleDistance::ClosestPoint => {
-                    segment_distance_squared(&p, &points.link_start[i], &points.link_end[i])
+                    let (start, end) = ((points.link_start)(i), (points.link_end)(i));
+                    segment_distance_squared(&p, start, end)
                 }
             };
-            obstacle_term += T::cst(params.alpha[i]) / (e_o + params.rho[i]);
+            obstacle_term += T::cst(alpha[i]) / (e_o + rho[i]);
         }
     }
     let mut joint_limits = T::zero();
     for (i, &qi) in q.iter().enumerate() {
-        joint_limits += joint_limit_barrier(
-            qi - params.joint_center[i],
-            params.mu[i],
-            params.joint_limit[i],
-            params.barrier_margin,
-        );
+        joint_limits += joint_limit_barrier(qi - center[i], mu[i], limit[i], params.barrier_margin);
     }
     ObjectiveTerms {
         tracking,

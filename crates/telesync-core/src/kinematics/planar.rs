@@ -260,35 +260,38 @@ pub(crate) struct LiftedPoints<const N: usize, const K: usize> {
 }
 
 impl<const N: usize, const K: usize> LiftedPoints<N, K> {
-    /// The far end of each link (N): the next body's origin, the tool for the last link.
+    /// Zeros.
+    pub(crate) fn zero() -> Self {
+        Self {
+            sin_cos: [(Dual::constant(0.0), Dual::constant(0.0)); N],
+            position: [Vector3::from_element(Dual::constant(0.0)); N],
+            tool_position: Vector3::from_element(Dual::constant(0.0)),
+        }
+    }
+
+    /// The far end of link i < N: the next body's origin, the tool for the last link.
     #[inline(always)]
-    pub(crate) fn link_end(&self) -> [Vector3<Dual<K>>; N] {
-        std::array::from_fn(|i| {
-            if i + 1 < N {
-                self.position[i + 1]
-            } else {
-                self.tool_position
-            }
-        })
+    pub(crate) fn link_end(&self, i: usize) -> &Vector3<Dual<K>> {
+        if i + 1 < N {
+            &self.position[i + 1]
+        } else {
+            &self.tool_position
+        }
     }
 }
 
 /// [`lift_kinematics`] for [`Lift::Points`] on a chain of N joints known when compiled, along
 /// the K directions `direction[i][k]` (joint i, direction k), of axis signs σ_i `signs`: the
-/// same operations in the same order, so the same bits, into fixed-size arrays rather than
-/// `RobotData`'s vectors.
+/// same operations in the same order, so the same bits, into `lifted`'s fixed-size arrays
+/// rather than `RobotData`'s vectors.
 #[inline(always)]
 pub(crate) fn lift_points<const N: usize, const K: usize>(
     signs: &[f64; N],
     data: &RobotData<f64>,
     direction: &[[f64; K]; N],
-) -> LiftedPoints<N, K> {
+    lifted: &mut LiftedPoints<N, K>,
+) {
     let (sin_cos, position) = (&data.sin_cos[..N], &data.position[..N]);
-    let mut lifted = LiftedPoints {
-        sin_cos: [(Dual::constant(0.0), Dual::constant(0.0)); N],
-        position: [Vector3::from_element(Dual::constant(0.0)); N],
-        tool_position: Vector3::from_element(Dual::constant(0.0)),
-    };
     // Each direction k's angular velocity about z and its body origin's in-plane velocity.
     let mut omega = [0.0; K];
     let mut velocity = [[0.0; 2]; K];
@@ -316,7 +319,6 @@ pub(crate) fn lift_points<const N: usize, const K: usize>(
         let [dx, dy] = turning(omega[k], &to_tool);
         [velocity[k][0] + dx, velocity[k][1] + dy]
     });
-    lifted
 }
 
 /// [`tool_jacobian`] at lifted points of a chain of N joints known when compiled, of axis
