@@ -16,7 +16,7 @@ use super::closed_loop::{
 use super::objective::{objective_terms_at, LinkPoints};
 use super::{ControllerParams, TaskTarget};
 use crate::dynamics::planar_chain::{
-    inverse_dynamics_at_constant_acceleration, PlanarInverseDynamics,
+    inverse_dynamics_at_constant_acceleration, Planar, PlanarInverseDynamics,
 };
 use crate::dynamics::rnea_from_kinematics;
 use crate::kinematics::planar::{lift_points, tool_jacobian_of_points, LiftedPoints};
@@ -208,8 +208,9 @@ pub(super) struct PlanarPassAlongS<const N: usize> {
     dynamics: PlanarInverseDynamics<N>,
     /// σ_i of each joint's axis σ_i e_z.
     signs: [f64; N],
-    /// The kinematics lifted along S's q rows.
+    /// The kinematics lifted along S's q rows, and the inverse dynamics' forces.
     lifted: LiftedPoints<N, N>,
+    force: [Planar<Dual<N>>; N],
 }
 
 impl<const N: usize> PlanarPassAlongS<N> {
@@ -220,6 +221,7 @@ impl<const N: usize> PlanarPassAlongS<N> {
             signs: dynamics.signs(),
             dynamics,
             lifted: LiftedPoints::zero(),
+            force: [Planar::zero(); N],
         })
     }
 
@@ -278,7 +280,8 @@ impl<const N: usize> PlanarPassAlongS<N> {
         let mut id = [Dual::<N>::constant(0.0); N];
         let gravity = !params.gravity_compensation;
         let (sin_cos, dynamics) = (&lifted.sin_cos, &self.dynamics);
-        dynamics.at_constant_acceleration(sin_cos, &v, &qdd, gravity, &mut id);
+        let force = &mut self.force;
+        dynamics.at_constant_acceleration(sin_cos, &v, &qdd, gravity, force, &mut id);
         for (r, id) in residual.iter_mut().zip(&id) {
             *r = *id - *r;
         }
@@ -455,7 +458,10 @@ mod tests {
                     let sin_cos: [(Dual<3>, Dual<3>); 3] =
                         std::array::from_fn(|j| general.sin_cos[j]);
                     let mut fixed = [Dual::constant(f64::NAN); 3];
-                    kernel.at_constant_acceleration(&sin_cos, &v, &a, gravity, &mut fixed);
+                    let mut force = [Planar::zero(); 3];
+                    kernel.at_constant_acceleration(
+                        &sin_cos, &v, &a, gravity, &mut force, &mut fixed,
+                    );
                     inverse_dynamics_at_constant_acceleration(
                         &model,
                         chain,

@@ -60,7 +60,7 @@ pub(crate) struct Planar<T> {
 
 impl<T: Real> Planar<T> {
     #[inline(always)]
-    fn zero() -> Self {
+    pub(crate) fn zero() -> Self {
         Self {
             z: T::zero(),
             x: T::zero(),

@@ -58,7 +58,8 @@ impl<const N: usize> PlanarInverseDynamics<N> {
     /// τ = ID(q, v, a) (N·m) into `tau`, gravity only if `with_gravity`, at the joints'
     /// (sin q, cos q) `sin_cos`, the joint velocities `v` (rad/s) and the accelerations `a`
     /// (rad/s²) held constant: [`super::inverse_dynamics_at_constant_acceleration`], whose
-    /// documentation says what it leaves out.
+    /// documentation says what it leaves out. `force` is the bodies' scratch (each body's
+    /// force, then with its outboard bodies').
     #[inline(always)]
     pub(crate) fn at_constant_acceleration<T: Real>(
         &self,
@@ -66,6 +67,7 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         v: &[T; N],
         a: &[f64; N],
         with_gravity: bool,
+        force: &mut [Planar<T>; N],
         tau: &mut [T; N],
     ) {
         let transform: [PlanarTransform<T>; N] =
@@ -75,7 +77,6 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         } else {
             Planar::zero()
         };
-        let mut force = [Planar::<T>::zero(); N];
         let (mut vel_p, mut acc_p) = (Planar::<T>::zero(), Planar::<T>::zero());
         for i in 0..N {
             let x = &transform[i];
