@@ -126,10 +126,13 @@ pub(crate) fn forward_kinematics<T: Real>(
 
 /// [`super::tool_jacobian`] for a planar chain: column i is σ_i e_z × (p_WE − p_WBi).
 pub(crate) fn tool_jacobian<T: Real>(chain: &PlanarChain, data: &mut RobotData<T>) {
+    // Every buffer cut to n, so that the loop indexes without bounds checks.
+    let n = chain.joints.len();
     let tool = data.tool_position;
-    for (i, joint) in chain.joints.iter().enumerate() {
-        let d = tool - data.position[i];
-        let mut column = data.jacobian.column_mut(i);
+    let (joints, position) = (&chain.joints[..n], &data.position[..n]);
+    let columns = data.jacobian.as_mut_slice()[..3 * n].chunks_exact_mut(3);
+    for ((column, joint), p) in columns.zip(joints).zip(position) {
+        let d = tool - p;
         column[0] = signed(joint.sign, -d.y);
         column[1] = signed(joint.sign, d.x);
         column[2] = T::zero();
@@ -334,4 +337,50 @@ pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
         let (dx, dy) = (tool.x - position[i].x, tool.y - position[i].y);
         [signed(signs[i], -dy), signed(signs[i], dx), T::zero()]
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::{paper_slave, uniform_chain};
+
+    /// Where no joint frame is turned, the planar tool Jacobian is the general one, bit for bit
+    /// up to the sign of a zero (`==` on f64: ±0 are equal, a NaN is not), in f64 and on dual
+    /// numbers: the paper's slave and chains of 1 to 6 joints.
+    #[test]
+    fn the_planar_tool_jacobian_is_the_general_one_bit_for_bit() {
+        let mut models = vec![paper_slave()];
+        models.extend((1..=6).map(uniform_chain));
+        for model in models {
+            let n = model.dof();
+            let general = model.clone().without_planar_kernel();
+            for state in 0..5 {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| 2.0 * (0.7 * i as f64 + 1.1 * state as f64).sin())
+                    .collect();
+                let (mut ours, mut theirs) = (RobotData::new(&model), RobotData::new(&general));
+                crate::kinematics::forward_kinematics(&model, &mut ours, &q);
+                crate::kinematics::forward_kinematics(&general, &mut theirs, &q);
+                ours.jacobian.fill(f64::NAN);
+                crate::kinematics::tool_jacobian(&model, &mut ours);
+                crate::kinematics::tool_jacobian(&general, &mut theirs);
+                assert_eq!(ours.jacobian, theirs.jacobian, "n = {n}, state {state}");
+                assert!(theirs.jacobian.row(0).iter().all(|x| x.abs() > 1e-6));
+                let direction = |k: usize, i: usize| 0.3 * (k as f64 + 1.0) - 0.2 * i as f64;
+                let lifted = |model: &RobotModel, data: &RobotData<f64>| {
+                    let mut lifted = RobotData::<Dual<2>>::new(model);
+                    crate::kinematics::lift_kinematics(
+                        model,
+                        data,
+                        direction,
+                        Lift::Jacobian,
+                        &mut lifted,
+                    );
+                    crate::kinematics::tool_jacobian(model, &mut lifted);
+                    lifted.jacobian
+                };
+                assert_eq!(lifted(&model, &ours), lifted(&general, &theirs));
+            }
+        }
+    }
 }
