@@ -296,6 +296,7 @@ impl<const N: usize> PlanarPassAlongS<N> {
             tool_position: &lifted.tool_position,
             link_start: |i| &lifted.position[i],
             link_end: |i| lifted.link_end(i),
+            in_plane: true,
         };
         let target = &point.target.position;
         let value = objective_terms_at(params, &points, &q, target, along.obstacles).total();

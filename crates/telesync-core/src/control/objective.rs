@@ -17,6 +17,7 @@ use crate::{Real, RobotData};
 
 /// The barrier term of one joint, b(q) = 2 μ q* / (q*² − q²) inside |q| < q* − margin, its
 /// quadratic continuation outside.
+#[inline(always)]
 pub fn joint_limit_barrier<T: Real>(q: T, mu: f64, q_star: f64, margin: f64) -> T {
     let u_s = q_star - margin;
     let c = 2.0 * mu * q_star;
@@ -82,6 +83,7 @@ pub fn objective_terms<T: Real>(
         tool_position: &data.tool_position,
         link_start: |i| &data.link_start[i],
         link_end: |i| &data.link_end[i],
+        in_plane: false,
     };
     objective_terms_at(params, &points, q, target, obstacles)
 }
@@ -93,6 +95,10 @@ pub(crate) struct LinkPoints<'a, T: Real, S, E> {
     pub(crate) tool_position: &'a Vector3<T>,
     pub(crate) link_start: S,
     pub(crate) link_end: E,
+    /// Whether the points' z components are constants (no derivative parts), as a planar
+    /// chain's lifted points are: the squared distances to the link ends then take z² in f64
+    /// (the same value; only the sum of exact zeros to the derivative parts is left out).
+    pub(crate) in_plane: bool,
 }
 
 /// [`objective_terms`] at the points `points` of the kinematics at `q`.
@@ -123,6 +129,12 @@ where
         let p = lift_vec::<T>(&obstacle.position);
         for i in 0..n {
             let e_o = match params.obstacle_distance {
+                ObstacleDistance::LinkEnd if points.in_plane => {
+                    let end = (points.link_end)(i);
+                    let (dx, dy) = (p.x - end.x, p.y - end.y);
+                    let dz = obstacle.position.z - end.z.value();
+                    dx * dx + dy * dy + dz * dz
+                }
                 ObstacleDistance::LinkEnd => {
                     let d = p - (points.link_end)(i);
                     dot(&d, &d)
