@@ -34,7 +34,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{PlanarChain, PlanarJoint};
-use crate::scalar::Dual;
+use crate::scalar::{seeded, Dual};
 use crate::{Real, RobotData, RobotModel};
 
 use super::Lift;
@@ -295,33 +295,44 @@ pub(crate) fn lift_points<const N: usize, const K: usize>(
     lifted: &mut LiftedPoints<N, K>,
 ) {
     let (sin_cos, position) = (&data.sin_cos[..N], &data.position[..N]);
-    // Each direction k's angular velocity about z and its body origin's in-plane velocity.
+    // Each direction k's angular velocity about z and its body origin's in-plane velocity,
+    // direction by direction in arrays (σ q̇ as the product by σ = ±1: the same bits).
     let mut omega = [0.0; K];
-    let mut velocity = [[0.0; 2]; K];
+    let (mut velocity_x, mut velocity_y) = ([0.0; K], [0.0; K]);
     let mut previous = Vector3::zeros();
     for i in 0..N {
         let p = position[i];
         let to_origin = p - previous;
         let (sn, cs) = sin_cos[i];
-        let (mut s_jet, mut c_jet) = (Dual::<K>::constant(sn), Dual::<K>::constant(cs));
+        let (mut s_eps, mut c_eps) = ([0.0; K], [0.0; K]);
         for k in 0..K {
             let dq = direction[i][k];
-            s_jet.eps[k] = cs * dq;
-            c_jet.eps[k] = -sn * dq;
+            s_eps[k] = cs * dq;
+            c_eps[k] = -sn * dq;
             let [dx, dy] = turning(omega[k], &to_origin);
-            velocity[k][0] += dx;
-            velocity[k][1] += dy;
-            omega[k] += signed(signs[i], dq);
+            velocity_x[k] += dx;
+            velocity_y[k] += dy;
+            omega[k] += signs[i] * dq;
         }
-        lifted.sin_cos[i] = (s_jet, c_jet);
-        lifted.position[i] = lifted_point(&p, |k| velocity[k]);
+        lifted.sin_cos[i] = (seeded(sn, s_eps), seeded(cs, c_eps));
+        lifted.position[i] = Vector3::new(
+            seeded(p.x, velocity_x),
+            seeded(p.y, velocity_y),
+            Dual::constant(p.z),
+        );
         previous = p;
     }
-    let to_tool = data.tool_position - previous;
-    lifted.tool_position = lifted_point(&data.tool_position, |k| {
+    let (tool, to_tool) = (data.tool_position, data.tool_position - previous);
+    let (mut tool_x, mut tool_y) = ([0.0; K], [0.0; K]);
+    for k in 0..K {
         let [dx, dy] = turning(omega[k], &to_tool);
-        [velocity[k][0] + dx, velocity[k][1] + dy]
-    });
+        (tool_x[k], tool_y[k]) = (velocity_x[k] + dx, velocity_y[k] + dy);
+    }
+    lifted.tool_position = Vector3::new(
+        seeded(tool.x, tool_x),
+        seeded(tool.y, tool_y),
+        Dual::constant(tool.z),
+    );
 }
 
 /// [`tool_jacobian`] at lifted points of a chain of N joints known when compiled, of axis
