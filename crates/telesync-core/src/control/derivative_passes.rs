@@ -6,6 +6,9 @@
 //! body-frame Newton–Euler recursion run on them. [`ResidualPass`] holds one pass's seeded inputs
 //! and buffers; [`AlongS`] seeds ξ along the columns of S and τ_O along the unit directions, so
 //! that one pass gives the velocity rows of Ṡ = A S + B and, through the objective, ∇_τO I_a.
+//! [`PlanarPassAlongS`] is that pass for a planar chain of three joints (the paper's slave) with
+//! its sizes known when compiled and its buffers on the stack: the same operations, so the
+//! same bits.
 
 use nalgebra::DMatrix;
 
