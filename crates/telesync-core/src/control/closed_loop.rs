@@ -230,30 +230,48 @@ pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
     point: &OperatingPoint<T>,
     tau: &mut [T; N],
 ) {
+    match params.task_axes.len() {
+        0 => task_torque_on_axes::<T, N, 0>(params, columns, tool, point, tau),
+        1 => task_torque_on_axes::<T, N, 1>(params, columns, tool, point, tau),
+        2 => task_torque_on_axes::<T, N, 2>(params, columns, tool, point, tau),
+        _ => task_torque_on_axes::<T, N, 3>(params, columns, tool, point, tau),
+    }
+}
+
+/// [`task_torque_fixed`] on M task axes known when compiled (the first M of
+/// `params.task_axes`, with as many gains and `point.error_integral` entries: validated
+/// parameters have them).
+#[inline(always)]
+fn task_torque_on_axes<T: Real, const N: usize, const M: usize>(
+    params: &ControllerParams,
+    columns: &[[T; 3]; N],
+    tool: &Vector3<T>,
+    point: &OperatingPoint<T>,
+    tau: &mut [T; N],
+) {
     let (v, tau_o): (&[T; N], &[T; N]) = (
         point.v[..N].try_into().expect("N joints"),
         point.tau_o[..N].try_into().expect("N joints"),
     );
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
-    // The task axes (m ≤ 3) and the force F on them.
-    let mut axes = [0; 3];
-    let mut force = [T::zero(); 3];
-    let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
-    let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
-    for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
-        axes[k] = axis;
+    let (kp, kd, ki) = (&params.kp[..M], &params.kd[..M], &params.ki[..M]);
+    let q_i = &point.error_integral[..M];
+    // The task axes and the force F on them.
+    let axes: [usize; M] = std::array::from_fn(|k| params.task_axes[k]);
+    let mut force = [T::zero(); M];
+    for k in 0..M {
+        let axis = axes[k];
         let e = T::cst(target[k]) - tool[axis];
         let mut tool_velocity = T::zero();
         for j in 0..N {
             tool_velocity += columns[j][axis] * v[j];
         }
         let e_dot = T::cst(target_velocity[k]) - tool_velocity;
-        force[k] = e * kp + e_dot * kd + q_i * ki;
+        force[k] = e * kp[k] + e_dot * kd[k] + q_i[k] * ki[k];
     }
-    let m = params.task_axes.len().min(3);
     for j in 0..N {
         let mut t = tau_o[j];
-        for k in 0..m {
+        for k in 0..M {
             t += columns[j][axes[k]] * force[k];
         }
         tau[j] = t;
