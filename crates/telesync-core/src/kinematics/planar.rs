@@ -132,9 +132,10 @@ pub(crate) fn tool_jacobian<T: Real>(chain: &PlanarChain, data: &mut RobotData<T
     let (joints, position) = (&chain.joints[..n], &data.position[..n]);
     let columns = data.jacobian.as_mut_slice()[..3 * n].chunks_exact_mut(3);
     for ((column, joint), p) in columns.zip(joints).zip(position) {
+        // σ x as the product by σ = ±1: the same bits as the negation or x itself.
         let d = tool - p;
-        column[0] = signed(joint.sign, -d.y);
-        column[1] = signed(joint.sign, d.x);
+        column[0] = -d.y * joint.sign;
+        column[1] = d.x * joint.sign;
         column[2] = T::zero();
     }
 }
