@@ -130,8 +130,10 @@ where
         for i in 0..n {
             let e_o = match params.obstacle_distance {
                 ObstacleDistance::LinkEnd if points.in_plane => {
+                    // (end − p)² is (p − end)² to the bit (a − b = −(b − a) exactly); with p
+                    // constant, end − p leaves end's derivative parts as they are.
                     let end = (points.link_end)(i);
-                    let (dx, dy) = (p.x - end.x, p.y - end.y);
+                    let (dx, dy) = (end.x - obstacle.position.x, end.y - obstacle.position.y);
                     let dz = obstacle.position.z - end.z.value();
                     dx * dx + dy * dy + dz * dz
                 }
