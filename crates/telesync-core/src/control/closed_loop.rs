@@ -20,7 +20,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::derivative_passes::{AlongS, ResidualPass, SPass};
 use super::stiff_part::stiff_part;
@@ -211,39 +211,71 @@ fn control_torque_fixed<const N: usize>(
     if N == 0 {
         return control_torque(params, data, point, tau);
     }
-    let (v, tau_o): (&[f64; N], &[f64; N]) = (
+    let (columns, _) = data.jacobian.as_slice()[..3 * N].as_chunks::<3>();
+    let columns: &[[f64; 3]; N] = columns.try_into().expect("N joints");
+    let task_tau: &mut [f64; N] = (&mut tau[..N]).try_into().expect("N joints");
+    task_torque_fixed(params, columns, &data.tool_position, point, task_tau);
+    super::null_space::add_null_space_damping(params, data, point.v, tau);
+}
+
+/// Jᵀ F + τ_O of [`control_torque`] (the null-space damping left to the caller) for N joints
+/// known when compiled, from the columns of the 3 × N tool Jacobian `columns` and the tool
+/// position `tool` at `point.q`, into `tau`: the same operations in the same order, so the same
+/// bits, without index checks in the loops.
+#[inline(always)]
+pub(crate) fn task_torque_fixed<T: Real, const N: usize>(
+    params: &ControllerParams,
+    columns: &[[T; 3]; N],
+    tool: &Vector3<T>,
+    point: &OperatingPoint<T>,
+    tau: &mut [T; N],
+) {
+    match params.task_axes.len() {
+        0 => task_torque_on_axes::<T, N, 0>(params, columns, tool, point, tau),
+        1 => task_torque_on_axes::<T, N, 1>(params, columns, tool, point, tau),
+        2 => task_torque_on_axes::<T, N, 2>(params, columns, tool, point, tau),
+        _ => task_torque_on_axes::<T, N, 3>(params, columns, tool, point, tau),
+    }
+}
+
+/// [`task_torque_fixed`] on M task axes known when compiled (the first M of
+/// `params.task_axes`, with as many gains and `point.error_integral` entries: validated
+/// parameters have them).
+#[inline(always)]
+fn task_torque_on_axes<T: Real, const N: usize, const M: usize>(
+    params: &ControllerParams,
+    columns: &[[T; 3]; N],
+    tool: &Vector3<T>,
+    point: &OperatingPoint<T>,
+    tau: &mut [T; N],
+) {
+    let (v, tau_o): (&[T; N], &[T; N]) = (
         point.v[..N].try_into().expect("N joints"),
         point.tau_o[..N].try_into().expect("N joints"),
     );
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
-    let jacobian = &data.jacobian.as_slice()[..3 * N];
-    // The task rows of J (m × N, m ≤ 3) and the force F on them.
-    let mut rows = [[0.0; N]; 3];
-    let mut force = [0.0; 3];
-    let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
-    let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
-    for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
-        let row = &mut rows[k];
+    let (kp, kd, ki) = (&params.kp[..M], &params.kd[..M], &params.ki[..M]);
+    let q_i = &point.error_integral[..M];
+    // The task axes and the force F on them.
+    let axes: [usize; M] = std::array::from_fn(|k| params.task_axes[k]);
+    let mut force = [T::zero(); M];
+    for k in 0..M {
+        let axis = axes[k];
+        let e = T::cst(target[k]) - tool[axis];
+        let mut tool_velocity = T::zero();
         for j in 0..N {
-            row[j] = jacobian[axis + 3 * j];
+            tool_velocity += columns[j][axis] * v[j];
         }
-        let e = target[k] - data.tool_position[axis];
-        let mut tool_velocity = 0.0;
-        for j in 0..N {
-            tool_velocity += row[j] * v[j];
-        }
-        let e_dot = target_velocity[k] - tool_velocity;
-        force[k] = e * kp + e_dot * kd + q_i * ki;
+        let e_dot = T::cst(target_velocity[k]) - tool_velocity;
+        force[k] = e * kp[k] + e_dot * kd[k] + q_i[k] * ki[k];
     }
-    let m = params.task_axes.len().min(3);
     for j in 0..N {
         let mut t = tau_o[j];
-        for k in 0..m {
-            t += rows[k][j] * force[k];
+        for k in 0..M {
+            t += columns[j][axes[k]] * force[k];
         }
         tau[j] = t;
     }
-    super::null_space::add_null_space_damping(params, data, point.v, tau);
 }
 
 impl ClosedLoop {

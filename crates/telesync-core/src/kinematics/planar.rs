@@ -34,7 +34,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{PlanarChain, PlanarJoint};
-use crate::scalar::Dual;
+use crate::scalar::{seeded, Dual};
 use crate::{Real, RobotData, RobotModel};
 
 use super::Lift;
@@ -126,12 +126,16 @@ pub(crate) fn forward_kinematics<T: Real>(
 
 /// [`super::tool_jacobian`] for a planar chain: column i is σ_i e_z × (p_WE − p_WBi).
 pub(crate) fn tool_jacobian<T: Real>(chain: &PlanarChain, data: &mut RobotData<T>) {
+    // Every buffer cut to n, so that the loop indexes without bounds checks.
+    let n = chain.joints.len();
     let tool = data.tool_position;
-    for (i, joint) in chain.joints.iter().enumerate() {
-        let d = tool - data.position[i];
-        let mut column = data.jacobian.column_mut(i);
-        column[0] = signed(joint.sign, -d.y);
-        column[1] = signed(joint.sign, d.x);
+    let (joints, position) = (&chain.joints[..n], &data.position[..n]);
+    let columns = data.jacobian.as_mut_slice()[..3 * n].chunks_exact_mut(3);
+    for ((column, joint), p) in columns.zip(joints).zip(position) {
+        // σ x as the product by σ = ±1: the same bits as the negation or x itself.
+        let d = tool - p;
+        column[0] = -d.y * joint.sign;
+        column[1] = d.x * joint.sign;
         column[2] = T::zero();
     }
 }
@@ -244,5 +248,151 @@ pub(crate) fn lift_kinematics<const N: usize>(
     link_end[n - 1] = out.tool_position;
     if parts == Lift::Full {
         out.tool_rotation = lifted_rotation(&data.tool_rotation, &omega);
+    }
+}
+
+/// What [`lift_kinematics`] lifts for [`Lift::Points`], for a chain of N joints known when
+/// compiled and K directions, on the stack.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LiftedPoints<const N: usize, const K: usize> {
+    /// (sin q_i, cos q_i) of each joint.
+    pub(crate) sin_cos: [(Dual<K>, Dual<K>); N],
+    /// Body origins p_WBi (m): link i starts at body i's and ends at body i + 1's or the tool.
+    pub(crate) position: [Vector3<Dual<K>>; N],
+    /// Tool position p_WE (m).
+    pub(crate) tool_position: Vector3<Dual<K>>,
+}
+
+impl<const N: usize, const K: usize> LiftedPoints<N, K> {
+    /// Zeros.
+    pub(crate) fn zero() -> Self {
+        Self {
+            sin_cos: [(Dual::constant(0.0), Dual::constant(0.0)); N],
+            position: [Vector3::from_element(Dual::constant(0.0)); N],
+            tool_position: Vector3::from_element(Dual::constant(0.0)),
+        }
+    }
+
+    /// The far end of link i < N: the next body's origin, the tool for the last link.
+    #[inline(always)]
+    pub(crate) fn link_end(&self, i: usize) -> &Vector3<Dual<K>> {
+        if i + 1 < N {
+            &self.position[i + 1]
+        } else {
+            &self.tool_position
+        }
+    }
+}
+
+/// [`lift_kinematics`] for [`Lift::Points`] on a chain of N joints known when compiled, along
+/// the K directions `direction[i][k]` (joint i, direction k), of axis signs σ_i `signs`: the
+/// same operations in the same order, so the same bits, into `lifted`'s fixed-size arrays
+/// rather than `RobotData`'s vectors.
+#[inline(always)]
+pub(crate) fn lift_points<const N: usize, const K: usize>(
+    signs: &[f64; N],
+    data: &RobotData<f64>,
+    direction: &[[f64; K]; N],
+    lifted: &mut LiftedPoints<N, K>,
+) {
+    let (sin_cos, position) = (&data.sin_cos[..N], &data.position[..N]);
+    // Each direction k's angular velocity about z and its body origin's in-plane velocity,
+    // direction by direction in arrays (σ q̇ as the product by σ = ±1: the same bits).
+    let mut omega = [0.0; K];
+    let (mut velocity_x, mut velocity_y) = ([0.0; K], [0.0; K]);
+    let mut previous = Vector3::zeros();
+    for i in 0..N {
+        let p = position[i];
+        let to_origin = p - previous;
+        let (sn, cs) = sin_cos[i];
+        let (mut s_eps, mut c_eps) = ([0.0; K], [0.0; K]);
+        for k in 0..K {
+            let dq = direction[i][k];
+            s_eps[k] = cs * dq;
+            c_eps[k] = -sn * dq;
+            let [dx, dy] = turning(omega[k], &to_origin);
+            velocity_x[k] += dx;
+            velocity_y[k] += dy;
+            omega[k] += signs[i] * dq;
+        }
+        lifted.sin_cos[i] = (seeded(sn, s_eps), seeded(cs, c_eps));
+        lifted.position[i] = Vector3::new(
+            seeded(p.x, velocity_x),
+            seeded(p.y, velocity_y),
+            Dual::constant(p.z),
+        );
+        previous = p;
+    }
+    let (tool, to_tool) = (data.tool_position, data.tool_position - previous);
+    let (mut tool_x, mut tool_y) = ([0.0; K], [0.0; K]);
+    for k in 0..K {
+        let [dx, dy] = turning(omega[k], &to_tool);
+        (tool_x[k], tool_y[k]) = (velocity_x[k] + dx, velocity_y[k] + dy);
+    }
+    lifted.tool_position = Vector3::new(
+        seeded(tool.x, tool_x),
+        seeded(tool.y, tool_y),
+        Dual::constant(tool.z),
+    );
+}
+
+/// [`tool_jacobian`] at lifted points of a chain of N joints known when compiled, of axis
+/// signs σ_i `signs`: column i (3) is σ_i e_z × (p_WE − p_WBi), the same operations as
+/// [`tool_jacobian`], on the stack.
+#[inline(always)]
+pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
+    signs: &[f64; N],
+    position: &[Vector3<T>; N],
+    tool: &Vector3<T>,
+) -> [[T; 3]; N] {
+    std::array::from_fn(|i| {
+        let (dx, dy) = (tool.x - position[i].x, tool.y - position[i].y);
+        [signed(signs[i], -dy), signed(signs[i], dx), T::zero()]
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::{paper_slave, uniform_chain};
+
+    /// Where no joint frame is turned, the planar tool Jacobian is the general one, bit for bit
+    /// up to the sign of a zero (`==` on f64: ±0 are equal, a NaN is not), in f64 and on dual
+    /// numbers: the paper's slave and chains of 1 to 6 joints.
+    #[test]
+    fn the_planar_tool_jacobian_is_the_general_one_bit_for_bit() {
+        let mut models = vec![paper_slave()];
+        models.extend((1..=6).map(uniform_chain));
+        for model in models {
+            let n = model.dof();
+            let general = model.clone().without_planar_kernel();
+            for state in 0..5 {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| 2.0 * (0.7 * i as f64 + 1.1 * state as f64).sin())
+                    .collect();
+                let (mut ours, mut theirs) = (RobotData::new(&model), RobotData::new(&general));
+                crate::kinematics::forward_kinematics(&model, &mut ours, &q);
+                crate::kinematics::forward_kinematics(&general, &mut theirs, &q);
+                ours.jacobian.fill(f64::NAN);
+                crate::kinematics::tool_jacobian(&model, &mut ours);
+                crate::kinematics::tool_jacobian(&general, &mut theirs);
+                assert_eq!(ours.jacobian, theirs.jacobian, "n = {n}, state {state}");
+                assert!(theirs.jacobian.row(0).iter().all(|x| x.abs() > 1e-6));
+                let direction = |k: usize, i: usize| 0.3 * (k as f64 + 1.0) - 0.2 * i as f64;
+                let lifted = |model: &RobotModel, data: &RobotData<f64>| {
+                    let mut lifted = RobotData::<Dual<2>>::new(model);
+                    crate::kinematics::lift_kinematics(
+                        model,
+                        data,
+                        direction,
+                        Lift::Jacobian,
+                        &mut lifted,
+                    );
+                    crate::kinematics::tool_jacobian(model, &mut lifted);
+                    lifted.jacobian
+                };
+                assert_eq!(lifted(&model, &ours), lifted(&general, &theirs));
+            }
+        }
     }
 }
