@@ -61,7 +61,34 @@ impl ControlInput<'_> {
     /// tick's time), at most [`super::MAX_STEP_PERIODS`] × `period`, or `period` on the first
     /// tick. Errors name the first size mismatch or non-finite entry, or a time that is not
     /// finite or does not increase. Every method's step starts with it.
+    #[inline]
     pub fn check(
+        &self,
+        n: usize,
+        m: usize,
+        period: f64,
+        previous: Option<f64>,
+    ) -> Result<f64, StepError> {
+        if self.q.len() == n && self.v.len() == n && m <= 3 {
+            // The usual tick: every reading finite, which one sum finds without a branch an
+            // entry (x · 0 is ±0 for a finite x and NaN otherwise); any other goes through the
+            // checks in order, for the error that names the first bad entry.
+            let zeros = |x: &[f64]| x.iter().fold(0.0, |sum, x| sum + x * 0.0);
+            let (target, target_velocity) = (&self.target.position, &self.target.velocity);
+            let zero = (zeros(self.q) + zeros(self.v))
+                + (zeros(&target[..m]) + zeros(&target_velocity[..m]))
+                + self.time * 0.0;
+            if zero == 0.0 {
+                return self.interval(period, previous);
+            }
+        }
+        self.check_in_order(n, m, period, previous)
+    }
+
+    /// [`ControlInput::check`] entry by entry, in the order of its errors.
+    #[cold]
+    #[inline(never)]
+    fn check_in_order(
         &self,
         n: usize,
         m: usize,
@@ -82,6 +109,12 @@ impl ControlInput<'_> {
                 value: self.time,
             });
         }
+        self.interval(period, previous)
+    }
+
+    /// The interval h (s) of [`ControlInput::check`], from a finite time.
+    #[inline(always)]
+    fn interval(&self, period: f64, previous: Option<f64>) -> Result<f64, StepError> {
         match previous {
             None => Ok(period),
             Some(previous) if self.time > previous => {
@@ -251,4 +284,61 @@ pub trait SlaveController: Send {
     fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError>;
     /// Back to the initial state.
     fn reset(&mut self);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The check's one sum over the readings gives what the checks entry by entry give: the
+    /// interval for finite readings, and for a NaN or ±∞ in any entry, a size mismatch or a
+    /// time that does not increase, the same error.
+    #[test]
+    fn the_one_sum_over_the_readings_gives_the_checks_entry_by_entry() {
+        let (n, period) = (3, 0.002);
+        let mut outcomes = (0, 0);
+        for m in 1..=3 {
+            for bad in 0..(2 * n + 2 * m + 1) {
+                for value in [0.25, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let (mut q, mut v) = ([0.3, -0.4, 0.5], [0.1, 0.0, -0.2]);
+                    let mut target = TaskTarget {
+                        position: [0.2, -0.3, 0.05],
+                        velocity: [-0.0, 0.1, 0.2],
+                    };
+                    let mut time = 0.01;
+                    match bad {
+                        i if i < n => q[i] = value,
+                        i if i < 2 * n => v[i - n] = value,
+                        i if i < 2 * n + m => target.position[i - 2 * n] = value,
+                        i if i < 2 * n + 2 * m => target.velocity[i - 2 * n - m] = value,
+                        _ => time = value,
+                    }
+                    for (q_len, previous) in
+                        [(n, None), (n, Some(0.008)), (n, Some(0.3)), (2, None)]
+                    {
+                        let input = ControlInput {
+                            time,
+                            q: &q[..q_len],
+                            v: &v,
+                            target,
+                            obstacles: &[],
+                        };
+                        let in_order = input.check_in_order(n, m, period, previous);
+                        let checked = input.check(n, m, period, previous);
+                        // NaN ≠ NaN: the errors compared by their message.
+                        assert_eq!(
+                            checked.clone().map(f64::to_bits).map_err(|e| e.to_string()),
+                            in_order.map(f64::to_bits).map_err(|e| e.to_string()),
+                            "m = {m}, entry {bad} = {value}, {previous:?}"
+                        );
+                        outcomes.0 += checked.is_ok() as usize;
+                        outcomes.1 += checked.is_err() as usize;
+                    }
+                }
+            }
+        }
+        // Finite readings: the first tick and an increasing time pass, the rest fail.
+        let entries: usize = (1..=3).map(|m| 2 * 3 + 2 * m + 1).sum();
+        assert_eq!(outcomes, (2 * entries, 14 * entries));
+    }
 }
