@@ -284,12 +284,14 @@ impl Controller {
         self.closed_loop
             .torque_at_kinematics(&self.state.operating_point(input));
         let mut saturated = 0;
-        for (j, effort) in self.closed_loop.model().effort_limits().enumerate() {
-            let t = self.closed_loop.torque[j];
+        let efforts = self.closed_loop.model().effort_limits();
+        let torques = self.closed_loop.torque.as_slice().iter().zip(efforts);
+        let tau = self.report.tau.as_mut_slice().iter_mut();
+        for (j, (out, (&t, effort))) in tau.zip(torques).enumerate() {
             if !t.is_finite() {
                 return Err(StepError::NonFiniteTorque { index: j });
             }
-            self.report.tau[j] = if t.abs() > effort {
+            *out = if t.abs() > effort {
                 saturated += 1;
                 t.signum() * effort
             } else {
