@@ -130,6 +130,20 @@ pub(crate) fn solve_columns_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
     solve_columns::<N>(l, N, x)
 }
 
+/// [`factor`] with the size N ≥ 1 known at compile time, on the column-major storage of `a`
+/// and `l` (N × N): for callers that know N already, without the dispatch on it.
+#[inline(always)]
+pub(crate) fn factor_fixed<const N: usize>(a: &[f64], l: &mut [f64]) -> Result<(), ModelError> {
+    factor_slice::<N, f64>(a, l, N)
+}
+
+/// [`solve_in_place`] with the size N ≥ 1 known at compile time, on the column-major storage
+/// of the factor `l` (N × N) and the right side `x` (N).
+#[inline(always)]
+pub(crate) fn solve_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
+    solve_slice::<N, f64>(l, N, x)
+}
+
 /// [`solve_slice`] for each column of the column-major `x` (n rows); for N > 0, two columns at
 /// a time by [`solve_pair`].
 #[inline(always)]

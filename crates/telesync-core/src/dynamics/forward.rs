@@ -63,23 +63,58 @@ fn solve_at_mass_matrix_and_bias<T: Real>(
     Ok(())
 }
 
-/// The mass matrix and bias of one model, made for it once: what
-/// [`forward_dynamics_at_kinematics`] forms first, in f64.
+/// The mass matrix and bias of one model, made for it once (what
+/// [`forward_dynamics_at_kinematics`] forms first), and the solve after them, in f64.
 pub(crate) trait MassMatrixAndBias: std::fmt::Debug + Send + Sync {
-    /// M into `data.mass_matrix` and N = C v + B v + G into `data.tau` at the joints' sines and
-    /// cosines in `data.sin_cos` (the kernel's model's `data`), the same bits as
-    /// [`forward_dynamics_at_kinematics`] leaves there.
-    fn mass_matrix_and_bias(&self, data: &mut RobotData<f64>, v: &[f64]);
+    /// [`forward_dynamics_at_kinematics`] at the joints' sines and cosines in `data.sin_cos`
+    /// (the kernel's model's `data`): M into `data.mass_matrix`, N = C v + B v + G into
+    /// `data.tau`, M's factor into `data.mass_cholesky` and q̈ = M⁻¹ (τ − N) into `data.qdd`,
+    /// the same bits.
+    fn forward_dynamics(
+        &self,
+        data: &mut RobotData<f64>,
+        v: &[f64],
+        tau: &[f64],
+    ) -> Result<(), ModelError>;
 }
 
 impl<const N: usize> MassMatrixAndBias for planar_chain::PlanarMassMatrixAndBias<N> {
-    #[inline]
-    fn mass_matrix_and_bias(&self, data: &mut RobotData<f64>, v: &[f64]) {
+    /// [`solve_at_mass_matrix_and_bias`]'s operations with the size N known when compiled (the
+    /// fixed-size factor and solve, no dispatch on the size, no index checks).
+    fn forward_dynamics(
+        &self,
+        data: &mut RobotData<f64>,
+        v: &[f64],
+        tau: &[f64],
+    ) -> Result<(), ModelError> {
+        let bias = self.mass_matrix_and_bias_of(data, v);
+        data.tau.as_mut_slice()[..N].copy_from_slice(&bias);
+        let tau: &[f64; N] = tau[..N].try_into().expect("N joints");
+        let qdd: &mut [f64; N] = (&mut data.qdd.as_mut_slice()[..N])
+            .try_into()
+            .expect("N joints");
+        for i in 0..N {
+            qdd[i] = tau[i] - bias[i];
+        }
+        let (m, l) = (
+            data.mass_matrix.as_slice(),
+            data.mass_cholesky.as_mut_slice(),
+        );
+        cholesky::factor_fixed::<N>(m, l)?;
+        cholesky::solve_fixed::<N>(data.mass_cholesky.as_slice(), qdd);
+        Ok(())
+    }
+}
+
+impl<const N: usize> planar_chain::PlanarMassMatrixAndBias<N> {
+    /// M into `data.mass_matrix`; returns N = C v + B v + G.
+    #[inline(always)]
+    fn mass_matrix_and_bias_of(&self, data: &mut RobotData<f64>, v: &[f64]) -> [f64; N] {
         let sin_cos: &[(f64, f64); N] = data.sin_cos[..N].try_into().expect("N joints");
         let v: &[f64; N] = v[..N].try_into().expect("N joints");
         let mut bias = [0.0; N];
         self.mass_matrix_and_bias(sin_cos, v, data.mass_matrix.as_mut_slice(), &mut bias);
-        data.tau.as_mut_slice()[..N].copy_from_slice(&bias);
+        bias
     }
 }
 
@@ -113,8 +148,7 @@ pub(crate) fn forward_dynamics_at_kinematics_with(
     v: &[f64],
     tau: &[f64],
 ) -> Result<(), ModelError> {
-    kernel.mass_matrix_and_bias(data, v);
-    solve_at_mass_matrix_and_bias(data, tau)
+    kernel.forward_dynamics(data, v, tau)
 }
 
 #[cfg(test)]
