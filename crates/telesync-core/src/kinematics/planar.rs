@@ -95,8 +95,23 @@ pub(crate) fn forward_kinematics<T: Real>(
     data: &mut RobotData<T>,
     q: &[T],
 ) {
+    crate::cholesky::with_fixed_size!(
+        model.dof(),
+        forward_kinematics_sized::<T>(model, chain, data, q)
+    )
+}
+
+/// [`forward_kinematics`] for N = n joints known when compiled (N = 0: n read at run time):
+/// the same operations, the loop unrolled.
+#[inline(always)]
+fn forward_kinematics_sized<const N: usize, T: Real>(
+    model: &RobotModel,
+    chain: &PlanarChain,
+    data: &mut RobotData<T>,
+    q: &[T],
+) {
     // Every buffer cut to n, so that the loop indexes without bounds checks.
-    let n = model.dof();
+    let n = if N == 0 { model.dof() } else { N };
     let (joints, planar, q) = (&model.joints[..n], &chain.joints[..n], &q[..n]);
     let sin_cos = &mut data.sin_cos[..n];
     let (rotation, axis) = (&mut data.rotation[..n], &mut data.axis[..n]);
@@ -244,5 +259,107 @@ pub(crate) fn lift_kinematics<const N: usize>(
     link_end[n - 1] = out.tool_position;
     if parts == Lift::Full {
         out.tool_rotation = lifted_rotation(&data.tool_rotation, &omega);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+    use super::*;
+    use crate::planar::{paper_slave, uniform_chain};
+    use crate::scalar::seeded;
+    use crate::{Inertial, Joint};
+
+    /// A planar chain of n links with turned origins, axes ±e_z and bodies off the links' line.
+    fn turned_chain(n: usize) -> RobotModel {
+        let joints = (0..n)
+            .map(|i| {
+                let angle = [0.0, 0.7, -2.1][i % 3];
+                let origin = Isometry3::from_parts(
+                    Translation3::new(0.1 + 0.02 * i as f64, -0.03 * i as f64, 0.01),
+                    UnitQuaternion::from_euler_angles(0.0, 0.0, angle),
+                );
+                let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+                let body = Inertial {
+                    mass: 0.5,
+                    com: Vector3::new(0.05, 0.01 * i as f64, 0.02),
+                    ..Inertial::massless()
+                };
+                Joint::revolute(format!("j{i}"), origin, Vector3::z() * sign, body).unwrap()
+            })
+            .collect();
+        let tool = Isometry3::from_parts(
+            Translation3::new(0.08, 0.02, -0.01),
+            UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
+        );
+        RobotModel::new("turned", "base", "tool", joints, tool, -9.81 * Vector3::y()).unwrap()
+    }
+
+    /// Every field the forward kinematics fills, flattened.
+    fn fields<T: Real>(data: &RobotData<T>) -> Vec<T> {
+        let points = [
+            &data.position,
+            &data.axis,
+            &data.com,
+            &data.link_start,
+            &data.link_end,
+        ];
+        let mut all: Vec<T> = data.sin_cos.iter().flat_map(|&(s, c)| [s, c]).collect();
+        all.extend(data.rotation.iter().flat_map(|r| r.iter().copied()));
+        all.extend(
+            points
+                .iter()
+                .flat_map(|p| p.iter().flat_map(|v| v.iter().copied())),
+        );
+        all.extend(data.tool_rotation.iter().copied());
+        all.extend(data.tool_position.iter().copied());
+        all
+    }
+
+    /// The forward kinematics with the chain's size known when compiled are those with the size
+    /// read at run time, bit for bit, in every field, in f64 and dual numbers: chains of 1 to 9
+    /// joints (the fixed sizes and past them), straight and with turned origins and axes −e_z.
+    #[test]
+    fn the_fixed_size_forward_kinematics_are_the_run_time_sizes_bit_for_bit() {
+        let mut models = vec![paper_slave()];
+        models.extend((1..=9).map(uniform_chain));
+        models.extend((1..=9).map(turned_chain));
+        let mut checked = 0;
+        for model in &models {
+            let chain = model.planar_chain().expect("a planar chain");
+            let n = model.dof();
+            for k in 0..20 {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| 3.0 * (0.37 * k as f64 + 1.3 * i as f64).sin())
+                    .collect();
+                let (mut fixed, mut run_time) = (RobotData::new(model), RobotData::new(model));
+                forward_kinematics(model, chain, &mut fixed, &q);
+                forward_kinematics_sized::<0, f64>(model, chain, &mut run_time, &q);
+                let (fixed, run_time) = (fields(&fixed), fields(&run_time));
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fixed), bits(&run_time), "n = {n}, q = {q:?}");
+                assert!(fixed.iter().all(|x| x.is_finite()));
+                let q: Vec<Dual<2>> = q
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &q)| seeded(q, [1.0, i as f64 - 0.5]))
+                    .collect();
+                let (mut fixed, mut run_time) = (RobotData::new(model), RobotData::new(model));
+                forward_kinematics(model, chain, &mut fixed, &q);
+                forward_kinematics_sized::<0, Dual<2>>(model, chain, &mut run_time, &q);
+                let parts = |x: &[Dual<2>]| {
+                    x.iter()
+                        .flat_map(|d| [d.re, d.eps[0], d.eps[1]])
+                        .map(f64::to_bits)
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(parts(&fields(&fixed)), parts(&fields(&run_time)), "n = {n}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 20 * models.len());
+        assert_eq!(models[18].planar_chain().unwrap().joints.len(), 9);
+        assert!(models[18].planar_chain().unwrap().joints[1].origin_turned);
     }
 }
