@@ -88,6 +88,36 @@ struct Optimized {
 /// Obstacles held per step; more are ignored beyond this many (preallocated).
 pub const MAX_OBSTACLES: usize = 32;
 
+/// Lanes of [`largest_and_finite`]: independent accumulators, each a branch-free update that
+/// the compiler packs into vector instructions.
+const LANES: usize = 4;
+
+/// The largest |x| over `x` (NaN entries skipped, 0 for none) and whether every entry is
+/// finite, in one pass: [`SensitivityIntegrator::max_abs`] and
+/// [`SensitivityIntegrator::is_finite`] of S together, with their values. The maximum of a set
+/// does not depend on the order it is taken in (the |x| are never −0); x · 0 is ±0 for a finite
+/// x and NaN for ±∞ and NaN, so a sum of such terms is 0 exactly when every entry is finite.
+fn largest_and_finite(x: &[f64]) -> (f64, bool) {
+    // `if a > max { a } else { max }` skips a NaN `a`.
+    let greater = |max: f64, a: f64| if a > max { a } else { max };
+    let (mut largest, mut zeros) = ([0.0; LANES], [0.0; LANES]);
+    let chunks = x.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for ((max, zero), s) in largest.iter_mut().zip(&mut zeros).zip(chunk) {
+            *max = greater(*max, s.abs());
+            *zero += s * 0.0;
+        }
+    }
+    let mut max = largest.into_iter().fold(0.0, greater);
+    let mut zero = zeros.iter().sum::<f64>();
+    for s in rest {
+        max = greater(max, s.abs());
+        zero += s * 0.0;
+    }
+    (max, zero == 0.0)
+}
+
 impl Controller {
     /// A controller for `slave`, with S(0) = 0, τ_O(0) = 0, q_I(0) = 0, and the default safety
     /// settings of [`SafetyParams::for_model`].
@@ -352,7 +382,7 @@ impl Controller {
             SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
         };
         let params = self.closed_loop.params();
-        let (largest, s_finite) = (self.sensitivity.max_abs(), self.sensitivity.is_finite());
+        let (largest, s_finite) = largest_and_finite(self.sensitivity.s.as_slice());
         let finite = self
             .report
             .gradient
@@ -515,6 +545,44 @@ mod tests {
     use crate::control::{SensitivityScheme, StepStatus, TaskTarget};
     use crate::planar::paper_slave;
     use nalgebra::Vector3;
+
+    /// The one pass over S gives the largest |S| entry and the finiteness of
+    /// [`SensitivityIntegrator::max_abs`] and [`SensitivityIntegrator::is_finite`], bit for bit:
+    /// chains of 1 to 8 joints, S of every sign and scale, with a NaN, a ±∞ or both at every
+    /// position, and S = 0.
+    #[test]
+    fn one_pass_over_s_gives_its_largest_entry_and_finiteness() {
+        let mut checked = (0, 0);
+        for n in 1..=8 {
+            for m in 1..=3 {
+                let mut integrator = SensitivityIntegrator::new(n, m);
+                let len = integrator.s.len();
+                let both = |integrator: &SensitivityIntegrator| {
+                    let expected = (integrator.max_abs(), integrator.is_finite());
+                    let got = largest_and_finite(integrator.s.as_slice());
+                    assert_eq!(got.0.to_bits(), expected.0.to_bits(), "n = {n}, m = {m}");
+                    assert_eq!(got.1, expected.1, "n = {n}, m = {m}, {}", integrator.s);
+                    got.1
+                };
+                assert!(both(&integrator));
+                for k in 0..len {
+                    for (i, s) in integrator.s.iter_mut().enumerate() {
+                        *s = (1.7 * (i * 7 + k) as f64).sin() * 10f64.powi((i % 5) as i32 - 2);
+                    }
+                    checked.0 += both(&integrator) as usize;
+                    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                        let mut broken = integrator.clone();
+                        broken.s.as_mut_slice()[k] = bad;
+                        checked.1 += !both(&broken) as usize;
+                        broken.s.as_mut_slice()[len - 1 - k] = f64::NAN;
+                        checked.1 += !both(&broken) as usize;
+                    }
+                }
+            }
+        }
+        let entries: usize = (1..=8).map(|n| (3 * n * 2 + 6) * n).sum();
+        assert_eq!(checked, (entries, 6 * entries));
+    }
 
     /// The controller's torque is its control torque, cut to the effort limits, through a guard
     /// that computes its own forward dynamics at the measured state: sharing the closed loop's
