@@ -186,7 +186,8 @@ pub(crate) fn control_torque<T: Real>(
 }
 
 /// [`control_torque`] in f64, with n = N known when compiled for chains of up to
-/// [`cholesky::FIXED_MAX`] joints (N = 0: the generic loops): the same operations in the same
+/// [`cholesky::FIXED_MAX`] joints and the number of task axes m (N = 0: the generic loops): the
+/// same operations in the same
 /// order, so the same bits, with the task rows of J gathered once and no index checks.
 fn control_torque_f64(
     params: &ControllerParams,
@@ -200,7 +201,8 @@ fn control_torque_f64(
     )
 }
 
-/// [`control_torque_f64`] for N joints (N = 0: [`control_torque`] itself).
+/// [`control_torque_f64`] for N joints (N = 0: [`control_torque`] itself), with the number of
+/// task axes m (1 to 3, as validated) also known when compiled.
 #[inline(always)]
 fn control_torque_fixed<const N: usize>(
     params: &ControllerParams,
@@ -211,18 +213,39 @@ fn control_torque_fixed<const N: usize>(
     if N == 0 {
         return control_torque(params, data, point, tau);
     }
+    match params.task_axes.len() {
+        1 => control_torque_sized::<N, 1>(params, data, point, tau),
+        2 => control_torque_sized::<N, 2>(params, data, point, tau),
+        _ => control_torque_sized::<N, 3>(params, data, point, tau),
+    }
+}
+
+/// [`control_torque_fixed`] for N ≥ 1 joints and M task axes.
+#[inline(always)]
+fn control_torque_sized<const N: usize, const M: usize>(
+    params: &ControllerParams,
+    data: &RobotData<f64>,
+    point: &OperatingPoint,
+    tau: &mut [f64],
+) {
     let (v, tau_o): (&[f64; N], &[f64; N]) = (
         point.v[..N].try_into().expect("N joints"),
         point.tau_o[..N].try_into().expect("N joints"),
     );
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
     let jacobian = &data.jacobian.as_slice()[..3 * N];
-    // The task rows of J (m × N, m ≤ 3) and the force F on them.
-    let mut rows = [[0.0; N]; 3];
-    let mut force = [0.0; 3];
-    let gains = params.kp.iter().zip(&params.kd).zip(&params.ki);
-    let task = params.task_axes.iter().zip(gains).zip(point.error_integral);
-    for (k, ((&axis, ((&kp, &kd), &ki)), &q_i)) in task.enumerate().take(3) {
+    let axes: &[usize; M] = params.task_axes[..M].try_into().expect("M axes");
+    let (kp, kd, ki, q_i): (&[f64; M], &[f64; M], &[f64; M], &[f64; M]) = (
+        params.kp[..M].try_into().expect("M gains"),
+        params.kd[..M].try_into().expect("M gains"),
+        params.ki[..M].try_into().expect("M gains"),
+        point.error_integral[..M].try_into().expect("M entries"),
+    );
+    // The task rows of J (M × N) and the force F on them.
+    let mut rows = [[0.0; N]; M];
+    let mut force = [0.0; M];
+    for k in 0..M {
+        let axis = axes[k];
         let row = &mut rows[k];
         for j in 0..N {
             row[j] = jacobian[axis + 3 * j];
@@ -233,12 +256,12 @@ fn control_torque_fixed<const N: usize>(
             tool_velocity += row[j] * v[j];
         }
         let e_dot = target_velocity[k] - tool_velocity;
-        force[k] = e * kp + e_dot * kd + q_i * ki;
+        force[k] = e * kp[k] + e_dot * kd[k] + q_i[k] * ki[k];
     }
-    let m = params.task_axes.len().min(3);
+    let tau: &mut [f64; N] = (&mut tau[..N]).try_into().expect("N joints");
     for j in 0..N {
         let mut t = tau_o[j];
-        for k in 0..m {
+        for k in 0..M {
             t += rows[k][j] * force[k];
         }
         tau[j] = t;
