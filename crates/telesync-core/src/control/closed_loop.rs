@@ -187,8 +187,8 @@ pub(crate) fn control_torque<T: Real>(
 
 /// [`control_torque`] in f64, with n = N known when compiled for chains of up to
 /// [`cholesky::FIXED_MAX`] joints and the number of task axes m (N = 0: the generic loops): the
-/// same operations in the same
-/// order, so the same bits, with the task rows of J gathered once and no index checks.
+/// same operations in the same order, so the same bits, with the task rows of J gathered once
+/// and no index checks.
 fn control_torque_f64(
     params: &ControllerParams,
     data: &RobotData<f64>,
