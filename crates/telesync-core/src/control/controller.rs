@@ -398,10 +398,12 @@ impl Controller {
         }
         let mut at_bound = 0;
         if finite {
-            for j in 0..self.state.tau_o.len() {
-                let bound = self.safety.tau_o_limit[j];
-                let flowed = self.state.tau_o[j] - h * params.gamma[j] * self.report.gradient[j];
-                self.state.tau_o[j] = flowed.clamp(-bound, bound);
+            let tau_o = self.state.tau_o.as_mut_slice();
+            let bounds = self.safety.tau_o_limit.iter().zip(&params.gamma);
+            let flow = bounds.zip(self.report.gradient.as_slice());
+            for (tau_o_j, ((&bound, &gamma), &gradient)) in tau_o.iter_mut().zip(flow) {
+                let flowed = *tau_o_j - h * gamma * gradient;
+                *tau_o_j = flowed.clamp(-bound, bound);
                 if flowed.abs() >= bound {
                     at_bound += 1;
                 }
@@ -445,7 +447,10 @@ impl Controller {
             }
             self.report.clearance[i] = c;
         }
-        (0..q.len()).any(|i| (q[i] - params.joint_center[i]).abs() >= params.joint_limit[i])
+        let limits = params.joint_center.iter().zip(&params.joint_limit);
+        q.iter()
+            .zip(limits)
+            .any(|(q, (center, limit))| (q - center).abs() >= *limit)
     }
 
     /// One control tick: reads the slave's joint state, its target and the obstacles, returns
