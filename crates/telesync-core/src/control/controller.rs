@@ -64,7 +64,8 @@ pub struct Controller {
     dual_q: Vec<Dual<DERIVATIVE_CHUNK>>,
     obstacles: Vec<ObstacleObservation>,
     report: StepReport,
-    saved_integral: DVector<f64>,
+    /// q_I before this tick's update (its m entries), restored on error.
+    saved_integral: [f64; 3],
     safety: SafetyParams,
     guard: LimitGuard,
     monitor: DivergenceMonitor,
@@ -152,7 +153,7 @@ impl Controller {
             dual_q: vec![Dual::constant(0.0); n],
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
             report: StepReport::new(n),
-            saved_integral: DVector::zeros(m),
+            saved_integral: [0.0; 3],
             safety,
             guard,
             monitor: DivergenceMonitor::default(),
@@ -282,24 +283,33 @@ impl Controller {
 
     /// Tool position and error on the task axes; updates q_I by the trapezoid over `h`.
     fn track(&mut self, input: &ControlInput, h: f64) -> ([f64; 3], [f64; 3]) {
-        let params = self.closed_loop.params();
-        let m = params.task_dim();
-        let mut axes = [0; 3];
-        axes[..m].copy_from_slice(&params.task_axes);
         self.closed_loop.kinematics(input.q);
+        let (params, data) = (self.closed_loop.params(), self.closed_loop.data());
         let mut error = [0.0; 3];
         let mut tool = [0.0; 3];
-        for k in 0..m {
-            tool[k] = self.closed_loop.data().tool_position[axes[k]];
-            error[k] = input.target.position[k] - tool[k];
+        let task = tool.iter_mut().zip(&mut error).zip(&input.target.position);
+        for (((tool, error), target), &axis) in task.zip(&params.task_axes) {
+            *tool = data.tool_position[axis];
+            *error = target - *tool;
         }
-        self.saved_integral.copy_from(&self.state.error_integral);
+        let q_i = self.state.error_integral.as_mut_slice();
+        for (saved, q_i) in self.saved_integral.iter_mut().zip(&*q_i) {
+            *saved = *q_i;
+        }
         if let Some((previous, _)) = self.state.previous_error {
-            for k in 0..m {
-                self.state.error_integral[k] += 0.5 * h * (previous[k] + error[k]);
+            for ((q_i, previous), error) in q_i.iter_mut().zip(&previous).zip(&error) {
+                *q_i += 0.5 * h * (previous + error);
             }
         }
         (tool, error)
+    }
+
+    /// q_I back to its value before [`Controller::track`]'s update.
+    fn restore_integral(&mut self) {
+        let q_i = self.state.error_integral.as_mut_slice();
+        for (q_i, saved) in q_i.iter_mut().zip(&self.saved_integral) {
+            *q_i = *saved;
+        }
     }
 
     /// τ = Jᵀ F + τ_O (+ G), cut to the effort limits, then through the limit guard, into the
@@ -439,13 +449,15 @@ impl Controller {
     fn clearances_and_limits(&mut self, q: &[f64]) -> bool {
         let params = self.closed_loop.params();
         let data = self.closed_loop.data();
-        for i in 0..q.len() {
+        let links = data.link_start.iter().zip(&data.link_end);
+        for (clearance, (start, end)) in self.report.clearance.as_mut_slice().iter_mut().zip(links)
+        {
             let mut c = f64::INFINITY;
             for o in &self.obstacles {
-                let d = segment_distance(&o.position, &data.link_start[i], &data.link_end[i]);
+                let d = segment_distance(&o.position, start, end);
                 c = c.min(d - o.radius - params.link_radius);
             }
-            self.report.clearance[i] = c;
+            *clearance = c;
         }
         let limits = params.joint_center.iter().zip(&params.joint_limit);
         q.iter()
@@ -474,14 +486,14 @@ impl Controller {
             Ok(values) => values,
             Err(e) => {
                 // S and τ_O change only once `optimize` can no longer fail.
-                self.state.error_integral.copy_from(&self.saved_integral);
+                self.restore_integral();
                 return Err(e);
             }
         };
         if guarded.braking > 0 {
             // Anti-windup: while the guard holds the arm back, the error it causes is not
             // integrated (q_I keeps its value from before this tick).
-            self.state.error_integral.copy_from(&self.saved_integral);
+            self.restore_integral();
         }
         let limit_violation = self.clearances_and_limits(input.q);
         let m = self.closed_loop.params().task_dim();
@@ -587,6 +599,73 @@ mod tests {
         }
         let entries: usize = (1..=8).map(|n| (3 * n * 2 + 6) * n).sum();
         assert_eq!(checked, (entries, 6 * entries));
+    }
+
+    /// A step that fails after the PID integral's update (a torque that overflows at finite
+    /// readings) leaves q_I, the previous error and the tick count as they were, so that the
+    /// next steps are those of a controller that never saw it, bit for bit; and while the limit
+    /// guard brakes, q_I keeps its value from before the tick (anti-windup), which it does not
+    /// where the guard is silent.
+    #[test]
+    fn a_failed_or_guarded_step_leaves_the_error_integral_as_it_was() {
+        let params = ControllerParams::paper(3);
+        let mut ctrl = Controller::new(paper_slave(), params.clone()).unwrap();
+        let mut reference = Controller::new(paper_slave(), params.clone()).unwrap();
+        let (q, v) = ([0.3, 0.4, 0.5], [0.2, 0.15, 0.1]);
+        // Ticks of the paper's 2 ms period.
+        fn input<'a>(k: usize, q: &'a [f64], v: &'a [f64]) -> ControlInput<'a> {
+            ControlInput {
+                time: k as f64 * 0.002,
+                q,
+                v,
+                target: TaskTarget::still([0.2, -0.3, 0.0]),
+                obstacles: &[],
+            }
+        }
+        for k in 0..20 {
+            ctrl.step(&input(k, &q, &v)).unwrap();
+            reference.step(&input(k, &q, &v)).unwrap();
+        }
+        let bits = |c: &Controller| {
+            let state = c.state();
+            let q_i: Vec<u64> = state.error_integral.iter().map(|x| x.to_bits()).collect();
+            let previous = state
+                .previous_error
+                .map(|(e, t)| (e.map(f64::to_bits), t.to_bits()));
+            (q_i, previous, state.ticks)
+        };
+        let before = bits(&ctrl);
+        assert!(ctrl.state().error_integral.amax() > 1e-6, "q_I has moved");
+        let fast: &[f64] = &[1e308, -1e308, 1e308];
+        let error = ctrl.step(&input(20, &q, fast)).unwrap_err();
+        assert!(
+            matches!(error, StepError::NonFiniteTorque { .. }),
+            "{error}"
+        );
+        assert_eq!(bits(&ctrl), before, "the failed step changed the state");
+        for k in 20..40 {
+            let (a, b) = (
+                ctrl.step(&input(k, &q, &v)).unwrap().clone(),
+                reference.step(&input(k, &q, &v)).unwrap(),
+            );
+            assert_eq!(a.tau, b.tau, "tick {k}");
+            assert_eq!(a.gradient, b.gradient, "tick {k}");
+        }
+        assert_eq!(bits(&ctrl), bits(&reference));
+        // The state of `telesync bench`'s guarded line: the guard brakes and q_I is held.
+        let guarded: &[f64] = &[0.3, 0.9, 1.1];
+        let towards: &[f64] = &[0.05; 3];
+        let held = ctrl.state().error_integral.clone();
+        let report = ctrl.step(&input(40, guarded, towards)).unwrap();
+        assert!(report.guarded_joints > 0, "the guard brakes");
+        assert_eq!(ctrl.state().error_integral, held, "anti-windup");
+        let silent = reference.step(&input(40, &q, &v)).unwrap();
+        assert_eq!(silent.guarded_joints, 0);
+        assert_ne!(
+            reference.state().error_integral,
+            held,
+            "q_I moves where the guard is silent"
+        );
     }
 
     /// The controller's torque is its control torque, cut to the effort limits, through a guard
