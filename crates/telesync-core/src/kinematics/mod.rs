@@ -140,11 +140,17 @@ fn turned_about_axis<const K: usize, T: Real>(
 /// Fills `data.sin_cos` (of each revolute joint's angle), `data.rotation`, `data.position`,
 /// `data.axis`, `data.com`, `data.link_start`, `data.link_end`, `data.tool_rotation` and
 /// `data.tool_position`. A planar chain runs [`planar`], which fills the same fields.
+#[inline]
 pub fn forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
     debug_assert_eq!(q.len(), model.dof());
-    if let Some(chain) = model.planar_chain() {
-        return planar::forward_kinematics(model, chain, data, q);
+    match model.planar_chain() {
+        Some(chain) => planar::forward_kinematics(model, chain, data, q),
+        None => general_forward_kinematics(model, data, q),
     }
+}
+
+/// [`forward_kinematics`] of a chain that is not planar (or kept on the general path).
+fn general_forward_kinematics<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
     let mut r_parent: Matrix3<T> = Matrix3::identity();
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for (i, joint) in model.joints.iter().enumerate() {
