@@ -117,11 +117,14 @@ fn forward_kinematics_sized<const N: usize, T: Real>(
     let (rotation, axis) = (&mut data.rotation[..n], &mut data.axis[..n]);
     let (position, com) = (&mut data.position[..n], &mut data.com[..n]);
     let (link_start, link_end) = (&mut data.link_start[..n], &mut data.link_end[..n]);
+    // The sines and cosines first: no value of the recursion is live across the calls.
+    for (sin_cos, q) in sin_cos.iter_mut().zip(q) {
+        *sin_cos = q.sin_cos();
+    }
     let (mut c, mut s) = (T::one(), T::zero());
     let mut p_parent: Vector3<T> = Vector3::from_element(T::zero());
     for i in 0..n {
         let point = displaced(&p_parent, c, s, &joints[i].origin.translation.vector);
-        sin_cos[i] = q[i].sin_cos();
         (c, s) = child_angle(&planar[i], (c, s), sin_cos[i]);
         com[i] = displaced(&point, c, s, &joints[i].body.com);
         link_start[i] = point;
