@@ -73,11 +73,10 @@ impl ControlInput<'_> {
             // The usual tick: every reading finite, which one sum finds without a branch an
             // entry (x · 0 is ±0 for a finite x and NaN otherwise); any other goes through the
             // checks in order, for the error that names the first bad entry.
-            let zeros = |x: &[f64]| x.iter().fold(0.0, |sum, x| sum + x * 0.0);
             let (target, target_velocity) = (&self.target.position, &self.target.velocity);
-            let zero = (zeros(self.q) + zeros(self.v))
-                + (zeros(&target[..m]) + zeros(&target_velocity[..m]))
-                + self.time * 0.0;
+            let joints = crate::cholesky::with_fixed_size!(n, zeros_of_two(self.q, self.v));
+            let zero =
+                joints + (zeros(&target[..m]) + zeros(&target_velocity[..m])) + self.time * 0.0;
             if zero == 0.0 {
                 return self.interval(period, previous);
             }
@@ -125,6 +124,23 @@ impl ControlInput<'_> {
                 previous,
             }),
         }
+    }
+}
+
+/// Σ x · 0 over `x`: ±0 when every entry is finite, NaN otherwise.
+#[inline(always)]
+fn zeros(x: &[f64]) -> f64 {
+    x.iter().fold(0.0, |sum, x| sum + x * 0.0)
+}
+
+/// [`zeros`] of `a` and of `b` added, for N = `a.len()` = `b.len()` known when compiled (N = 0:
+/// read at run time).
+#[inline(always)]
+fn zeros_of_two<const N: usize>(a: &[f64], b: &[f64]) -> f64 {
+    if N == 0 {
+        zeros(a) + zeros(b)
+    } else {
+        zeros(&a[..N]) + zeros(&b[..N])
     }
 }
 
@@ -290,17 +306,22 @@ pub trait SlaveController: Send {
 mod tests {
     use super::*;
 
-    /// The check's one sum over the readings gives what the checks entry by entry give: the
-    /// interval for finite readings, and for a NaN or ±∞ in any entry, a size mismatch or a
-    /// time that does not increase, the same error.
+    /// The check's one sum over the readings gives what the checks entry by entry give, for 1,
+    /// 3 and 8 joints (sizes known when compiled and not): the interval for finite readings,
+    /// and for a NaN or ±∞ in any entry, a size mismatch or a time that does not increase, the
+    /// same error.
     #[test]
     fn the_one_sum_over_the_readings_gives_the_checks_entry_by_entry() {
-        let (n, period) = (3, 0.002);
+        let period = 0.002;
         let mut outcomes = (0, 0);
-        for m in 1..=3 {
+        for (n, m) in [1, 3, 8]
+            .into_iter()
+            .flat_map(|n| (1..=3).map(move |m| (n, m)))
+        {
             for bad in 0..(2 * n + 2 * m + 1) {
                 for value in [0.25, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-                    let (mut q, mut v) = ([0.3, -0.4, 0.5], [0.1, 0.0, -0.2]);
+                    let mut q: Vec<f64> = (0..n).map(|i| 0.3 - 0.2 * i as f64).collect();
+                    let mut v: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.1).collect();
                     let mut target = TaskTarget {
                         position: [0.2, -0.3, 0.05],
                         velocity: [-0.0, 0.1, 0.2],
@@ -314,7 +335,7 @@ mod tests {
                         _ => time = value,
                     }
                     for (q_len, previous) in
-                        [(n, None), (n, Some(0.008)), (n, Some(0.3)), (2, None)]
+                        [(n, None), (n, Some(0.008)), (n, Some(0.3)), (n - 1, None)]
                     {
                         let input = ControlInput {
                             time,
@@ -329,7 +350,7 @@ mod tests {
                         assert_eq!(
                             checked.clone().map(f64::to_bits).map_err(|e| e.to_string()),
                             in_order.map(f64::to_bits).map_err(|e| e.to_string()),
-                            "m = {m}, entry {bad} = {value}, {previous:?}"
+                            "n = {n}, m = {m}, entry {bad} = {value}, {previous:?}"
                         );
                         outcomes.0 += checked.is_ok() as usize;
                         outcomes.1 += checked.is_err() as usize;
@@ -338,7 +359,10 @@ mod tests {
             }
         }
         // Finite readings: the first tick and an increasing time pass, the rest fail.
-        let entries: usize = (1..=3).map(|m| 2 * 3 + 2 * m + 1).sum();
+        let entries: usize = [1, 3, 8]
+            .into_iter()
+            .flat_map(|n| (1..=3).map(move |m| 2 * n + 2 * m + 1))
+            .sum();
         assert_eq!(outcomes, (2 * entries, 14 * entries));
     }
 }
