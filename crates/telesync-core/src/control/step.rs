@@ -75,8 +75,13 @@ impl ControlInput<'_> {
             // checks in order, for the error that names the first bad entry.
             let (target, target_velocity) = (&self.target.position, &self.target.velocity);
             let joints = crate::cholesky::with_fixed_size!(n, zeros_of_two(self.q, self.v));
-            let zero =
-                joints + (zeros(&target[..m]) + zeros(&target_velocity[..m])) + self.time * 0.0;
+            // The target's first m entries, the rest masked without a branch.
+            let mut task = 0.0;
+            for k in 0..3 {
+                let x = target[k] * 0.0 + target_velocity[k] * 0.0;
+                task += if k < m { x } else { 0.0 };
+            }
+            let zero = joints + task + self.time * 0.0;
             if zero == 0.0 {
                 return self.interval(period, previous);
             }
