@@ -186,8 +186,9 @@ pub(crate) fn control_torque<T: Real>(
 }
 
 /// [`control_torque`] in f64, with n = N known when compiled for chains of up to
-/// [`cholesky::FIXED_MAX`] joints (N = 0: the generic loops): the same operations in the same
-/// order, so the same bits, with the task rows of J gathered once and no index checks.
+/// [`cholesky::FIXED_MAX`] joints and the number of task axes m (N = 0: the generic loops): the
+/// same operations in the same order, so the same bits, with the task rows of J gathered once
+/// and no index checks.
 fn control_torque_f64(
     params: &ControllerParams,
     data: &RobotData<f64>,
@@ -200,7 +201,8 @@ fn control_torque_f64(
     )
 }
 
-/// [`control_torque_f64`] for N joints (N = 0: [`control_torque`] itself).
+/// [`control_torque_f64`] for N joints (N = 0: [`control_torque`] itself), with the number of
+/// task axes m (1 to 3, as validated) also known when compiled.
 #[inline(always)]
 fn control_torque_fixed<const N: usize>(
     params: &ControllerParams,
