@@ -371,11 +371,11 @@ pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-    use crate::scalar::seeded;
-    use crate::{Inertial, Joint};
     use super::*;
     use crate::planar::{paper_slave, uniform_chain};
+    use crate::scalar::seeded;
+    use crate::{Inertial, Joint};
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     /// Where no joint frame is turned, the planar tool Jacobian is the general one, bit for bit
     /// up to the sign of a zero (`==` on f64: ±0 are equal, a NaN is not), in f64 and on dual
