@@ -571,6 +571,7 @@ fn mass_matrix_at_transforms<T: Real>(
     }
 }
 
+mod constants;
 mod fixed_size;
 mod fixed_size_inverse_dynamics;
 mod fixed_size_mass_matrix;

@@ -19,21 +19,15 @@
 //! It reads the model's bodies, friction and rotor inertia when made: a model edited after
 //! that needs a new kernel.
 
+use super::constants::PlanarChainConstants;
 use super::{Planar, PlanarInertia, PlanarTransform, RigidInertia};
-use crate::model::PlanarJoint;
 use crate::{ModelError, RobotModel};
 
 /// The constants of the planar articulated-body algorithm for a chain of N joints.
 #[derive(Debug, Clone)]
 pub struct PlanarArticulatedBody<const N: usize> {
-    joints: [PlanarJoint; N],
-    /// Each body's rigid inertia about its frame's origin.
-    bodies: [RigidInertia<f64>; N],
-    /// Rotor inertia J_i (kg·m²) and viscous friction b_i (N·m·s/rad) of each joint.
-    armature: [f64; N],
-    damping: [f64; N],
-    /// The base's acceleration [0; −g_x; −g_y] (m/s²).
-    base: Planar<f64>,
+    /// The chain's constants.
+    chain: PlanarChainConstants<N>,
     /// The last body's U / σ, D, 1 / D, U / (σ D) and I^a.
     tip: Tip,
 }
@@ -102,31 +96,9 @@ impl<const N: usize> PlanarArticulatedBody<N> {
     /// The kernel of `model`, or `None` unless it is a planar chain
     /// ([`RobotModel::is_planar`]) of N joints.
     pub fn of(model: &RobotModel) -> Option<Self> {
-        let chain = model.planar_chain()?;
-        if N == 0 || model.dof() != N || chain.joints.len() != N {
-            return None;
-        }
-        let bodies = std::array::from_fn(|i| RigidInertia::of(&model.joints[i].body));
-        Some(Self {
-            joints: std::array::from_fn(|i| chain.joints[i]),
-            tip: Tip::of(&bodies[N - 1], model.joints[N - 1].armature),
-            bodies,
-            armature: std::array::from_fn(|i| model.joints[i].armature),
-            damping: std::array::from_fn(|i| model.joints[i].damping),
-            base: super::base_acceleration(model, true),
-        })
-    }
-
-    /// Joint i's transform at its (sin q, cos q): [`PlanarTransform::of`] with σ s a product.
-    #[inline(always)]
-    fn transform(&self, i: usize, (s, c): (f64, f64)) -> PlanarTransform<f64> {
-        let joint = &self.joints[i];
-        let (cos, sin) = joint.joint_turn(c, joint.sign * s);
-        PlanarTransform {
-            cos,
-            sin,
-            offset: joint.offset,
-        }
+        let chain = PlanarChainConstants::of(model)?;
+        let tip = Tip::of(&chain.bodies[N - 1], chain.armature[N - 1]);
+        Some(Self { chain, tip })
     }
 
     /// q̈ = M⁻¹ (τ − C v − B v − G) (rad/s², N) at joint positions q (rad), velocities v (rad/s)
@@ -165,8 +137,8 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut bias_force = [Planar::ZERO; N];
         let mut vel_p = Planar::ZERO;
         for i in 0..N {
-            let x = self.transform(i, sin_cos[i]);
-            let rate = self.joints[i].sign * v[i];
+            let x = self.chain.transform(i, sin_cos[i]);
+            let rate = self.chain.joints[i].sign * v[i];
             let mut vel = x.motion_to_child(&vel_p);
             vel.z += rate;
             bias_acceleration[i] = Planar {
@@ -174,7 +146,7 @@ impl<const N: usize> PlanarArticulatedBody<N> {
                 x: vel.y * rate,
                 y: -(vel.x * rate),
             };
-            bias_force[i] = vel.cross_force(&self.bodies[i].apply(&vel));
+            bias_force[i] = vel.cross_force(&self.chain.bodies[i].apply(&vel));
             transform[i] = x;
             vel_p = vel;
         }
@@ -185,15 +157,15 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         let mut u = [0.0; N];
         let (mut inertia_in, mut force_in) = (PlanarInertia::zero(), Planar::ZERO);
         for i in (0..N).rev() {
-            let sign = self.joints[i].sign;
+            let sign = self.chain.joints[i].sign;
             let tip = i + 1 == N;
             let mut pa = bias_force[i];
             // U = I^A S = σ [a; b]; D = Sᵀ U + J = a + J (σ² = 1).
             let (ia, column, d) = if tip {
-                let rigid = PlanarInertia::rigid(&self.bodies[i]);
+                let rigid = PlanarInertia::rigid(&self.chain.bodies[i]);
                 (rigid, self.tip.column, self.tip.d)
             } else {
-                let mut ia = PlanarInertia::rigid(&self.bodies[i]);
+                let mut ia = PlanarInertia::rigid(&self.chain.bodies[i]);
                 ia.add_assign(&inertia_in);
                 pa = pa.add(force_in);
                 let column = Planar {
@@ -201,14 +173,14 @@ impl<const N: usize> PlanarArticulatedBody<N> {
                     x: ia.bx,
                     y: ia.by,
                 };
-                (ia, column, ia.a + self.armature[i])
+                (ia, column, ia.a + self.chain.armature[i])
             };
             if !(d > 0.0) {
                 return Err(ModelError::NotPositiveDefinite { index: i, pivot: d });
             }
             let inv = if tip { self.tip.inv_d } else { d.recip() };
             // u = τ − b q̇ − Sᵀ p^A.
-            let ui = tau[i] - v[i] * self.damping[i] - sign * pa.z;
+            let ui = tau[i] - v[i] * self.chain.damping[i] - sign * pa.z;
             u_column[i] = column;
             inv_d[i] = inv;
             u[i] = ui;
@@ -237,9 +209,9 @@ impl<const N: usize> PlanarArticulatedBody<N> {
         }
         // Outward: accelerations from the base's [0; −g], and q̈.
         let mut qdd = [0.0; N];
-        let mut acc_p = self.base;
+        let mut acc_p = self.chain.base;
         for i in 0..N {
-            let sign = self.joints[i].sign;
+            let sign = self.chain.joints[i].sign;
             let acc = transform[i]
                 .motion_to_child(&acc_p)
                 .add(bias_acceleration[i]);

@@ -16,43 +16,29 @@
 //! It reads the model's bodies, friction and rotor inertia when made: a model edited after
 //! that needs a new kernel.
 
-use super::{Planar, PlanarTransform, RigidInertia};
-use crate::model::PlanarJoint;
+use super::constants::PlanarChainConstants;
+use super::{Planar, PlanarTransform};
 use crate::{Real, RobotModel};
 
 /// The constants of the planar inverse dynamics for a chain of N joints.
 #[derive(Debug, Clone)]
 pub(crate) struct PlanarInverseDynamics<const N: usize> {
-    joints: [PlanarJoint; N],
-    /// Each body's rigid inertia about its frame's origin.
-    bodies: [RigidInertia<f64>; N],
-    /// Rotor inertia J_i (kg·m²) and viscous friction b_i (N·m·s/rad) of each joint.
-    armature: [f64; N],
-    damping: [f64; N],
-    /// The base's acceleration [0; −g_x; −g_y] (m/s²).
-    base: Planar<f64>,
+    /// The chain's constants.
+    chain: PlanarChainConstants<N>,
 }
 
 impl<const N: usize> PlanarInverseDynamics<N> {
     /// The kernel of `model`, or `None` unless it is a planar chain
     /// ([`RobotModel::is_planar`]) of N joints.
     pub(crate) fn of(model: &RobotModel) -> Option<Self> {
-        let chain = model.planar_chain()?;
-        if N == 0 || model.dof() != N || chain.joints.len() != N {
-            return None;
-        }
         Some(Self {
-            joints: std::array::from_fn(|i| chain.joints[i]),
-            bodies: std::array::from_fn(|i| RigidInertia::of(&model.joints[i].body)),
-            armature: std::array::from_fn(|i| model.joints[i].armature),
-            damping: std::array::from_fn(|i| model.joints[i].damping),
-            base: super::base_acceleration(model, true),
+            chain: PlanarChainConstants::of(model)?,
         })
     }
 
     /// σ_i of each joint's axis σ_i e_z.
     pub(crate) fn signs(&self) -> [f64; N] {
-        std::array::from_fn(|i| self.joints[i].sign)
+        std::array::from_fn(|i| self.chain.joints[i].sign)
     }
 
     /// τ = ID(q, v, a) (N·m) into `tau`, gravity only if `with_gravity`, at the joints'
@@ -71,18 +57,18 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         tau: &mut [T; N],
     ) {
         let transform: [PlanarTransform<T>; N] =
-            std::array::from_fn(|i| PlanarTransform::of(&self.joints[i], sin_cos[i]));
+            std::array::from_fn(|i| PlanarTransform::of(&self.chain.joints[i], sin_cos[i]));
         let base = if with_gravity {
-            self.base
+            self.chain.base
         } else {
             Planar::zero()
         };
         let (mut vel_p, mut acc_p) = (Planar::<T>::zero(), Planar::<T>::zero());
         for i in 0..N {
             let x = &transform[i];
-            let sign = self.joints[i].sign;
+            let sign = self.chain.joints[i].sign;
             let rate = v[i] * sign;
-            let inertia = &self.bodies[i];
+            let inertia = &self.chain.bodies[i];
             if i == 0 {
                 let [rx, ry] = x.offset;
                 let (ax, ay) = x.turn_back_constant(base.x - base.z * ry, base.y + base.z * rx);
@@ -117,7 +103,9 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         }
         for i in (0..N).rev() {
             let f = force[i];
-            tau[i] = f.z * self.joints[i].sign + v[i] * self.damping[i] + a[i] * self.armature[i];
+            tau[i] = f.z * self.chain.joints[i].sign
+                + v[i] * self.chain.damping[i]
+                + a[i] * self.chain.armature[i];
             if i > 1 {
                 let f_parent = transform[i].force_to_parent(&f);
                 force[i - 1] = force[i - 1].add(f_parent);

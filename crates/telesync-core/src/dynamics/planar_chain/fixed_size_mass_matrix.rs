@@ -18,37 +18,23 @@
 //! It reads the model's bodies, friction and rotor inertia when made: a model edited after
 //! that needs a new kernel.
 
-use super::{Planar, PlanarTransform, RigidInertia};
-use crate::model::PlanarJoint;
+use super::constants::PlanarChainConstants;
+use super::{Planar, PlanarTransform};
 use crate::RobotModel;
 
 /// The constants of the planar mass matrix and bias for a chain of N joints.
 #[derive(Debug, Clone)]
 pub struct PlanarMassMatrixAndBias<const N: usize> {
-    joints: [PlanarJoint; N],
-    /// Each body's rigid inertia about its frame's origin.
-    bodies: [RigidInertia<f64>; N],
-    /// Rotor inertia J_i (kg·m²) and viscous friction b_i (N·m·s/rad) of each joint.
-    armature: [f64; N],
-    damping: [f64; N],
-    /// The base's acceleration [0; −g_x; −g_y] (m/s²).
-    base: Planar<f64>,
+    /// The chain's constants.
+    chain: PlanarChainConstants<N>,
 }
 
 impl<const N: usize> PlanarMassMatrixAndBias<N> {
     /// The kernel of `model`, or `None` unless it is a planar chain
     /// ([`RobotModel::is_planar`]) of N joints.
     pub fn of(model: &RobotModel) -> Option<Self> {
-        let chain = model.planar_chain()?;
-        if N == 0 || model.dof() != N || chain.joints.len() != N {
-            return None;
-        }
         Some(Self {
-            joints: std::array::from_fn(|i| chain.joints[i]),
-            bodies: std::array::from_fn(|i| RigidInertia::of(&model.joints[i].body)),
-            armature: std::array::from_fn(|i| model.joints[i].armature),
-            damping: std::array::from_fn(|i| model.joints[i].damping),
-            base: super::base_acceleration(model, true),
+            chain: PlanarChainConstants::of(model)?,
         })
     }
 
@@ -64,16 +50,8 @@ impl<const N: usize> PlanarMassMatrixAndBias<N> {
         mass_matrix: &mut [f64],
         bias: &mut [f64; N],
     ) {
-        let transform: [PlanarTransform<f64>; N] = std::array::from_fn(|i| {
-            let joint = &self.joints[i];
-            let (s, c) = sin_cos[i];
-            let (cos, sin) = joint.joint_turn(c, joint.sign * s);
-            PlanarTransform {
-                cos,
-                sin,
-                offset: joint.offset,
-            }
-        });
+        let transform: [PlanarTransform<f64>; N] =
+            std::array::from_fn(|i| self.chain.transform(i, sin_cos[i]));
         self.mass_matrix_at(&transform, &mut mass_matrix[..N * N]);
         self.bias_at(&transform, v, bias);
     }
@@ -81,23 +59,23 @@ impl<const N: usize> PlanarMassMatrixAndBias<N> {
     /// [`super::mass_matrix`]'s composite-rigid-body recursion at the joints' transforms.
     #[inline(always)]
     fn mass_matrix_at(&self, transform: &[PlanarTransform<f64>; N], mass_matrix: &mut [f64]) {
-        let mut composite = self.bodies[N - 1];
+        let mut composite = self.chain.bodies[N - 1];
         for j in (0..N).rev() {
             if j + 1 < N {
                 let outboard = composite.in_parent(&transform[j + 1]);
-                composite = self.bodies[j].add(&outboard);
+                composite = self.chain.bodies[j].add(&outboard);
             }
             // F = I^c_j S_j / σ_j, carried inward; M_ij = σ_i σ_j F_n.
-            let sign_j = self.joints[j].sign;
+            let sign_j = self.chain.joints[j].sign;
             let mut f = Planar {
                 z: composite.about_origin,
                 x: -composite.hy,
                 y: composite.hx,
             };
-            mass_matrix[j + j * N] = f.z + self.armature[j];
+            mass_matrix[j + j * N] = f.z + self.chain.armature[j];
             for i in (0..j).rev() {
                 f = transform[i + 1].force_to_parent(&f);
-                let m_ij = (sign_j * self.joints[i].sign) * f.z;
+                let m_ij = (sign_j * self.chain.joints[i].sign) * f.z;
                 mass_matrix[i + j * N] = m_ij;
                 mass_matrix[j + i * N] = m_ij;
             }
@@ -108,17 +86,17 @@ impl<const N: usize> PlanarMassMatrixAndBias<N> {
     #[inline(always)]
     fn bias_at(&self, transform: &[PlanarTransform<f64>; N], v: &[f64; N], bias: &mut [f64; N]) {
         let mut force = [Planar::zero(); N];
-        let (mut vel_p, mut acc_p) = (Planar::zero(), self.base);
+        let (mut vel_p, mut acc_p) = (Planar::zero(), self.chain.base);
         for i in 0..N {
             let x = &transform[i];
-            let rate = self.joints[i].sign * v[i];
+            let rate = self.chain.joints[i].sign * v[i];
             let mut vel = x.motion_to_child(&vel_p);
             let mut acc = x.motion_to_child(&acc_p);
             vel.z += rate;
             // v ×ₘ S q̇ = [0; v_y σ q̇; −v_x σ q̇].
             acc.x += vel.y * rate;
             acc.y -= vel.x * rate;
-            let inertia = &self.bodies[i];
+            let inertia = &self.chain.bodies[i];
             force[i] = inertia
                 .apply(&acc)
                 .add(vel.cross_force(&inertia.apply(&vel)));
@@ -127,7 +105,7 @@ impl<const N: usize> PlanarMassMatrixAndBias<N> {
         }
         for i in (0..N).rev() {
             let f = force[i];
-            bias[i] = self.joints[i].sign * f.z + v[i] * self.damping[i];
+            bias[i] = self.chain.joints[i].sign * f.z + v[i] * self.chain.damping[i];
             if i > 0 {
                 let f_parent = transform[i].force_to_parent(&f);
                 force[i - 1] = force[i - 1].add(f_parent);
