@@ -125,6 +125,20 @@ fn step_times(
     }
 }
 
+/// The clock's own cost (ns) in a timed interval: the p50 of `samples` intervals with nothing
+/// between the two readings, as [`step_times`] reads the clock around each step. The step times
+/// include it; the bench reports it beside them rather than subtract it.
+fn clock_ns_p50(samples: usize) -> f64 {
+    let times = (0..samples)
+        .map(|_| {
+            let start = Instant::now();
+            black_box(());
+            start.elapsed().as_nanos() as f64
+        })
+        .collect();
+    percentiles(times).0
+}
+
 /// Median time (ns) of `f`, timed in batches of `batch` calls.
 fn median_ns(batches: usize, batch: usize, mut f: impl FnMut()) -> f64 {
     for _ in 0..batch {
@@ -196,21 +210,44 @@ fn thread_cpu_s() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// What [`paper_runs`] measured.
+struct PaperRuns {
+    /// Wall seconds of both runs at once.
+    wall: f64,
+    /// Simulated seconds, both runs'.
+    simulated: f64,
+    /// CPU seconds of both threads together, where the system says.
+    cpu: Option<f64>,
+    /// The optimal-term run's own controller steps: the p50 and p99 (ns) over its ticks as it
+    /// times them (the master's reading and the step), and on how many the guard acted.
+    steps: StepTimes,
+}
+
 /// Both runs of the paper's experiment (no logs, no figures), at once on two threads as `telesync
-/// run` runs them: wall seconds, simulated seconds (both runs') and, where the system says, the
-/// CPU seconds of both threads together.
-fn paper_runs(vision: bool) -> Result<(f64, f64, Option<f64>)> {
+/// run` runs them.
+fn paper_runs(vision: bool) -> Result<PaperRuns> {
     let experiment = Experiment::new(Scenario::paper().build()?);
     // One run on this thread: its CPU seconds.
-    let run = |optimal: bool| -> Result<Option<f64>> {
+    let run = |optimal: bool| -> Result<(Option<f64>, StepTimes)> {
         let cpu_start = thread_cpu_s();
         let mut camera: Box<dyn ObstacleCamera> = if vision {
             experiment.setup.obstacle_camera()?
         } else {
             Box::new(TruePositionCamera::new(0.0, 1))
         };
-        experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
-        Ok(cpu_start.zip(thread_cpu_s()).map(|(a, b)| b - a))
+        let summary = experiment.run(optimal, camera.as_mut(), &mut |_| Ok(()), &mut |_| {})?;
+        if !summary.completed {
+            anyhow::bail!(
+                "the paper's experiment did not complete: its timings would not be the run's"
+            );
+        }
+        let steps = StepTimes {
+            p50: summary.controller_step_ns.p50,
+            p99: summary.controller_step_ns.p99,
+            guarded: summary.limit_guard_ticks as usize,
+            timed: summary.ticks as usize,
+        };
+        Ok((cpu_start.zip(thread_cpu_s()).map(|(a, b)| b - a), steps))
     };
     let start = Instant::now();
     let (main, pid) = std::thread::scope(|scope| {
@@ -222,8 +259,13 @@ fn paper_runs(vision: bool) -> Result<(f64, f64, Option<f64>)> {
         )
     });
     let wall = start.elapsed().as_secs_f64();
-    let cpu = main?.zip(pid?).map(|(a, b)| a + b);
-    Ok((wall, 2.0 * experiment.setup.duration, cpu))
+    let ((main_cpu, steps), (pid_cpu, _)) = (main?, pid?);
+    Ok(PaperRuns {
+        wall,
+        simulated: 2.0 * experiment.setup.duration,
+        cpu: main_cpu.zip(pid_cpu).map(|(a, b)| a + b),
+        steps,
+    })
 }
 
 fn vision_frame_ms(frames: usize) -> f64 {
@@ -285,12 +327,22 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     );
     let (arm, arm_params, ready) = arm7();
     let arm7_step = step_times(arm.clone(), arm_params, StepState::slow(ready), steps / 5);
+    let clock = clock_ns_p50(steps);
     say("measuring forward dynamics…".into());
     let p3 = forward_dynamics_ns::<3>(&slave, batches);
     let a7 = forward_dynamics_ns::<7>(&arm, batches);
     say("running the paper's experiment (both runs at once) with each camera…".into());
-    let (wall, simulated, cpu) = paper_runs(false)?;
-    let (wall_camera, _, cpu_camera) = paper_runs(true)?;
+    let PaperRuns {
+        wall,
+        simulated,
+        cpu,
+        steps: paper_steps,
+    } = paper_runs(false)?;
+    let PaperRuns {
+        wall: wall_camera,
+        cpu: cpu_camera,
+        ..
+    } = paper_runs(true)?;
     say("measuring the vision pipeline and the scaling with joints…".into());
     let frame_ms = vision_frame_ms(frames);
     let mut scaling = Vec::new();
@@ -314,8 +366,10 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         "controller_step_ns": {
             "planar3": { "p50": planar3.p50, "p99": planar3.p99, "guarded_steps": planar3.guarded, "timed_steps": planar3.timed },
             "planar3_guard_silent": { "p50": planar3_silent.p50, "p99": planar3_silent.p99, "guarded_steps": planar3_silent.guarded, "timed_steps": planar3_silent.timed },
+            "planar3_paper_run": { "p50": paper_steps.p50, "p99": paper_steps.p99, "guarded_steps": paper_steps.guarded, "timed_steps": paper_steps.timed },
             "arm7": { "p50": arm7_step.p50, "p99": arm7_step.p99, "guarded_steps": arm7_step.guarded, "timed_steps": arm7_step.timed },
         },
+        "clock_ns_p50": clock,
         "forward_dynamics_ns": {
             "planar3_f64": p3.crba_f64, "planar3_dual": p3.crba_dual,
             "arm7_f64": a7.crba_f64, "arm7_dual": a7.crba_dual,
@@ -344,6 +398,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         planar3_silent.p50,
         planar3_silent.p99,
         guard(&planar3_silent)
+    );
+    crate::outln!(
+        "  … over the paper run's own ticks (optimal term on, true-position camera; the master's reading and the step): p50 {:>9.0} ns   p99 {:>9.0} ns   ({})",
+        paper_steps.p50,
+        paper_steps.p99,
+        guard(&paper_steps)
+    );
+    crate::outln!(
+        "  (each step time includes the clock's own cost: p50 {clock:.0} ns for an empty interval)"
     );
     crate::outln!("controller step, arm7 (7-DOF, 3-D task):  p50 {:>9.0} ns   p99 {:>9.0} ns   (goal p50 ≤ 10 µs; {})", arm7_step.p50, arm7_step.p99, guard(&arm7_step));
     crate::outln!("forward dynamics, planar3 (M + Cholesky): f64 {:.0} ns, 3 dual directions {:.0} ns   (goals 200 ns, 1 µs)", p3.crba_f64, p3.crba_dual);

@@ -322,6 +322,14 @@ fn the_benchmark_reports_every_measure() {
         count("planar3", "timed_steps")
     );
     assert_eq!(count("planar3_guard_silent", "guarded_steps"), 0);
+    // The paper run's own steps: all 30 000 of its ticks (60 s at 500 Hz), the guard acting on
+    // some of the start's and not on the rest.
+    for p in ["p50", "p99"] {
+        assert!(steps["planar3_paper_run"][p].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(count("planar3_paper_run", "timed_steps"), 30_000);
+    let guarded = count("planar3_paper_run", "guarded_steps");
+    assert!(guarded > 0 && guarded < 1_000, "{guarded} guarded ticks");
     for key in [
         "planar3_f64",
         "planar3_dual",
@@ -350,6 +358,9 @@ fn the_benchmark_reports_every_measure() {
             "CPU {cpu} s in {wall} s on {threads} threads"
         );
     }
+    // The clock's own cost is part of every step time, and smaller than the cheapest step.
+    let clock = json["clock_ns_p50"].as_f64().unwrap();
+    assert!(clock >= 0.0 && clock < steps["planar3_guard_silent"]["p50"].as_f64().unwrap());
     assert!(json["vision_frame_ms"].as_f64().unwrap() > 0.0);
     let dofs: Vec<u64> = json["scaling"]
         .as_array()
