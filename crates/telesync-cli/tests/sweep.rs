@@ -99,4 +99,5 @@ fn merged_shards_equal_the_whole_sweep() {
     assert_eq!(whole["scenarios"].as_array().unwrap().len(), 3);
     assert_eq!(whole, sweep_json(&base.join("merged")));
     assert_ne!(whole, sweep_json(&base.join("a")));
+    std::fs::remove_dir_all(&base).ok();
 }
