@@ -8,7 +8,8 @@
 //! that one pass gives the velocity rows of Ṡ = A S + B and, through the objective, ∇_τO I_a.
 //! [`PlanarPassAlongS`] is that pass for a planar chain of three joints (the paper's slave) with
 //! its sizes known when compiled and its buffers on the stack: the same operations, so the
-//! same bits.
+//! same bits, but for the inverse dynamics' tangents, which it writes out by hand (the same
+//! numbers to rounding).
 
 use nalgebra::DMatrix;
 
@@ -19,7 +20,7 @@ use super::closed_loop::{
 use super::objective::{objective_terms_at, LinkPoints};
 use super::{ControllerParams, TaskTarget};
 use crate::dynamics::planar_chain::{
-    inverse_dynamics_at_constant_acceleration, Planar, PlanarInverseDynamics,
+    inverse_dynamics_at_constant_acceleration, PlanarInverseDynamics,
 };
 use crate::dynamics::rnea_from_kinematics;
 use crate::kinematics::planar::{lift_points, tool_jacobian_of_points, LiftedPoints};
@@ -204,16 +205,18 @@ impl AlongS<'_> {
 /// objective with the same operations in the same order, so the same bits, where the model's
 /// constants are gathered once ([`PlanarInverseDynamics`]), the seeds, the lifted points, the
 /// Jacobian, τ_c and r live in fixed-size arrays rather than `RobotData`'s vectors, and the
-/// loops carry no index checks. Without the null-space damping (K_N = 0, the default), which
+/// loops carry no index checks; but for the inverse dynamics, whose primal is f64 (the same
+/// bits) and whose tangents along S are written out by hand
+/// ([`PlanarInverseDynamics::tangents_at_constant_acceleration`]: the same numbers in exact
+/// arithmetic, so Ṡ_v to rounding, ∇I_a and I_a the same bits). Without the null-space damping (K_N = 0, the default), which
 /// reads the general path's buffers.
 #[derive(Debug, Clone)]
 pub(super) struct PlanarPassAlongS<const N: usize> {
     dynamics: PlanarInverseDynamics<N>,
     /// σ_i of each joint's axis σ_i e_z.
     signs: [f64; N],
-    /// The kinematics lifted along S's q rows, and the inverse dynamics' forces.
+    /// The kinematics lifted along S's q rows.
     lifted: LiftedPoints<N, N>,
-    force: [Planar<Dual<N>>; N],
 }
 
 impl<const N: usize> PlanarPassAlongS<N> {
@@ -224,7 +227,6 @@ impl<const N: usize> PlanarPassAlongS<N> {
             signs: dynamics.signs(),
             dynamics,
             lifted: LiftedPoints::zero(),
-            force: [Planar::zero(); N],
         })
     }
 
@@ -280,11 +282,17 @@ impl<const N: usize> PlanarPassAlongS<N> {
         let tool = &lifted.tool_position;
         task_torque_fixed(params, &jacobian, tool, &dual_point, &mut residual);
         let qdd: [f64; N] = std::array::from_fn(|j| rates.stiff.qdd[j]);
-        let mut id = [Dual::<N>::constant(0.0); N];
         let gravity = !params.gravity_compensation;
-        let (sin_cos, dynamics) = (&lifted.sin_cos, &self.dynamics);
-        let force = &mut self.force;
-        dynamics.at_constant_acceleration(sin_cos, &v, &qdd, gravity, force, &mut id);
+        // ID and its tangents along S's columns: the primal at the kinematics' (sin q, cos q)
+        // (the lifted ones' values), the tangents along S's q rows and q̇'s seeds.
+        let sin_cos = lifted.sin_cos.map(|(s, c)| (s.re, c.re));
+        let id = self.dynamics.tangents_at_constant_acceleration(
+            &sin_cos,
+            &directions,
+            &v,
+            &qdd,
+            gravity,
+        );
         for (r, id) in residual.iter_mut().zip(&id) {
             *r = *id - *r;
         }
@@ -462,7 +470,7 @@ mod tests {
                     let sin_cos: [(Dual<3>, Dual<3>); 3] =
                         std::array::from_fn(|j| general.sin_cos[j]);
                     let mut fixed = [Dual::constant(f64::NAN); 3];
-                    let mut force = [Planar::zero(); 3];
+                    let mut force = [crate::dynamics::planar_chain::Planar::zero(); 3];
                     kernel.at_constant_acceleration(
                         &sin_cos, &v, &a, gravity, &mut force, &mut fixed,
                     );
@@ -485,12 +493,15 @@ mod tests {
     }
 
     /// The pass along S of a planar chain of three joints on the stack gives the general pass's
-    /// Ṡ_v, ∇I_a and I_a, bit for bit: the paper's slave and a turned chain, one to three task
-    /// axes, both obstacle distances, with and without gravity compensation, at several states.
+    /// ∇I_a and I_a bit for bit (the same operations), and its Ṡ_v to rounding: 1e-13 of the
+    /// largest |Ṡ_v| (the inverse dynamics' tangents are written out by hand there, the same
+    /// numbers in exact arithmetic, not the same operations). The paper's slave and a turned
+    /// chain, one to three task axes, both obstacle distances, with and without gravity
+    /// compensation, at several states.
     #[test]
-    fn the_planar_pass_along_s_is_the_general_pass_bit_for_bit() {
+    fn the_planar_pass_along_s_is_the_general_pass_to_rounding_and_its_gradient_bit_for_bit() {
         use crate::control::ObstacleDistance;
-        let mut checked = 0;
+        let (mut checked, mut largest) = (0, 0.0_f64);
         for model in [paper_slave(), turned_planar_chain()] {
             let mut planar = PlanarPassAlongS::<3>::of(&model).unwrap();
             for (axes, distance, compensation) in [
@@ -571,11 +582,15 @@ mod tests {
                     assert!(general.gradient.iter().all(|g| g.abs() > 1e-12));
                     let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     let case = format!("{}, {:?}, state {state}", model.name, params.task_axes);
-                    assert_eq!(
-                        bits(fixed.rate_v.as_slice()),
-                        bits(general.rate_v.as_slice()),
-                        "Ṡ_v, {case}"
+                    let scale = general.rate_v.amax();
+                    let difference = (&fixed.rate_v - &general.rate_v).amax();
+                    assert!(
+                        difference <= 1e-13 * scale,
+                        "Ṡ_v, {case}: {} against {} (|Ṡ_v| up to {scale})",
+                        fixed.rate_v,
+                        general.rate_v
                     );
+                    largest = largest.max(difference / scale);
                     assert_eq!(
                         bits(fixed.gradient.as_slice()),
                         bits(general.gradient.as_slice()),
@@ -591,6 +606,7 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 4 * 5);
+        println!("largest |ΔṠ_v| / max |Ṡ_v|: {largest:e}");
     }
 
     /// On a planar chain the tool Jacobian of the kinematics lifted without the joint axes (what
