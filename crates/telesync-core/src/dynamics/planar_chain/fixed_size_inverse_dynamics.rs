@@ -37,26 +37,15 @@
 //! It reads the model's bodies, friction and rotor inertia when made: a model edited after
 //! that needs a new kernel.
 
+use std::ops::{Add, Mul, Sub};
+
 use super::constants::PlanarChainConstants;
 use super::{Planar, PlanarTransform};
+use crate::lanes::F64x2;
 use crate::scalar::{seeded, Dual};
 #[cfg(test)]
 use crate::Real;
 use crate::RobotModel;
-
-/// The tangents of a planar motion [ω; v_x; v_y] or force [n; f_x; f_y] along K directions:
-/// each component's K derivative parts (the units of the component per unit of the direction).
-type PlanarTangent<const K: usize> = Planar<[f64; K]>;
-
-/// No tangent: a constant.
-#[inline(always)]
-const fn no_tangent<const K: usize>() -> PlanarTangent<K> {
-    Planar {
-        z: [0.0; K],
-        x: [0.0; K],
-        y: [0.0; K],
-    }
-}
 
 /// The constants of the planar inverse dynamics for a chain of N joints.
 #[derive(Debug, Clone)]
@@ -164,6 +153,10 @@ impl<const N: usize> PlanarInverseDynamics<N> {
     /// (δq_i along direction k, rad per unit), the joint velocities `v` (rad/s, with their
     /// tangents δq̇_i in `v[i].eps`) and the accelerations `a` (rad/s², constant); gravity only if
     /// `with_gravity`. Returns τ_i with δτ_i along each direction in `eps`.
+    ///
+    /// The primal runs first and keeps what the tangents read ([`BodyPrimal`]); then the
+    /// directions' tangents run through the whole recursion, two directions a pass on two
+    /// vector lanes ([`Pair`]), the last alone when K is odd.
     #[inline(always)]
     pub(crate) fn tangents_at_constant_acceleration<const K: usize>(
         &self,
@@ -174,32 +167,199 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         with_gravity: bool,
     ) -> [Dual<K>; N] {
         let chain = &self.chain;
-        let transform: [PlanarTransform<f64>; N] =
-            std::array::from_fn(|i| chain.transform(i, sin_cos[i]));
-        // θ_i = θ₀ᵢ + σ_i q_i turns along δθ_i = σ_i δq_i (exact: σ = ±1).
-        let turn: [[f64; K]; N] =
-            std::array::from_fn(|i| q_tangent[i].map(|dq| chain.joints[i].sign * dq));
+        let (primal, tau) = self.primal_at_constant_acceleration(sin_cos, v, a, with_gravity);
+        let sign = |i: usize| chain.joints[i].sign;
+        let mut tau_tangent = [[0.0; K]; N];
+        // Two directions a pair of lanes, the last one alone when K is odd.
+        let mut k = 0;
+        while k + 2 <= K {
+            let pair = |x: &dyn Fn(usize) -> f64| -> [Pair; N] {
+                std::array::from_fn(|i| Pair(F64x2::new(x(i * K + k), x(i * K + k + 1))))
+            };
+            let q_eps = |j: usize| sign(j / K) * q_tangent[j / K][j % K];
+            let v_eps = |j: usize| v[j / K].eps[j % K];
+            let rate_eps = |j: usize| sign(j / K) * v[j / K].eps[j % K];
+            let lanes =
+                self.direction_tangents(&primal, &pair(&q_eps), &pair(&rate_eps), &pair(&v_eps));
+            for i in 0..N {
+                [tau_tangent[i][k], tau_tangent[i][k + 1]] = lanes[i].0.lanes();
+            }
+            k += 2;
+        }
+        if k < K {
+            let lone = |x: &dyn Fn(usize) -> f64| -> [Pair; N] {
+                std::array::from_fn(|i| Pair(F64x2::new(x(i), 0.0)))
+            };
+            let d_theta = lone(&|i| sign(i) * q_tangent[i][k]);
+            let d_rate = lone(&|i| sign(i) * v[i].eps[k]);
+            let d_velocity = lone(&|i| v[i].eps[k]);
+            let lanes = self.direction_tangents(&primal, &d_theta, &d_rate, &d_velocity);
+            for i in 0..N {
+                tau_tangent[i][k] = lanes[i].0.lanes()[0];
+            }
+        }
+        std::array::from_fn(|i| seeded(tau[i], tau_tangent[i]))
+    }
+
+    /// The tangents δτ (N·m per unit) of one lane's directions (one direction for `f64`, two
+    /// for [`Pair`]), at the primal `primal`: δθ_i = σ_i δq_i `d_theta`, δ(σ_i q̇_i) = σ_i δq̇_i
+    /// `d_rate` and δq̇_i `d_velocity` of each joint. The derivation is in the comments; each
+    /// lane does the scalar operations.
+    #[inline(always)]
+    fn direction_tangents<L: Lane>(
+        &self,
+        primal: &[BodyPrimal; N],
+        d_theta: &[L; N],
+        d_rate: &[L; N],
+        d_velocity: &[L; N],
+    ) -> [L; N] {
+        let chain = &self.chain;
+        let c = L::splat;
+        let zero = || Planar {
+            z: c(0.0),
+            x: c(0.0),
+            y: c(0.0),
+        };
+        // Outward: δv_i = [δω; δv_x; δv_y] and δa_i, in body i's frame.
+        let mut force_tangent: [Planar<L>; N] = std::array::from_fn(|_| zero());
+        let (mut dv_p, mut da_p) = (zero(), zero());
+        for i in 0..N {
+            let body = &primal[i];
+            let inertia = &chain.bodies[i];
+            let (d_theta, d_rate) = (d_theta[i], d_rate[i]);
+            if i == 0 {
+                // v_1 = S q̇_1 = [σ q̇_1; 0; 0]: δv_1 = [σ δq̇_1; 0; 0]. a_1 = X a_0 + S q̈_1
+                // with a_0 = [0; −g] constant: ω̇_1 = σ q̈_1 has no tangent and
+                // (a_x, a_y) = Rᵀ w, w constant, so δ(a_x, a_y) = −δθ (a_x, a_y)^⊥
+                // = δθ (a_y, −a_x). Of f_1 only n_1 = Î ω̇ − h_y a_x + h_x a_y is read:
+                // δn_1 = h_x δa_y − h_y δa_x.
+                let (dax, day) = (d_theta * c(body.acc.y), d_theta * c(-body.acc.x));
+                force_tangent[0].z = c(inertia.hx) * day - c(inertia.hy) * dax;
+                dv_p = Planar {
+                    z: d_rate,
+                    ..zero()
+                };
+                da_p = Planar {
+                    z: c(0.0),
+                    x: dax,
+                    y: day,
+                };
+                continue;
+            }
+            let (vel, rate) = (&body.vel, c(body.rate));
+            let (vx, vy, omega) = (c(vel.x), c(vel.y), c(vel.z));
+            // X m = [ω; Rᵀ u], u = v + ω ρ: δu = δv + δω ρ (ρ constant) and
+            // δ(Rᵀ u) = Rᵀ δu − δθ (Rᵀ u)^⊥ = Rᵀ δu + δθ ((Rᵀ u)_y, −(Rᵀ u)_x), the primal
+            // Rᵀ u being v_x, v_y (the joint adds to ω only) and a⁰ (a before v ×ₘ S q̇).
+            let x = &body.transform;
+            let (cos, sin) = (c(x.cos), c(x.sin));
+            let [rx, ry] = x.offset;
+            let (rx, ry) = (c(rx), c(ry));
+            let (ux, uy) = (dv_p.x - dv_p.z * ry, dv_p.y + dv_p.z * rx);
+            let dvx = (cos * ux + sin * uy) + d_theta * vy;
+            let dvy = (cos * uy - sin * ux) - d_theta * vx;
+            // ω = ω_λ + σ q̇: δω = δω_λ + σ δq̇.
+            let d_omega = dv_p.z + d_rate;
+            let (wx, wy) = (da_p.x - da_p.z * ry, da_p.y + da_p.z * rx);
+            let (ax0, ay0) = body.acc_from_parent;
+            // a += v ×ₘ S q̇ = [0; v_y σ q̇; −v_x σ q̇], by the product rule; ω̇ = ω̇_λ + σ q̈
+            // (δω̇ = δω̇_λ).
+            let dax = ((cos * wx + sin * wy) + d_theta * c(ay0)) + (dvy * rate + vy * d_rate);
+            let day = ((cos * wy - sin * wx) - d_theta * c(ax0)) - (dvx * rate + vx * d_rate);
+            let daz = da_p.z;
+            // f = I a + v ×* I v = [Î ω̇ − h_y a_x + h_x a_y + ω (h · v);
+            //                       m a_x − h_y ω̇ − ω p_y; m a_y + h_x ω̇ + ω p_x]
+            // with the momentum p = I v = [·; m v_x − h_y ω; m v_y + h_x ω] (the mass terms
+            // of the moment cancel: v_x p_y − v_y p_x = ω (h · v)). With δp = I δv
+            // (I constant), A = δa_x − ω δv_y, B = δa_y + ω δv_x, P_x = p_x − ω h_y and
+            // P_y = p_y + ω h_x:
+            // δf = [Î δω̇ + h_x B − h_y A + δω (h · v); m A − h_y δω̇ − δω P_y;
+            //       m B + h_x δω̇ + δω P_x].
+            let along_x = dax - omega * dvy;
+            let along_y = day + omega * dvx;
+            let (mass, hx, hy) = (c(inertia.mass), c(inertia.hx), c(inertia.hy));
+            force_tangent[i] = Planar {
+                z: c(inertia.about_origin) * daz + hx * along_y - hy * along_x
+                    + d_omega * c(body.h_dot_v),
+                x: mass * along_x - hy * daz - d_omega * c(body.momentum_y),
+                y: mass * along_y + hx * daz + d_omega * c(body.momentum_x),
+            };
+            dv_p = Planar {
+                z: d_omega,
+                x: dvx,
+                y: dvy,
+            };
+            da_p = Planar {
+                z: daz,
+                x: dax,
+                y: day,
+            };
+        }
+        // Inward: δτ = σ δn + b δq̇ (b, J, q̈ constant); Xᵀ f = [n + r × R f; R f] goes to the
+        // parent with δ(R f) = R δf + δθ (R f)^⊥ and δ(r × R f) = r × δ(R f) (r constant),
+        // the primal R f being the body's force in its parent's frame.
+        let mut tau_tangent: [L; N] = [c(0.0); N];
+        for i in (0..N).rev() {
+            let body = &primal[i];
+            let df = force_tangent[i];
+            tau_tangent[i] = df.z * c(chain.joints[i].sign) + d_velocity[i] * c(chain.damping[i]);
+            if i == 0 {
+                continue;
+            }
+            let x = &body.transform;
+            if i > 1 {
+                let (cos, sin) = (c(x.cos), c(x.sin));
+                let [rx, ry] = x.offset;
+                let (fx, fy) = body.force_in_parent;
+                let dx = (cos * df.x - sin * df.y) - d_theta[i] * c(fy);
+                let dy = (sin * df.x + cos * df.y) + d_theta[i] * c(fx);
+                let parent = &mut force_tangent[i - 1];
+                parent.z = parent.z + (df.z + dy * c(rx) - dx * c(ry));
+                parent.x = parent.x + dx;
+                parent.y = parent.y + dy;
+            } else {
+                // The first body keeps its moment only: r × R δf = (Rᵀ r) × δf (a turn keeps
+                // the cross product) and r × (R f)^⊥ = r · R f, so
+                // δn' = δn + (Rᵀ r) × δf + δθ r · R f.
+                let (ox, oy) = body.offset_in_child;
+                force_tangent[0].z = force_tangent[0].z
+                    + (df.z
+                        + (c(ox) * df.y - c(oy) * df.x)
+                        + d_theta[i] * c(body.offset_dot_force));
+            }
+        }
+        tau_tangent
+    }
+
+    /// The primal of [`Self::tangents_at_constant_acceleration`]: τ (N·m), by the operations of
+    /// the dual kernel's value parts in the same order (the same bits), and each body's
+    /// quantities the tangents read.
+    #[inline(always)]
+    fn primal_at_constant_acceleration<const K: usize>(
+        &self,
+        sin_cos: &[(f64, f64); N],
+        v: &[Dual<K>; N],
+        a: &[f64; N],
+        with_gravity: bool,
+    ) -> ([BodyPrimal; N], [f64; N]) {
+        let chain = &self.chain;
         let base = if with_gravity {
             chain.base
         } else {
             Planar::zero()
         };
+        let mut primal = [BodyPrimal::default(); N];
         let mut force = [Planar::<f64>::zero(); N];
-        let mut force_tangent = [no_tangent::<K>(); N];
         let (mut vel_p, mut acc_p) = (Planar::<f64>::zero(), Planar::<f64>::zero());
-        let (mut vel_p_tangent, mut acc_p_tangent) = (no_tangent::<K>(), no_tangent::<K>());
         for i in 0..N {
-            let x = &transform[i];
+            let x = chain.transform(i, sin_cos[i]);
             let sign = chain.joints[i].sign;
-            let inertia = &chain.bodies[i];
-            let d_theta = &turn[i];
-            // σ q̇ and δ(σ q̇) = σ δq̇.
             let rate = v[i].re * sign;
-            let rate_tangent = v[i].eps.map(|dv| dv * sign);
+            let inertia = &chain.bodies[i];
+            let body = &mut primal[i];
+            body.transform = x;
+            body.rate = rate;
             if i == 0 {
-                // a_1 = X a_0 + S q̈_1 with a_0 = [0; −g] constant: ω̇_1 = σ q̈_1 has no
-                // tangent, and (a_x, a_y) = Rᵀ w with w = −g + ω̇_0 ρ constant, so
-                // δ(a_x, a_y) = −δθ (a_x, a_y)^⊥ = δθ (a_y, −a_x).
                 let [rx, ry] = x.offset;
                 let (ax, ay) = x.turn_back_constant(base.x - base.z * ry, base.y + base.z * rx);
                 let acc = Planar {
@@ -207,170 +367,154 @@ impl<const N: usize> PlanarInverseDynamics<N> {
                     x: ax,
                     y: ay,
                 };
-                let acc_tangent = Planar {
-                    z: [0.0; K],
-                    x: d_theta.map(|dt| dt * ay),
-                    y: d_theta.map(|dt| -(dt * ax)),
-                };
-                // Of f_1 only n_1 = Î ω̇ − h_y a_x + h_x a_y is read; δn_1 = h_x δa_y − h_y δa_x.
                 force[i] = Planar {
                     z: inertia.apply(&acc).z,
                     ..Planar::zero()
                 };
-                force_tangent[i].z = std::array::from_fn(|k| {
-                    acc_tangent.y[k] * inertia.hx - acc_tangent.x[k] * inertia.hy
-                });
-                // v_1 = S q̇_1 = [σ q̇_1; 0; 0], δv_1 = [σ δq̇_1; 0; 0].
                 vel_p = Planar {
                     z: rate,
                     x: 0.0,
                     y: 0.0,
                 };
-                vel_p_tangent = Planar {
-                    z: rate_tangent,
-                    ..no_tangent()
-                };
                 acc_p = acc;
-                acc_p_tangent = acc_tangent;
             } else {
-                // X m of the parent's motions, and their tangents (before the joint's own terms,
-                // while the primal holds X m itself).
                 let mut vel = x.motion_to_child(&vel_p);
                 let mut acc = x.motion_to_child(&acc_p);
-                let mut vel_tangent = motion_tangent_to_child(x, d_theta, &vel, &vel_p_tangent);
-                let mut acc_tangent = motion_tangent_to_child(x, d_theta, &acc, &acc_p_tangent);
-                // v = X v_λ + S q̇: δω = δω_λ + σ δq̇ (v_x, v_y unchanged).
+                body.acc_from_parent = (acc.x, acc.y);
                 vel.z += rate;
-                for k in 0..K {
-                    vel_tangent.z[k] += rate_tangent[k];
-                }
-                // a += v ×ₘ S q̇ = [0; v_y σ q̇; −v_x σ q̇], by the product rule:
-                // δa_x += δv_y σ q̇ + v_y δ(σ q̇), δa_y −= δv_x σ q̇ + v_x δ(σ q̇);
-                // a_z += σ q̈ (constant: δa_z unchanged).
+                // v ×ₘ S q̇ = [0; v_y σ q̇; −v_x σ q̇].
                 acc.x += vel.y * rate;
                 acc.y -= vel.x * rate;
                 acc.z += sign * a[i];
-                for k in 0..K {
-                    acc_tangent.x[k] += vel_tangent.y[k] * rate + vel.y * rate_tangent[k];
-                    acc_tangent.y[k] -= vel_tangent.x[k] * rate + vel.x * rate_tangent[k];
-                }
-                // f = I a + v ×* p with the momentum p = I v (I constant: δp = I δv) and
-                // v ×* p = [v_x p_y − v_y p_x; −ω p_y; ω p_x] = [ω (h · v); −ω p_y; ω p_x]
-                // (the mass terms of the moment cancel), so
-                // δf = I δa + [δω (h · v) + ω (h · δv); −(δω p_y + ω δp_y); δω p_x + ω δp_x].
                 let momentum = inertia.apply(&vel);
-                let velocity_product = vel.cross_force(&momentum);
-                force[i] = inertia.apply(&acc).add(velocity_product);
-                let h_dot_v = inertia.hx * vel.x + inertia.hy * vel.y;
-                let mut f_tangent = no_tangent::<K>();
-                for k in 0..K {
-                    let dv = Planar {
-                        z: vel_tangent.z[k],
-                        x: vel_tangent.x[k],
-                        y: vel_tangent.y[k],
-                    };
-                    let da = Planar {
-                        z: acc_tangent.z[k],
-                        x: acc_tangent.x[k],
-                        y: acc_tangent.y[k],
-                    };
-                    let dp = inertia.apply(&dv);
-                    let i_da = inertia.apply(&da);
-                    let h_dot_dv = inertia.hx * dv.x + inertia.hy * dv.y;
-                    f_tangent.z[k] = i_da.z + dv.z * h_dot_v + vel.z * h_dot_dv;
-                    f_tangent.x[k] = i_da.x - (dv.z * momentum.y + vel.z * dp.y);
-                    f_tangent.y[k] = i_da.y + (dv.z * momentum.x + vel.z * dp.x);
-                }
-                force_tangent[i] = f_tangent;
+                force[i] = inertia.apply(&acc).add(vel.cross_force(&momentum));
+                body.h_dot_v = inertia.hx * vel.x + inertia.hy * vel.y;
+                body.momentum_x = momentum.x - vel.z * inertia.hy;
+                body.momentum_y = momentum.y + vel.z * inertia.hx;
                 vel_p = vel;
                 acc_p = acc;
-                vel_p_tangent = vel_tangent;
-                acc_p_tangent = acc_tangent;
             }
+            body.vel = vel_p;
+            body.acc = acc_p;
         }
-        let mut tau = [Dual::<K>::constant(0.0); N];
+        let mut tau = [0.0; N];
         for i in (0..N).rev() {
-            let (f, f_tangent) = (force[i], force_tangent[i]);
-            // τ = σ n + b q̇ + J q̈: δτ = σ δn + b δq̇ (b, J, q̈ constant).
-            let damping = chain.damping[i];
-            tau[i] = seeded(
-                f.z * chain.joints[i].sign + v[i].re * damping + a[i] * chain.armature[i],
-                std::array::from_fn(|k| {
-                    f_tangent.z[k] * chain.joints[i].sign + v[i].eps[k] * damping
-                }),
-            );
+            let f = force[i];
+            tau[i] =
+                f.z * chain.joints[i].sign + v[i].re * chain.damping[i] + a[i] * chain.armature[i];
             if i >= 1 {
-                let f_parent = transform[i].force_to_parent(&f);
-                let tangent =
-                    force_tangent_to_parent(&transform[i], &turn[i], &f_parent, &f_tangent);
+                let x = primal[i].transform;
+                let f_parent = x.force_to_parent(&f);
+                let body = &mut primal[i];
+                body.force_in_parent = (f_parent.x, f_parent.y);
+                let [rx, ry] = x.offset;
+                body.offset_in_child = x.turn_back(rx, ry);
+                body.offset_dot_force = rx * f_parent.x + ry * f_parent.y;
                 if i > 1 {
                     force[i - 1] = force[i - 1].add(f_parent);
-                    let parent = &mut force_tangent[i - 1];
-                    for k in 0..K {
-                        parent.z[k] += tangent.z[k];
-                        parent.x[k] += tangent.x[k];
-                        parent.y[k] += tangent.y[k];
-                    }
                 } else {
-                    // The first body keeps its moment only.
                     force[0].z += f_parent.z;
-                    for k in 0..K {
-                        force_tangent[0].z[k] += tangent.z[k];
-                    }
                 }
             }
         }
-        tau
+        (primal, tau)
     }
 }
 
-/// The tangent of X m, a parent motion m = [ω; v] of tangent `parent` in the child frame, whose
-/// primal `child` = X m = [ω; Rᵀ u] (u = v + ω ρ, ρ = (−r_y, r_x)), the joint turning along
-/// `d_theta`: δω unchanged, δu = δv + δω ρ (r constant) and
-/// δ(Rᵀ u) = Rᵀ δu − δθ (Rᵀ u)^⊥ = Rᵀ δu + δθ (child_y, −child_x).
-#[inline(always)]
-fn motion_tangent_to_child<const K: usize>(
-    x: &PlanarTransform<f64>,
-    d_theta: &[f64; K],
-    child: &Planar<f64>,
-    parent: &PlanarTangent<K>,
-) -> PlanarTangent<K> {
-    let [rx, ry] = x.offset;
-    let mut tangent = no_tangent::<K>();
-    for k in 0..K {
-        let (ux, uy) = (
-            parent.x[k] - parent.z[k] * ry,
-            parent.y[k] + parent.z[k] * rx,
-        );
-        let (tx, ty) = x.turn_back(ux, uy);
-        tangent.z[k] = parent.z[k];
-        tangent.x[k] = tx + d_theta[k] * child.y;
-        tangent.y[k] = ty - d_theta[k] * child.x;
-    }
-    tangent
+/// A lane of the tangents: one direction (`f64`) or two ([`Pair`]), each lane the scalar
+/// operations.
+trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+    /// The primal or constant x in every lane.
+    fn splat(x: f64) -> Self;
 }
 
-/// The tangent of Xᵀ f, a child force f = [n; f_xy] of tangent `child` about the parent's
-/// origin, whose primal `parent` = Xᵀ f = [n + r × R f_xy; R f_xy], the joint turning along
-/// `d_theta`: δ(R f_xy) = R δf_xy + δθ (R f_xy)^⊥ = R δf_xy + δθ (−parent_y, parent_x) and
-/// δn' = δn + r × δ(R f_xy) (r constant).
-#[inline(always)]
-fn force_tangent_to_parent<const K: usize>(
-    x: &PlanarTransform<f64>,
-    d_theta: &[f64; K],
-    parent: &Planar<f64>,
-    child: &PlanarTangent<K>,
-) -> PlanarTangent<K> {
-    let [rx, ry] = x.offset;
-    let mut tangent = no_tangent::<K>();
-    for k in 0..K {
-        let (tx, ty) = x.turn(child.x[k], child.y[k]);
-        let (dx, dy) = (tx - d_theta[k] * parent.y, ty + d_theta[k] * parent.x);
-        tangent.z[k] = child.z[k] + dy * rx - dx * ry;
-        tangent.x[k] = dx;
-        tangent.y[k] = dy;
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
     }
-    tangent
+}
+
+/// Two directions' tangents under one vector instruction.
+#[derive(Debug, Clone, Copy)]
+struct Pair(F64x2);
+
+impl Lane for Pair {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Pair(F64x2::splat(x))
+    }
+}
+
+impl Add for Pair {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Pair(self.0.add(o.0))
+    }
+}
+
+impl Sub for Pair {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Pair(self.0.sub(o.0))
+    }
+}
+
+impl Mul for Pair {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Pair(self.0.mul(o.0))
+    }
+}
+
+/// What the tangents of one body read of the primal recursion, in the body's frame (the
+/// transform's in its parent's).
+#[derive(Debug, Clone, Copy)]
+struct BodyPrimal {
+    /// The joint's transform X.
+    transform: PlanarTransform<f64>,
+    /// σ q̇ (rad/s).
+    rate: f64,
+    /// v = [ω; v_x; v_y] (rad/s, m/s) and a = [ω̇; a_x; a_y] (rad/s², m/s²).
+    vel: Planar<f64>,
+    acc: Planar<f64>,
+    /// (a_x, a_y) of X a_λ, before the velocity product v ×ₘ S q̇ (m/s²).
+    acc_from_parent: (f64, f64),
+    /// h · v (kg·m²/s), and P_x = p_x − ω h_y, P_y = p_y + ω h_x of the momentum p = I v
+    /// (kg·m/s).
+    h_dot_v: f64,
+    momentum_x: f64,
+    momentum_y: f64,
+    /// R f (N) of the body's force with its outboard bodies', in the parent's frame; the offset
+    /// r in the body's frame, Rᵀ r (m); and r · R f (N·m).
+    force_in_parent: (f64, f64),
+    offset_in_child: (f64, f64),
+    offset_dot_force: f64,
+}
+
+impl Default for BodyPrimal {
+    fn default() -> Self {
+        Self {
+            transform: PlanarTransform {
+                cos: 1.0,
+                sin: 0.0,
+                offset: [0.0; 2],
+            },
+            rate: 0.0,
+            vel: Planar::zero(),
+            acc: Planar::zero(),
+            acc_from_parent: (0.0, 0.0),
+            h_dot_v: 0.0,
+            momentum_x: 0.0,
+            momentum_y: 0.0,
+            force_in_parent: (0.0, 0.0),
+            offset_in_child: (0.0, 0.0),
+            offset_dot_force: 0.0,
+        }
+    }
 }
 
 #[cfg(test)]
