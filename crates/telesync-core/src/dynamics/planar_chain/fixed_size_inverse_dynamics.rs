@@ -202,26 +202,27 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         std::array::from_fn(|i| seeded(tau[i], tau_tangent[i]))
     }
 
-    /// The tangents δτ (N·m per unit) of two directions, one a lane, at the primal `primal`:
-    /// δθ_i = σ_i δq_i `d_theta`, δ(σ_i q̇_i) = σ_i δq̇_i `d_rate` and δq̇_i `d_velocity` of each
-    /// joint. The derivation is in the comments; each lane does the scalar operations.
+    /// The tangents δτ (N·m per unit) of one lane's directions (one direction for `f64`, two
+    /// for [`Pair`]; the kernel runs on pairs), at the primal `primal`: δθ_i = σ_i δq_i `d_theta`, δ(σ_i q̇_i) = σ_i δq̇_i
+    /// `d_rate` and δq̇_i `d_velocity` of each joint. The derivation is in the comments; each
+    /// lane does the scalar operations.
     #[inline(always)]
-    fn direction_tangents(
+    fn direction_tangents<L: Lane>(
         &self,
         primal: &[BodyPrimal; N],
-        d_theta: &[Pair; N],
-        d_rate: &[Pair; N],
-        d_velocity: &[Pair; N],
-    ) -> [Pair; N] {
+        d_theta: &[L; N],
+        d_rate: &[L; N],
+        d_velocity: &[L; N],
+    ) -> [L; N] {
         let chain = &self.chain;
-        let c = Pair::splat;
+        let c = L::splat;
         let zero = || Planar {
             z: c(0.0),
             x: c(0.0),
             y: c(0.0),
         };
         // Outward: δv_i = [δω; δv_x; δv_y] and δa_i, in body i's frame.
-        let mut force_tangent: [Planar<Pair>; N] = std::array::from_fn(|_| zero());
+        let mut force_tangent: [Planar<L>; N] = std::array::from_fn(|_| zero());
         let (mut dv_p, mut da_p) = (zero(), zero());
         for i in 0..N {
             let body = &primal[i];
@@ -298,7 +299,7 @@ impl<const N: usize> PlanarInverseDynamics<N> {
         // Inward: δτ = σ δn + b δq̇ (b, J, q̈ constant); Xᵀ f = [n + r × R f; R f] goes to the
         // parent with δ(R f) = R δf + δθ (R f)^⊥ and δ(r × R f) = r × δ(R f) (r constant),
         // the primal R f being the body's force in its parent's frame.
-        let mut tau_tangent: [Pair; N] = [c(0.0); N];
+        let mut tau_tangent: [L; N] = [c(0.0); N];
         for i in (0..N).rev() {
             let body = &primal[i];
             let df = force_tangent[i];
@@ -421,13 +422,25 @@ impl<const N: usize> PlanarInverseDynamics<N> {
     }
 }
 
-/// Two directions' tangents, one a lane, under one vector instruction ([`F64x2`]: each lane
-/// the scalar operation).
+/// A lane of the tangents: one direction (`f64`) or two ([`Pair`]), each lane the scalar
+/// operations.
+trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+    /// The primal or constant x in every lane.
+    fn splat(x: f64) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+}
+
+/// Two directions' tangents under one vector instruction.
 #[derive(Debug, Clone, Copy)]
 struct Pair(F64x2);
 
-impl Pair {
-    /// The primal or constant x in both lanes.
+impl Lane for Pair {
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Pair(F64x2::splat(x))
