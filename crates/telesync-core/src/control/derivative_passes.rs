@@ -8,8 +8,8 @@
 //! that one pass gives the velocity rows of Ṡ = A S + B and, through the objective, ∇_τO I_a.
 //! [`PlanarPassAlongS`] is that pass for a planar chain of three joints (the paper's slave) with
 //! its sizes known when compiled and its buffers on the stack: the same operations, so the
-//! same bits, but for the inverse dynamics' tangents, which it writes out by hand (the same
-//! numbers to rounding).
+//! same bits, but for the inverse dynamics' tangents and the objective's, which it writes out
+//! by hand (the same numbers to rounding).
 
 use nalgebra::DMatrix;
 
@@ -17,8 +17,8 @@ use super::closed_loop::{
     control_torque, task_torque_fixed, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK,
     SENSITIVITY_CHUNK,
 };
-use super::objective::{objective_terms_at, LinkPoints};
-use super::{ControllerParams, TaskTarget};
+use super::objective::{objective_tangents_in_plane, objective_terms_at, LinkPoints};
+use super::{ControllerParams, ObstacleDistance, TaskTarget};
 use crate::dynamics::planar_chain::{
     inverse_dynamics_at_constant_acceleration, PlanarInverseDynamics,
 };
@@ -208,8 +208,11 @@ impl AlongS<'_> {
 /// loops carry no index checks; but for the inverse dynamics, whose primal is f64 (the same
 /// bits) and whose tangents along S are written out by hand
 /// ([`PlanarInverseDynamics::tangents_at_constant_acceleration`]: the same numbers in exact
-/// arithmetic, so Ṡ_v to rounding, ∇I_a and I_a the same bits). Without the null-space damping (K_N = 0, the default), which
-/// reads the general path's buffers.
+/// arithmetic, so Ṡ_v to rounding), and for the objective at the links' far ends (or without
+/// obstacles), whose value is f64 (the same bits) and whose derivatives are its gradient
+/// dotted with the points' tangents ([`objective_tangents_in_plane`]: ∇I_a to rounding; the
+/// closest points' distances stay on dual numbers, the same bits). Without the null-space
+/// damping (K_N = 0, the default), which reads the general path's buffers.
 #[derive(Debug, Clone)]
 pub(super) struct PlanarPassAlongS<const N: usize> {
     dynamics: PlanarInverseDynamics<N>,
@@ -310,7 +313,14 @@ impl<const N: usize> PlanarPassAlongS<N> {
             in_plane: true,
         };
         let target = &point.target.position;
-        let value = objective_terms_at(params, &points, &q, target, along.obstacles).total();
+        // I_a's derivatives by hand at the links' far ends (or without obstacles, where the
+        // distance is not read), on dual numbers to the closest points.
+        let value = match params.obstacle_distance {
+            ObstacleDistance::ClosestPoint if !along.obstacles.is_empty() => {
+                objective_terms_at(params, &points, &q, target, along.obstacles).total()
+            }
+            _ => objective_tangents_in_plane(params, &points, &q, target, along.obstacles),
+        };
         rates.objective = value.re;
         for d in 0..N {
             rates.gradient[d] = derivative(&value, d);
@@ -493,15 +503,15 @@ mod tests {
     }
 
     /// The pass along S of a planar chain of three joints on the stack gives the general pass's
-    /// ∇I_a and I_a bit for bit (the same operations), and its Ṡ_v to rounding: 1e-13 of the
-    /// largest |Ṡ_v| (the inverse dynamics' tangents are written out by hand there, the same
-    /// numbers in exact arithmetic, not the same operations). The paper's slave and a turned
-    /// chain, one to three task axes, both obstacle distances, with and without gravity
-    /// compensation, at several states.
+    /// I_a bit for bit (the same operations), and its Ṡ_v and ∇I_a to rounding: 1e-13 of the
+    /// largest |Ṡ_v|, of the largest |∇I_a| (the inverse dynamics' tangents and, at the links'
+    /// far ends, I_a's are written out by hand there, the same numbers in exact arithmetic, not
+    /// the same operations). The paper's slave and a turned chain, one to three task axes, both
+    /// obstacle distances, with and without gravity compensation, at several states.
     #[test]
-    fn the_planar_pass_along_s_is_the_general_pass_to_rounding_and_its_gradient_bit_for_bit() {
+    fn the_planar_pass_along_s_is_the_general_pass_to_rounding_and_its_objective_bit_for_bit() {
         use crate::control::ObstacleDistance;
-        let (mut checked, mut largest) = (0, 0.0_f64);
+        let (mut checked, mut largest, mut largest_gradient) = (0, 0.0_f64, 0.0_f64);
         for model in [paper_slave(), turned_planar_chain()] {
             let mut planar = PlanarPassAlongS::<3>::of(&model).unwrap();
             for (axes, distance, compensation) in [
@@ -580,7 +590,6 @@ mod tests {
                     planar.run(&along, &mut fixed);
                     assert!(general.rate_v.iter().all(|r| r.abs() > 1e-9));
                     assert!(general.gradient.iter().all(|g| g.abs() > 1e-12));
-                    let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     let case = format!("{}, {:?}, state {state}", model.name, params.task_axes);
                     let scale = general.rate_v.amax();
                     let difference = (&fixed.rate_v - &general.rate_v).amax();
@@ -591,11 +600,15 @@ mod tests {
                         general.rate_v
                     );
                     largest = largest.max(difference / scale);
-                    assert_eq!(
-                        bits(fixed.gradient.as_slice()),
-                        bits(general.gradient.as_slice()),
-                        "∇I_a, {case}"
+                    let gradient_scale = general.gradient.amax();
+                    let gradient_difference = (&fixed.gradient - &general.gradient).amax();
+                    assert!(
+                        gradient_difference <= 1e-13 * gradient_scale,
+                        "∇I_a, {case}: {} against {}",
+                        fixed.gradient,
+                        general.gradient
                     );
+                    largest_gradient = largest_gradient.max(gradient_difference / gradient_scale);
                     assert_eq!(
                         fixed.objective.to_bits(),
                         general.objective.to_bits(),
@@ -607,6 +620,7 @@ mod tests {
         }
         assert_eq!(checked, 2 * 4 * 5);
         println!("largest |ΔṠ_v| / max |Ṡ_v|: {largest:e}");
+        println!("largest |Δ∇I_a| / max |∇I_a|: {largest_gradient:e}");
     }
 
     /// On a planar chain the tool Jacobian of the kinematics lifted without the joint axes (what
