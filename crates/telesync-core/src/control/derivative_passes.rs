@@ -8,13 +8,13 @@
 //! that one pass gives the velocity rows of Ṡ = A S + B and, through the objective, ∇_τO I_a.
 //! [`PlanarPassAlongS`] is that pass for a planar chain of three joints (the paper's slave) with
 //! its sizes known when compiled and its buffers on the stack: the same operations, so the
-//! same bits, but for the inverse dynamics' tangents and the objective's, which it writes out
-//! by hand (the same numbers to rounding).
+//! same bits, but for the tangents of the inverse dynamics, of τ_c and of the objective,
+//! which it writes out by hand (the same numbers to rounding).
 
 use nalgebra::DMatrix;
 
 use super::closed_loop::{
-    control_torque, task_torque_fixed, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK,
+    control_torque, task_torque_tangents, OperatingPoint, SensitivityRates, DERIVATIVE_CHUNK,
     SENSITIVITY_CHUNK,
 };
 use super::objective::{objective_tangents_in_plane, objective_terms_at, LinkPoints};
@@ -208,7 +208,8 @@ impl AlongS<'_> {
 /// loops carry no index checks; but for the inverse dynamics, whose primal is f64 (the same
 /// bits) and whose tangents along S are written out by hand
 /// ([`PlanarInverseDynamics::tangents_at_constant_acceleration`]: the same numbers in exact
-/// arithmetic, so Ṡ_v to rounding), and for the objective at the links' far ends (or without
+/// arithmetic, so Ṡ_v to rounding), for τ_c's task torque, likewise f64 with tangents by hand
+/// ([`task_torque_tangents`]), and for the objective at the links' far ends (or without
 /// obstacles), whose value is f64 (the same bits) and whose derivatives are its gradient
 /// dotted with the points' tangents ([`objective_tangents_in_plane`]: ∇I_a to rounding; the
 /// closest points' distances stay on dual numbers, the same bits). Without the null-space
@@ -283,7 +284,7 @@ impl<const N: usize> PlanarPassAlongS<N> {
         // τ_c, then r = ID − τ_c; with gravity compensation G(q) cancels from r.
         let mut residual = [Dual::<N>::constant(0.0); N];
         let tool = &lifted.tool_position;
-        task_torque_fixed(params, &jacobian, tool, &dual_point, &mut residual);
+        task_torque_tangents(params, &jacobian, tool, &dual_point, &mut residual);
         let qdd: [f64; N] = std::array::from_fn(|j| rates.stiff.qdd[j]);
         let gravity = !params.gravity_compensation;
         // ID and its tangents along S's columns: the primal at the kinematics' (sin q, cos q)
@@ -504,9 +505,9 @@ mod tests {
 
     /// The pass along S of a planar chain of three joints on the stack gives the general pass's
     /// I_a bit for bit (the same operations), and its Ṡ_v and ∇I_a to rounding: 1e-13 of the
-    /// largest |Ṡ_v|, of the largest |∇I_a| (the inverse dynamics' tangents and, at the links'
-    /// far ends, I_a's are written out by hand there, the same numbers in exact arithmetic, not
-    /// the same operations). The paper's slave and a turned chain, one to three task axes, both
+    /// largest |Ṡ_v|, of the largest |∇I_a| (the tangents of the inverse dynamics, of τ_c and,
+    /// at the links' far ends, of I_a are written out by hand there, the same numbers in exact
+    /// arithmetic, not the same operations). The paper's slave and a turned chain, one to three task axes, both
     /// obstacle distances, with and without gravity compensation, at several states.
     #[test]
     fn the_planar_pass_along_s_is_the_general_pass_to_rounding_and_its_objective_bit_for_bit() {
