@@ -201,19 +201,21 @@ impl AlongS<'_> {
 }
 
 /// [`AlongS::run`] for a planar chain of N joints known when compiled, in one pass of N
-/// directions (all of S's columns), on the stack: [`ResidualPass::evaluate`] and the
-/// objective with the same operations in the same order, so the same bits, where the model's
-/// constants are gathered once ([`PlanarInverseDynamics`]), the seeds, the lifted points, the
-/// Jacobian, τ_c and r live in fixed-size arrays rather than `RobotData`'s vectors, and the
-/// loops carry no index checks; but for the inverse dynamics, whose primal is f64 (the same
-/// bits) and whose tangents along S are written out by hand
-/// ([`PlanarInverseDynamics::tangents_at_constant_acceleration`]: the same numbers in exact
-/// arithmetic, so Ṡ_v to rounding), for τ_c's task torque, likewise f64 with tangents by hand
-/// ([`task_torque_tangents`]), and for the objective at the links' far ends (or without
-/// obstacles), whose value is f64 (the same bits) and whose derivatives are its gradient
-/// dotted with the points' tangents ([`objective_tangents_in_plane`]: ∇I_a to rounding; the
-/// closest points' distances stay on dual numbers, the same bits). Without the null-space
-/// damping (K_N = 0, the default), which reads the general path's buffers.
+/// directions (all of S's columns), on the stack: the model's constants gathered once
+/// ([`PlanarInverseDynamics`]), the seeds, the lifted points, the Jacobian, τ_c and r in
+/// fixed-size arrays rather than `RobotData`'s vectors, the loops without index checks.
+///
+/// Each value is computed in f64 by the general pass's operations in the same order (the same
+/// bits); the tangents along S are written out by hand, the same numbers in exact arithmetic,
+/// so Ṡ_v and ∇I_a to rounding:
+/// - the inverse dynamics' ([`PlanarInverseDynamics::tangents_at_constant_acceleration`]);
+/// - τ_c's task torque's ([`task_torque_tangents`]);
+/// - the objective's at the links' far ends or without obstacles: its gradient with respect to
+///   the points it reads, dotted with their tangents ([`objective_tangents_in_plane`]). The
+///   closest points' distances stay on dual numbers (the general pass's bits).
+///
+/// Without the null-space damping (K_N = 0, the default), which reads the general path's
+/// buffers.
 #[derive(Debug, Clone)]
 pub(super) struct PlanarPassAlongS<const N: usize> {
     dynamics: PlanarInverseDynamics<N>,
@@ -556,7 +558,7 @@ mod tests {
                     closed_loop.evaluate_torque(&point);
                     closed_loop.dynamics_at_torque(&q, &v).unwrap();
                     let s = DMatrix::from_fn(6 + m, 3, |i, j| 0.02 * x(i + 7 * j + 30, 1.0));
-                    let obstacles = [
+                    let all_obstacles = [
                         ObstacleObservation {
                             position: Vector3::new(x(40, 0.3), x(41, 0.3), 0.0),
                             radius: 0.02,
@@ -568,13 +570,17 @@ mod tests {
                             stamp: 0.0,
                         },
                     ];
+                    // Every other state without obstacles: then the distance is not read,
+                    // and the pass takes its hand-written objective for either distance.
+                    let obstacles: &[ObstacleObservation] =
+                        if state % 2 == 0 { &all_obstacles } else { &[] };
                     let along = AlongS {
                         model: closed_loop.model(),
                         params: closed_loop.params(),
                         data: closed_loop.data(),
                         s: &s,
                         point: &point,
-                        obstacles: &obstacles,
+                        obstacles,
                     };
                     let rates = || {
                         let mut stiff = Linearization::new(3, m);

@@ -162,8 +162,10 @@ where
 }
 
 /// [`objective_terms_at`]'s total I_a and its derivatives along K directions, for points whose
-/// z components are constants (`points.in_plane`, a planar chain's lifted points) and
-/// obstacles at the links' far ends ([`ObstacleDistance::LinkEnd`]; the caller checks both),
+/// z components are constants (`points.in_plane`, a planar chain's lifted points), the last
+/// link's far end the tool position (as [`crate::kinematics::planar::LiftedPoints::link_end`]
+/// gives it), and obstacles at the links' far ends ([`ObstacleDistance::LinkEnd`]) or none
+/// (the caller checks these),
 /// by hand rather than on dual numbers: the value in f64 by the dual value part's operations in
 /// the same order (the same bits), the f64 gradient of I_a with respect to the points it reads
 /// (the tool's in-plane position, each link's far end, q), then each direction's derivative as
@@ -184,10 +186,11 @@ where
     E: Fn(usize) -> &'a Vector3<Dual<K>>,
 {
     debug_assert!(points.in_plane);
-    debug_assert!(matches!(
-        params.obstacle_distance,
-        ObstacleDistance::LinkEnd
-    ));
+    // Without obstacles the distance is not read, whichever it is.
+    debug_assert!(
+        matches!(params.obstacle_distance, ObstacleDistance::LinkEnd) || obstacles.is_empty()
+    );
+    debug_assert!(std::ptr::eq((points.link_end)(N - 1), points.tool_position));
     let (alpha, rho): (&[f64; N], &[f64; N]) = (
         params.alpha[..N].try_into().expect("N joints"),
         params.rho[..N].try_into().expect("N joints"),
