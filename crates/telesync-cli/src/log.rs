@@ -2,7 +2,9 @@
 //!
 //! Rows are formatted into a buffer that only ever holds whole rows, and the buffer is written
 //! at once. If a write fails (a full disk), the file is cut back to the end of the last write
-//! that succeeded, so that it still ends on a whole row.
+//! that succeeded, so that it still ends on a whole row. A SIGKILL that lands inside a write can
+//! still cut it short at a page boundary of the file (Linux checks for a fatal signal between
+//! pages): the rows before are whole, the last one may not be.
 
 use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};

@@ -285,8 +285,20 @@ fn a_run_stopped_midway_leaves_complete_rows() {
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.ends_with('\n'), "the log ends on a complete row");
+    let mut text = std::fs::read_to_string(&log).unwrap();
+    // The log writes whole rows, 64 KiB at a time; but a SIGKILL that lands inside that write
+    // makes Linux return it short at a page boundary of the file (the kernel checks for a fatal
+    // signal between pages), which no user-space writer can prevent. So the log ends on a whole
+    // row or at such a boundary, and every row before is whole.
+    if !text.ends_with('\n') {
+        assert_eq!(
+            text.len() % 4096,
+            0,
+            "the log ends mid-row away from a page boundary"
+        );
+        let last_row_end = text.rfind('\n').expect("the header is whole") + 1;
+        text.truncate(last_row_end);
+    }
     let mut lines = text.lines();
     let columns = lines.next().unwrap().split(',').count();
     let rows: Vec<&str> = lines.collect();
