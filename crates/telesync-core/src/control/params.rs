@@ -131,28 +131,32 @@ impl ControllerParams {
 
     /// Checks sizes and ranges against an n-joint robot; errors name the parameter and both sizes.
     pub fn validate(&self, n: usize) -> Result<(), ParamError> {
-        let m = self.task_axes.len();
-        let err = |name, message: String| Err(ParamError { name, message });
-        if m == 0 || m > 3 || self.task_axes.iter().any(|&a| a > 2) {
-            return err(
-                "task_axes",
-                format!(
-                    "{:?}: expected 1 to 3 distinct axes among 0, 1, 2",
-                    self.task_axes
-                ),
-            );
+        self.validate_task_axes(n)?;
+        self.validate_vectors(n)?;
+        self.validate_scalars()
+    }
+
+    /// 1 to 3 distinct axes among x, y, z, no more than the robot has joints.
+    fn validate_task_axes(&self, n: usize) -> Result<(), ParamError> {
+        let axes = &self.task_axes;
+        let m = axes.len();
+        if m == 0 || m > 3 || axes.iter().any(|&a| a > 2) {
+            let message = format!("{axes:?}: expected 1 to 3 distinct axes among 0, 1, 2");
+            return param_error("task_axes", message);
         }
-        for i in 0..m {
-            if self.task_axes[..i].contains(&self.task_axes[i]) {
-                return err("task_axes", format!("{:?} repeats an axis", self.task_axes));
-            }
+        if (0..m).any(|i| axes[..i].contains(&axes[i])) {
+            return param_error("task_axes", format!("{axes:?} repeats an axis"));
         }
         if m > n {
-            return err(
-                "task_axes",
-                format!("{m} task axes need at least {m} joints, the robot has {n}"),
-            );
+            let message = format!("{m} task axes need at least {m} joints, the robot has {n}");
+            return param_error("task_axes", message);
         }
+        Ok(())
+    }
+
+    /// The per-axis (m) and per-joint (n) vectors: their lengths, finite entries and signs.
+    fn validate_vectors(&self, n: usize) -> Result<(), ParamError> {
+        let m = self.task_axes.len();
         let sized: [(&'static str, &Vec<f64>, usize); 10] = [
             ("joint_center", &self.joint_center, n),
             ("kp", &self.kp, m),
@@ -167,13 +171,11 @@ impl ControllerParams {
         ];
         for (name, values, required) in sized {
             if values.len() != required {
-                return err(
-                    name,
-                    format!("|{name}| = {}, the robot needs {required}", values.len()),
-                );
+                let message = format!("|{name}| = {}, the robot needs {required}", values.len());
+                return param_error(name, message);
             }
             if values.iter().any(|v| !v.is_finite()) {
-                return err(name, format!("{values:?} has a non-finite entry"));
+                return param_error(name, format!("{values:?} has a non-finite entry"));
             }
         }
         let non_negative: [(&'static str, &Vec<f64>); 6] = [
@@ -186,37 +188,32 @@ impl ControllerParams {
         ];
         for (name, values) in non_negative {
             if values.iter().any(|&v| v < 0.0) {
-                return err(name, format!("{values:?}: gains must be ≥ 0"));
+                return param_error(name, format!("{values:?}: gains must be ≥ 0"));
             }
         }
         if self.rho.iter().any(|&v| v <= 0.0) {
-            return err(
-                "rho",
-                format!(
-                    "{:?}: must be > 0 (it bounds the obstacle potential)",
-                    self.rho
-                ),
+            let message = format!(
+                "{:?}: must be > 0 (it bounds the obstacle potential)",
+                self.rho
             );
+            return param_error("rho", message);
         }
         if self.joint_limit.iter().any(|&v| v <= 0.0) {
-            return err(
-                "joint_limit",
-                format!("{:?}: q* must be > 0", self.joint_limit),
-            );
+            let message = format!("{:?}: q* must be > 0", self.joint_limit);
+            return param_error("joint_limit", message);
         }
+        Ok(())
+    }
+
+    /// The scalar parameters: finite and in range (checked after the vectors: the barrier
+    /// margin must lie below every q*).
+    fn validate_scalars(&self) -> Result<(), ParamError> {
+        let margin_fits =
+            self.barrier_margin > 0.0 && self.joint_limit.iter().all(|&l| self.barrier_margin < l);
         let scalars: [(&'static str, f64, bool); 7] = [
             ("period", self.period, self.period > 0.0),
-            (
-                "barrier_margin",
-                self.barrier_margin,
-                self.barrier_margin > 0.0
-                    && self.joint_limit.iter().all(|&l| self.barrier_margin < l),
-            ),
-            (
-                "master_scale",
-                self.master_scale,
-                self.master_scale.is_finite(),
-            ),
+            ("barrier_margin", self.barrier_margin, margin_fits),
+            ("master_scale", self.master_scale, true),
             (
                 "master_velocity_filter",
                 self.master_velocity_filter,
@@ -234,19 +231,23 @@ impl ControllerParams {
                 (0.0..=MAX_NULL_SPACE_DAMPING).contains(&self.null_space_damping),
             ),
         ];
-        for (name, value, ok) in scalars {
-            if !(value.is_finite() && ok) {
-                let range = match name {
+        for (name, value, in_range) in scalars {
+            if !(value.is_finite() && in_range) {
+                let expected = match name {
                     "null_space_damping" => {
                         format!(" (expected 0 ≤ K_N ≤ {MAX_NULL_SPACE_DAMPING} N·m·s/rad)")
                     }
                     _ => String::new(),
                 };
-                return err(name, format!("{value} is out of range{range}"));
+                return param_error(name, format!("{value} is out of range{expected}"));
             }
         }
         Ok(())
     }
+}
+
+fn param_error(name: &'static str, message: String) -> Result<(), ParamError> {
+    Err(ParamError { name, message })
 }
 
 /// What keeps the slave safe besides the paper's law: the box on τ_O, the joint-limit guard and

@@ -2,12 +2,8 @@
 //! (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, § 7.3), in body frames, in O(n).
 //!
 //! It gives the same q̈ as [`super::forward_dynamics`] (mass matrix, bias, Cholesky solve) without
-//! forming M: the simulated plant, which needs q̈ only, calls it four times an RK4 step for
-//! planar chains. With rotated joint frames (the Panda) each articulated inertia's rotation costs
-//! more than the mass matrix saves, and with dual numbers the 3 × 3 blocks cost more than the
-//! mass matrix's path (measured on the paper's slave: 4.1 k against 4.7 k instructions a call in
-//! f64, 26 k against 18 k with three dual directions). A planar chain runs the planar kernel's
-//! articulated-body algorithm instead ([`super::planar_chain`]: 1.5 k and 4.5 k).
+//! forming M; the simulated plant, which needs q̈ only, calls it. A planar chain runs the planar
+//! kernel's articulated-body algorithm instead ([`super::planar_chain`]).
 //!
 //! Spatial vectors are angular first, expressed in the body frame B_i at its origin: a motion
 //! v = [ω; v_O] (v_O the velocity of the origin point), a force f = [n; f] (n the moment about the
@@ -32,7 +28,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::newton_euler::JointFrame;
 use crate::kinematics::{cross, dot, lift_vec, mat_vec};
-use crate::{JointKind, ModelError, Real, RobotData, RobotModel};
+use crate::{Joint, JointKind, ModelError, Real, RobotData, RobotModel};
 
 /// The articulated-body algorithm's quantities of one body, in its own frame (see the module
 /// documentation).
@@ -159,8 +155,16 @@ pub fn articulated_body_forward_dynamics<T: Real>(
             model, chain, data, q, v, tau,
         );
     }
+    outward_velocities(model, data, q, v);
+    inward_articulated_inertias(model, data, q, v, tau)?;
+    outward_accelerations(model, data, q);
+    Ok(())
+}
+
+/// Outward: each body's velocity, velocity-product acceleration c_i, rigid inertia I^A_i = I_i
+/// and bias force p_i; writes `data.sin_cos`.
+fn outward_velocities<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T], v: &[T]) {
     let zero = Vector3::from_element(T::zero());
-    // Outward: velocities, velocity products, rigid inertias and bias forces.
     let (mut w_p, mut v_p) = (zero, zero);
     for (i, joint) in model.joints.iter().enumerate() {
         let frame = JointFrame::of(joint);
@@ -205,7 +209,18 @@ pub fn articulated_body_forward_dynamics<T: Real>(
         w_p = w;
         v_p = vel;
     }
-    // Inward: articulated inertias and bias forces, folded into each parent.
+}
+
+/// Inward: U, D and u of each joint, and the articulated inertia and bias force I^a, p^a folded
+/// into the parent. Fails, naming the joint, where D is not positive.
+fn inward_articulated_inertias<T: Real>(
+    model: &RobotModel,
+    data: &mut RobotData<T>,
+    q: &[T],
+    v: &[T],
+    tau: &[T],
+) -> Result<(), ModelError> {
+    let n = model.dof();
     for i in (0..n).rev() {
         let joint = &model.joints[i];
         let axis = lift_vec::<T>(&joint.axis);
@@ -241,36 +256,49 @@ pub fn articulated_body_forward_dynamics<T: Real>(
         if i == 0 {
             break;
         }
-        // I^a = I^A − U Uᵀ / D, p^a = p^A + I^a c + U u / D.
-        let outer = |x: &Vector3<T>, y: &Vector3<T>| Matrix3::from_fn(|r, k| x[r] * y[k] * inv_d);
-        let ia_a = body.a - outer(&u_ang, &u_ang);
-        let ia_b = body.b - outer(&u_ang, &u_lin);
-        let ia_m = body.m - outer(&u_lin, &u_lin);
-        let (ca, cl) = (body.bias_angular, body.bias_linear);
-        let ud = u * inv_d;
-        let pa_n = body.moment + mat_vec(&ia_a, &ca) + mat_vec(&ia_b, &cl) + u_ang * ud;
-        let pa_f = body.force + mat_vec(&ia_b.transpose(), &ca) + mat_vec(&ia_m, &cl) + u_lin * ud;
-        // To the parent: turn, then move the reference point to the parent's origin.
-        let frame = JointFrame::of(joint);
-        let (s, c) = data.sin_cos[i];
-        let r = origin_in_parent(&frame, q[i]);
-        let a_p = to_parent(&frame, &ia_a, s, c);
-        let b_p = to_parent(&frame, &ia_b, s, c);
-        let m_p = to_parent(&frame, &ia_m, s, c);
-        let f_p = frame.in_parent(&pa_f, s, c);
-        let n_p = frame.in_parent(&pa_n, s, c) + cross(&r, &f_p);
-        let rb_t = cross_columns(&r, &b_p.transpose());
-        let rm = cross_columns(&r, &m_p);
-        let rmr = cross_columns(&r, &rm.transpose());
-        let parent = &mut data.articulated[i - 1];
-        // −B [r]× = ([r]× Bᵀ)ᵀ; [r]× M [r]× = −[r]× ([r]× M)ᵀ.
-        parent.a += a_p + rb_t.transpose() + rb_t + rmr;
-        parent.b += b_p + rm;
-        parent.m += m_p;
-        parent.moment += n_p;
-        parent.force += f_p;
+        fold_into_parent(joint, data, i, q[i]);
     }
-    // Outward: accelerations from the base's a_0 = [0; −g].
+    Ok(())
+}
+
+/// Folds body i's articulated inertia and bias force, I^a = I^A − U Uᵀ / D and
+/// p^a = p^A + I^a c + U u / D, into its parent's, turned into and moved to the parent's frame.
+fn fold_into_parent<T: Real>(joint: &Joint, data: &mut RobotData<T>, i: usize, q_i: T) {
+    // I^a = I^A − U Uᵀ / D, p^a = p^A + I^a c + U u / D.
+    let body = &data.articulated[i];
+    let (u_ang, u_lin, inv_d, u) = (body.u_angular, body.u_linear, body.inv_d, body.u);
+    let outer = |x: &Vector3<T>, y: &Vector3<T>| Matrix3::from_fn(|r, k| x[r] * y[k] * inv_d);
+    let ia_a = body.a - outer(&u_ang, &u_ang);
+    let ia_b = body.b - outer(&u_ang, &u_lin);
+    let ia_m = body.m - outer(&u_lin, &u_lin);
+    let (ca, cl) = (body.bias_angular, body.bias_linear);
+    let ud = u * inv_d;
+    let pa_n = body.moment + mat_vec(&ia_a, &ca) + mat_vec(&ia_b, &cl) + u_ang * ud;
+    let pa_f = body.force + mat_vec(&ia_b.transpose(), &ca) + mat_vec(&ia_m, &cl) + u_lin * ud;
+    // To the parent: turn, then move the reference point to the parent's origin.
+    let frame = JointFrame::of(joint);
+    let (s, c) = data.sin_cos[i];
+    let r = origin_in_parent(&frame, q_i);
+    let a_p = to_parent(&frame, &ia_a, s, c);
+    let b_p = to_parent(&frame, &ia_b, s, c);
+    let m_p = to_parent(&frame, &ia_m, s, c);
+    let f_p = frame.in_parent(&pa_f, s, c);
+    let n_p = frame.in_parent(&pa_n, s, c) + cross(&r, &f_p);
+    let rb_t = cross_columns(&r, &b_p.transpose());
+    let rm = cross_columns(&r, &m_p);
+    let rmr = cross_columns(&r, &rm.transpose());
+    let parent = &mut data.articulated[i - 1];
+    // −B [r]× = ([r]× Bᵀ)ᵀ; [r]× M [r]× = −[r]× ([r]× M)ᵀ.
+    parent.a += a_p + rb_t.transpose() + rb_t + rmr;
+    parent.b += b_p + rm;
+    parent.m += m_p;
+    parent.moment += n_p;
+    parent.force += f_p;
+}
+
+/// Outward: q̈_i = (u − Uᵀ a') / D into `data.qdd`, from the base's a_0 = [0; −g].
+fn outward_accelerations<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &[T]) {
+    let zero = Vector3::from_element(T::zero());
     let (mut wd_p, mut a_p) = (zero, -lift_vec::<T>(&model.gravity));
     for (i, joint) in model.joints.iter().enumerate() {
         let frame = JointFrame::of(joint);
@@ -293,7 +321,6 @@ pub fn articulated_body_forward_dynamics<T: Real>(
             }
         }
     }
-    Ok(())
 }
 
 /// Origin of the joint's child frame in its parent frame (m): constant for a revolute joint,
