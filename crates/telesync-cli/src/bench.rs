@@ -12,7 +12,7 @@ use telesync_core::control::{
     TaskTarget,
 };
 use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
-use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::robots::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
 use telesync_core::{RobotData, RobotModel};
 use telesync_sim::sensors::{ObstacleCamera, SceneView, TruePositionCamera};

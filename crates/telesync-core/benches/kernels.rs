@@ -11,7 +11,7 @@ use telesync_core::control::{
 };
 use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::robots::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual};
 use telesync_core::{RobotData, RobotModel};
 

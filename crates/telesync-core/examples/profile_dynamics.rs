@@ -3,7 +3,7 @@
 //! default, or the articulated-body algorithm; f64, or three dual directions along q, q̇ and τ, or
 //! all nine ∂/∂q, ∂/∂q̇, ∂/∂τ; the planar kernel, or the general 6-D algorithms).
 use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics};
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::scalar::{seeded, Real};
 use telesync_core::{ModelError, RobotData, RobotModel};
 

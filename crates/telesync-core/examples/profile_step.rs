@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, SafetyParams, TaskTarget,
 };
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 
 fn main() {
     let iterations: usize = std::env::args()

@@ -25,7 +25,7 @@
 //! use telesync_core::control::{
 //!     ControlInput, Controller, ControllerParams, ObstacleObservation, TaskTarget,
 //! };
-//! use telesync_core::planar::paper_slave;
+//! use telesync_core::robots::paper_slave;
 //!
 //! let slave = paper_slave();
 //! let params = ControllerParams::paper(slave.dof());
@@ -60,7 +60,8 @@ pub mod kinematics;
 mod lanes;
 pub mod master;
 pub mod model;
-pub mod planar;
+pub mod rng;
+pub mod robots;
 pub mod scalar;
 pub mod sensing;
 pub mod verify;

@@ -5,7 +5,8 @@
 //! `DualVec` keeps its derivative as an `Option<SVector>` and routes every operation through
 //! nalgebra's generic arithmetic and that option: measured on the paper's slave, its kinematics
 //! with 8 directions took ~2 µs, about five times a plain `[f64; N]` whose loops the compiler
-//! vectorizes. A unit test runs the forward dynamics through both and compares the derivatives.
+//! vectorizes. A unit test in `dynamics/forward.rs` runs the forward dynamics through both and
+//! compares the derivatives.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -282,129 +283,4 @@ pub fn column_seed<const N: usize>(
         *e = s[(row, start + d)];
     }
     eps
-}
-
-#[cfg(test)]
-mod tests {
-    use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
-
-    use super::*;
-    use crate::dynamics::forward_dynamics;
-    use crate::{Inertial, Joint, JointKind, RobotData, RobotModel};
-
-    impl<const N: usize> Real for num_dual::DualSVec64<N> {
-        #[inline(always)]
-        fn cst(x: f64) -> Self {
-            Self::from(x)
-        }
-        #[inline(always)]
-        fn value(&self) -> f64 {
-            self.re
-        }
-        #[inline(always)]
-        fn sin_cos(self) -> (Self, Self) {
-            num_dual::DualNum::sin_cos(&self)
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            num_dual::DualNum::sqrt(&self)
-        }
-        #[inline(always)]
-        fn recip(self) -> Self {
-            num_dual::DualNum::recip(&self)
-        }
-    }
-
-    /// A revolute joint about a skew axis, then a prismatic one: no coordinate-axis shortcut.
-    fn skew_chain() -> RobotModel {
-        let body = |m: f64, c: [f64; 3]| Inertial {
-            mass: m,
-            com: Vector3::from(c),
-            inertia: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.025, 0.002, 0.0, 0.002, 0.015),
-        };
-        let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
-            Isometry3::from_parts(
-                Translation3::new(xyz[0], xyz[1], xyz[2]),
-                UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
-            )
-        };
-        let joints = vec![
-            Joint::revolute(
-                "skew",
-                pose([0.0, 0.1, 0.2], [0.3, -0.2, 0.1]),
-                Vector3::new(0.3, -0.5, 1.0),
-                body(1.5, [0.02, 0.0, 0.1]),
-            )
-            .unwrap()
-            .with_damping(0.1)
-            .unwrap(),
-            Joint::new(
-                "slide",
-                JointKind::Prismatic,
-                pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
-                Vector3::new(0.2, 0.1, 1.0),
-                body(0.8, [0.0, 0.01, 0.05]),
-            )
-            .unwrap(),
-        ];
-        RobotModel::new(
-            "skew",
-            "base",
-            "tool",
-            joints,
-            Isometry3::translation(0.0, 0.0, 0.1),
-            Vector3::new(0.0, 0.0, -9.81),
-        )
-        .unwrap()
-    }
-
-    #[test]
-    fn num_dual_and_telesyncs_dual_give_the_same_forward_dynamics_derivatives() {
-        let model = skew_chain();
-        let (q, v, tau) = ([0.4, 0.1], [-0.3, 0.5], [0.2, -1.0]);
-        let seeds = [[1.0, 0.3], [-0.7, 1.0]];
-        let ours: Vec<Dual<2>> = (0..2).map(|i| seeded(q[i], seeds[i])).collect();
-        let theirs: Vec<num_dual::DualSVec64<2>> = (0..2)
-            .map(|i| {
-                num_dual::DualSVec64::<2>::new(
-                    q[i],
-                    num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::from(seeds[i])),
-                )
-            })
-            .collect();
-        let lift_ours = |x: &[f64]| {
-            x.iter()
-                .map(|&x| Dual::<2>::constant(x))
-                .collect::<Vec<_>>()
-        };
-        let lift_theirs = |x: &[f64]| {
-            x.iter()
-                .map(|&x| num_dual::DualSVec64::<2>::from(x))
-                .collect::<Vec<_>>()
-        };
-        let mut a = RobotData::<Dual<2>>::new(&model);
-        let mut b = RobotData::<num_dual::DualSVec64<2>>::new(&model);
-        forward_dynamics(&model, &mut a, &ours, &lift_ours(&v), &lift_ours(&tau)).unwrap();
-        forward_dynamics(
-            &model,
-            &mut b,
-            &theirs,
-            &lift_theirs(&v),
-            &lift_theirs(&tau),
-        )
-        .unwrap();
-        for i in 0..2 {
-            let eps = b.qdd[i].eps.0.unwrap();
-            assert!((a.qdd[i].re - b.qdd[i].re).abs() < 1e-12);
-            for k in 0..2 {
-                assert!(eps[k].abs() > 1e-3, "q̈{i} moves along direction {k}");
-                assert!(
-                    (a.qdd[i].eps[k] - eps[k]).abs() < 1e-10,
-                    "q̈{i} direction {k}: {} vs {}",
-                    a.qdd[i].eps[k],
-                    eps[k]
-                );
-            }
-        }
-    }
 }

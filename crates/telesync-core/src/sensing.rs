@@ -9,8 +9,18 @@
 
 use nalgebra::Vector3;
 
-use crate::control::ObstacleObservation;
-use crate::verify::SplitMix64;
+use crate::rng::SplitMix64;
+
+/// One obstacle position as the camera last measured it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleObservation {
+    /// Centre in the slave's world frame (m).
+    pub position: Vector3<f64>,
+    /// Radius of the obstacle (m), for clearances.
+    pub radius: f64,
+    /// Time of the camera frame that saw it (s).
+    pub stamp: f64,
+}
 
 /// What the camera looks at: the true obstacles and the slave's links.
 #[derive(Debug, Clone, Copy)]

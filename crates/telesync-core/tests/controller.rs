@@ -15,7 +15,7 @@ use telesync_core::control::{
 use telesync_core::dynamics::forward_dynamics;
 use telesync_core::integrate::{rk4_step, Rk4Stages};
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::scalar::{derivative, seeded, Dual};
 use telesync_core::{PantographMaster, RobotData, RobotModel};
 

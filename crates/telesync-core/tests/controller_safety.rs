@@ -7,7 +7,7 @@ use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, ResetReason, SafetyParams,
     StepError, StepStatus, TaskTarget,
 };
-use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::robots::{paper_slave, uniform_chain};
 use telesync_core::RobotModel;
 
 /// The slave's target for the paper's master at rest (m).

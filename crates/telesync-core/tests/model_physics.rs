@@ -6,7 +6,8 @@ use telesync_core::dynamics::{
     forward_kinematics_and_gravity, mass_matrix, potential_energy_at_kinematics,
 };
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::planar::paper_slave;
+use telesync_core::rng::SplitMix64;
+use telesync_core::robots::paper_slave;
 use telesync_core::verify::*;
 use telesync_core::{
     Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel,
@@ -382,7 +383,7 @@ fn lifted_kinematics_equal_dual_number_forward_kinematics() {
 
 #[test]
 fn body_frame_and_world_frame_newton_euler_agree() {
-    use telesync_core::dynamics::{rnea, rnea_at_kinematics};
+    use telesync_core::dynamics::rnea;
     for model in models() {
         let n = model.dof();
         let mut rng = SplitMix64::new(10);
@@ -421,7 +422,7 @@ fn the_articulated_body_algorithm_gives_the_mass_matrix_accelerations() {
     use telesync_core::scalar::{derivative, seeded, Dual};
     for model in models()
         .into_iter()
-        .chain([telesync_core::planar::uniform_chain(9)])
+        .chain([telesync_core::robots::uniform_chain(9)])
     {
         let n = model.dof();
         let mut rng = SplitMix64::new(11);

@@ -11,7 +11,7 @@ use telesync_core::control::{
 };
 use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
 use telesync_core::kinematics::{forward_kinematics, tool_jacobian};
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::RobotData;
 
 /// The paper's parameters on `axes` (m = 1 leaves a two-dimensional null space on the

@@ -11,7 +11,7 @@ use telesync_core::dynamics::{
     gravity_at_kinematics, mass_matrix_at_kinematics, rnea_from_kinematics,
 };
 use telesync_core::kinematics::{forward_kinematics, lift_kinematics, Lift};
-use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::robots::{paper_slave, uniform_chain};
 use telesync_core::scalar::{seeded, Dual, Real};
 use telesync_core::{Joint, JointKind, RobotData, RobotModel};
 

@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use telesync_core::dynamics::planar_chain::{PlanarArticulatedBody, PlanarMassMatrixAndBias};
 use telesync_core::dynamics::{articulated_body_forward_dynamics, forward_dynamics_at_kinematics};
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::{Inertial, ModelError, RobotData, RobotModel};
 
 #[path = "common/random_planar.rs"]

@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use telesync_core::kinematics::{forward_kinematics, lift_kinematics, tool_jacobian, Lift};
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::scalar::{seeded, Dual, Real};
 use telesync_core::{RobotData, RobotModel};
 

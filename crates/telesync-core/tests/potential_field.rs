@@ -7,7 +7,7 @@ use telesync_core::control::{
     SlaveController, TaskTarget,
 };
 use telesync_core::dynamics::forward_dynamics;
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::RobotData;
 
 fn obstacle(x: f64, y: f64) -> ObstacleObservation {

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, ObstacleObservation, StepStatus, TaskTarget,
 };
-use telesync_core::planar::{paper_slave, uniform_chain};
+use telesync_core::robots::{paper_slave, uniform_chain};
 
 struct Counting;
 thread_local! {

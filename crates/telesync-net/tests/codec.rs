@@ -1,7 +1,7 @@
 //! The wire format: every message survives a round trip; anything else is refused and counted,
 //! never a panic.
 
-use telesync_core::verify::SplitMix64;
+use telesync_core::rng::SplitMix64;
 use telesync_net::codec::{
     decode, encode, seal, DecodeError, EncodeError, CHECKSUM_LEN, HEADER_LEN,
 };

@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use telesync_core::control::{
     segment_distance, ControlInput, Controller, MasterTarget, ObstacleObservation, SlaveController,
 };
-use telesync_core::verify::SplitMix64;
+use telesync_core::rng::SplitMix64;
 use thiserror::Error;
 
 use crate::methods::{self, Method};

@@ -8,8 +8,8 @@ use std::collections::VecDeque;
 
 use nalgebra::DVector;
 use telesync_core::control::ObstacleObservation;
+use telesync_core::rng::SplitMix64;
 pub use telesync_core::sensing::{ObstacleCamera, SceneView, TruePositionCamera};
-use telesync_core::verify::SplitMix64;
 pub use telesync_vision::{CameraConfig, CameraMode};
 
 use crate::stats::Gaussian;

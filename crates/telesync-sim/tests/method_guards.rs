@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 use telesync_core::control::{ControlInput, ObstacleObservation, SafetyParams, TaskTarget};
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::RobotData;
 use telesync_sim::methods::{self, Method};
 use telesync_sim::{Plant, Scenario};

@@ -6,7 +6,7 @@ use std::path::Path;
 use telesync_core::control::{
     ControlInput, Controller, ControllerParams, MasterTarget, SafetyParams, StepStatus, TaskTarget,
 };
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 use telesync_core::RobotModel;
 use telesync_sim::robots::{arm7, ARM7_READY};
 use telesync_sim::scenario::{ExperimentSetup, PAPER_SCENARIO};

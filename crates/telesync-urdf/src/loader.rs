@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Vector3};
+use telesync_core::verify;
 use telesync_core::{Inertial, Joint, JointKind, JointLimits, ModelError, RobotModel};
 
 use crate::description::{JointType, Link, Urdf, UrdfJoint};
@@ -42,10 +43,10 @@ pub struct Loaded {
 }
 
 impl Loaded {
-    /// Whether forward dynamics is defined for the chain ([`RobotModel::check_dynamics`]), the
+    /// Whether forward dynamics is defined for the chain ([`verify::check_dynamics`]), the
     /// error naming the joint and its line.
     pub fn check_dynamics(&self) -> Result<(), UrdfError> {
-        self.model.check_dynamics().map_err(|source| {
+        verify::check_dynamics(&self.model).map_err(|source| {
             let joint = match &source {
                 ModelError::JointMovesNoInertia { joint }
                 | ModelError::JointsMoveSameInertia { joint, .. } => Some(joint),

@@ -4,7 +4,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-use telesync_core::verify::SplitMix64;
+use telesync_core::rng::SplitMix64;
 use telesync_urdf::{LoadOptions, Urdf};
 
 const ARM7: &str = include_str!("../../../models/arm7.urdf");

@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use telesync_core::dynamics::{articulated_body_forward_dynamics, mass_matrix};
-use telesync_core::planar::paper_slave;
+use telesync_core::rng::SplitMix64;
+use telesync_core::robots::paper_slave;
 use telesync_core::verify::*;
 use telesync_core::{Kinematics, ModelError, RobotData, RobotModel};
 use telesync_urdf::{load_file, load_str, LoadOptions, UrdfError};

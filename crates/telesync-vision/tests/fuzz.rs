@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
+use telesync_core::rng::SplitMix64;
 use telesync_core::sensing::{Gaussian, SceneView};
-use telesync_core::verify::SplitMix64;
 use telesync_vision::*;
 
 fn below(rng: &mut SplitMix64, n: u64) -> u64 {

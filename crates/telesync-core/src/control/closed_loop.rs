@@ -592,7 +592,7 @@ impl ClosedLoop {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::{paper_slave, uniform_chain};
+    use crate::robots::{paper_slave, uniform_chain};
 
     /// The hand-derived task torque tangents are the dual task torque's derivative parts, to
     /// 1e-13 of each joint's largest, with the primal bit for bit: 2000 random Jacobians (their

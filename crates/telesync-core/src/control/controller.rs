@@ -560,7 +560,7 @@ impl SlaveController for Controller {
 mod tests {
     use super::*;
     use crate::control::{SensitivityScheme, StepStatus, TaskTarget};
-    use crate::planar::paper_slave;
+    use crate::robots::paper_slave;
     use nalgebra::Vector3;
 
     /// The one pass over S gives the largest |S| entry and the finiteness of

@@ -380,7 +380,7 @@ mod tests {
     use crate::control::analysis::ClosedLoop;
     use crate::control::closed_loop::Linearization;
     use crate::control::ObstacleObservation;
-    use crate::planar::paper_slave;
+    use crate::robots::paper_slave;
     use crate::scalar::Dual;
 
     /// A planar chain with what the paper's slave lacks: a joint about −z, a turned joint frame,

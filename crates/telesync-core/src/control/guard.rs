@@ -1100,7 +1100,7 @@ pub fn diagonal_inertia_bound(model: &RobotModel) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::{paper_slave, uniform_chain};
+    use crate::robots::{paper_slave, uniform_chain};
 
     /// States across the range, at rest and moving towards and away from the limits, and
     /// torques from gentle to the effort limits: silent, braking, scaled-back and saturated ticks.

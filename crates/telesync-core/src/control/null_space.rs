@@ -161,7 +161,7 @@ pub(crate) fn add_null_space_gain(
 mod tests {
     use super::*;
     use crate::kinematics::{forward_kinematics, tool_jacobian};
-    use crate::planar::paper_slave;
+    use crate::robots::paper_slave;
 
     fn projector(params: &ControllerParams, q: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
         let model = paper_slave();

@@ -289,7 +289,7 @@ pub(crate) mod tests {
     use crate::dynamics::planar_chain::PlanarInverseDynamics;
     use crate::kinematics::forward_kinematics;
     use crate::kinematics::planar::{lift_points, LiftedPoints};
-    use crate::planar::paper_slave;
+    use crate::robots::paper_slave;
 
     /// A small deterministic generator (xorshift64*) for the tests' random states.
     pub(crate) struct Random(pub(crate) u64);

@@ -2,16 +2,7 @@
 
 use nalgebra::Vector3;
 
-/// One obstacle position as the camera last measured it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ObstacleObservation {
-    /// Centre in the slave's world frame (m).
-    pub position: Vector3<f64>,
-    /// Radius of the obstacle (m), for clearances.
-    pub radius: f64,
-    /// Time of the camera frame that saw it (s).
-    pub stamp: f64,
-}
+pub use crate::sensing::ObstacleObservation;
 
 /// The closest point to `p` of the segment from `a` to `b` (m); `a` for a point-like segment.
 pub fn closest_point_on_segment(

@@ -165,7 +165,7 @@ fn stiff_blocks_general(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::uniform_chain;
+    use crate::robots::uniform_chain;
 
     /// The Cholesky factor of a symmetric positive-definite n × n matrix Bᵀ B + I (B fixed,
     /// pseudo-random), standing for M's.

@@ -154,7 +154,7 @@ pub(crate) fn forward_dynamics_at_kinematics_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::paper_slave;
+    use crate::robots::paper_slave;
 
     /// The planar chain's M and bias formed together are those of the two recursions run apart.
     #[test]
@@ -179,7 +179,7 @@ mod tests {
     /// rest and fast (`tests/planar_fixed_size.rs` checks random chains).
     #[test]
     fn the_fixed_size_mass_matrix_and_bias_are_the_general_kernels_bit_for_bit() {
-        use crate::planar::uniform_chain;
+        use crate::robots::uniform_chain;
         let mut models = vec![paper_slave()];
         models.extend((1..=7).map(uniform_chain));
         models.extend((1..=7).map(|n| {
@@ -221,6 +221,132 @@ mod tests {
         assert_eq!(checked, 50 * models.len());
         // Not a planar chain, or longer than the fixed sizes: no kernel.
         assert!(fixed_size_mass_matrix_and_bias(&paper_slave().without_planar_kernel()).is_none());
-        assert!(fixed_size_mass_matrix_and_bias(&crate::planar::uniform_chain(8)).is_none());
+        assert!(fixed_size_mass_matrix_and_bias(&crate::robots::uniform_chain(8)).is_none());
+    }
+}
+
+/// The forward dynamics run on telesync's dual numbers and on num-dual's give the same derivatives.
+#[cfg(test)]
+mod against_num_dual {
+    use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+
+    use super::forward_dynamics;
+    use crate::scalar::{seeded, Dual};
+    use crate::{Inertial, Joint, JointKind, Real, RobotData, RobotModel};
+
+    impl<const N: usize> Real for num_dual::DualSVec64<N> {
+        #[inline(always)]
+        fn cst(x: f64) -> Self {
+            Self::from(x)
+        }
+        #[inline(always)]
+        fn value(&self) -> f64 {
+            self.re
+        }
+        #[inline(always)]
+        fn sin_cos(self) -> (Self, Self) {
+            num_dual::DualNum::sin_cos(&self)
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            num_dual::DualNum::sqrt(&self)
+        }
+        #[inline(always)]
+        fn recip(self) -> Self {
+            num_dual::DualNum::recip(&self)
+        }
+    }
+
+    /// A revolute joint about a skew axis, then a prismatic one: no coordinate-axis shortcut.
+    fn skew_chain() -> RobotModel {
+        let body = |m: f64, c: [f64; 3]| Inertial {
+            mass: m,
+            com: Vector3::from(c),
+            inertia: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.025, 0.002, 0.0, 0.002, 0.015),
+        };
+        let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
+            Isometry3::from_parts(
+                Translation3::new(xyz[0], xyz[1], xyz[2]),
+                UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+            )
+        };
+        let joints = vec![
+            Joint::revolute(
+                "skew",
+                pose([0.0, 0.1, 0.2], [0.3, -0.2, 0.1]),
+                Vector3::new(0.3, -0.5, 1.0),
+                body(1.5, [0.02, 0.0, 0.1]),
+            )
+            .unwrap()
+            .with_damping(0.1)
+            .unwrap(),
+            Joint::new(
+                "slide",
+                JointKind::Prismatic,
+                pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
+                Vector3::new(0.2, 0.1, 1.0),
+                body(0.8, [0.0, 0.01, 0.05]),
+            )
+            .unwrap(),
+        ];
+        RobotModel::new(
+            "skew",
+            "base",
+            "tool",
+            joints,
+            Isometry3::translation(0.0, 0.0, 0.1),
+            Vector3::new(0.0, 0.0, -9.81),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn num_dual_and_telesyncs_dual_give_the_same_forward_dynamics_derivatives() {
+        let model = skew_chain();
+        let (q, v, tau) = ([0.4, 0.1], [-0.3, 0.5], [0.2, -1.0]);
+        let seeds = [[1.0, 0.3], [-0.7, 1.0]];
+        let ours: Vec<Dual<2>> = (0..2).map(|i| seeded(q[i], seeds[i])).collect();
+        let theirs: Vec<num_dual::DualSVec64<2>> = (0..2)
+            .map(|i| {
+                num_dual::DualSVec64::<2>::new(
+                    q[i],
+                    num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::from(seeds[i])),
+                )
+            })
+            .collect();
+        let lift_ours = |x: &[f64]| {
+            x.iter()
+                .map(|&x| Dual::<2>::constant(x))
+                .collect::<Vec<_>>()
+        };
+        let lift_theirs = |x: &[f64]| {
+            x.iter()
+                .map(|&x| num_dual::DualSVec64::<2>::from(x))
+                .collect::<Vec<_>>()
+        };
+        let mut a = RobotData::<Dual<2>>::new(&model);
+        let mut b = RobotData::<num_dual::DualSVec64<2>>::new(&model);
+        forward_dynamics(&model, &mut a, &ours, &lift_ours(&v), &lift_ours(&tau)).unwrap();
+        forward_dynamics(
+            &model,
+            &mut b,
+            &theirs,
+            &lift_theirs(&v),
+            &lift_theirs(&tau),
+        )
+        .unwrap();
+        for i in 0..2 {
+            let eps = b.qdd[i].eps.0.unwrap();
+            assert!((a.qdd[i].re - b.qdd[i].re).abs() < 1e-12);
+            for k in 0..2 {
+                assert!(eps[k].abs() > 1e-3, "q̈{i} moves along direction {k}");
+                assert!(
+                    (a.qdd[i].eps[k] - eps[k]).abs() < 1e-10,
+                    "q̈{i} direction {k}: {} vs {}",
+                    a.qdd[i].eps[k],
+                    eps[k]
+                );
+            }
+        }
     }
 }

@@ -15,7 +15,7 @@
 //!
 //! The rotor inertia (armature) of each joint adds to the diagonal of M; viscous friction B q̇ is
 //! part of the bias. A second Newton–Euler recursion, in the world frame, checks the first one
-//! from [`crate::verify`].
+//! (`verify::rnea_at_kinematics`, the oracle of the tests).
 
 pub mod articulated_body;
 pub mod energy;
@@ -33,5 +33,15 @@ pub use newton_euler::{
     rnea, rnea_from_kinematics,
 };
 
-/// The world-frame recursion, kept with the checks in [`crate::verify`].
-pub use crate::verify::rnea_at_kinematics;
+/// The recursions' per-body workspaces, defined beside them, held n of each by
+/// [`crate::RobotData`].
+impl<T: crate::Real> crate::model::BodyWorkspaces for T {
+    type ArticulatedBody = articulated_body::ArticulatedBody<T>;
+    type PlanarBody = planar_chain::PlanarBody<T>;
+    fn zero_articulated_body() -> Self::ArticulatedBody {
+        articulated_body::ArticulatedBody::zero()
+    }
+    fn zero_planar_body() -> Self::PlanarBody {
+        planar_chain::PlanarBody::zero()
+    }
+}

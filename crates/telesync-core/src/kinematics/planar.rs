@@ -372,7 +372,7 @@ pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::{paper_slave, uniform_chain};
+    use crate::robots::{paper_slave, uniform_chain};
     use crate::scalar::seeded;
     use crate::{Inertial, Joint};
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};

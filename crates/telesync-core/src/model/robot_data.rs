@@ -1,9 +1,35 @@
 //! Preallocated buffers of the algorithms, one set per scalar type.
+//!
+//! [`RobotData<T>`] is built once from a [`RobotModel`] with every buffer the kinematics and the
+//! dynamics write, each of a size fixed by the number of joints n; the algorithms take
+//! `(&RobotModel, &mut RobotData<T>, …)`, say in which fields their results land, and allocate
+//! nothing. Fields that an algorithm reads from an earlier one (the kinematics' rotations, axes
+//! and (sin q, cos q) for the dynamics; M and its factor for the controller) hold the last call's
+//! values until the next call overwrites them.
+//!
+//! The recursions that keep more than vectors and matrices per body define their per-body type
+//! beside their algorithm and name it through [`BodyWorkspaces`], which every scalar implements:
+//! the data holds n of each without this module knowing their contents.
+
+use std::fmt::Debug;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
 
 use super::RobotModel;
 use crate::Real;
+
+/// The per-body workspace types of the recursions, for the scalar `Self`: each is defined beside
+/// the algorithm that uses it, which implements this trait for every [`Real`].
+pub(crate) trait BodyWorkspaces {
+    /// The articulated-body algorithm's quantities of one body.
+    type ArticulatedBody: Copy + Debug;
+    /// The planar kernel's quantities of one body.
+    type PlanarBody: Copy + Debug;
+    /// An articulated body with every quantity zero.
+    fn zero_articulated_body() -> Self::ArticulatedBody;
+    /// A planar body with every quantity zero (and its transform the identity).
+    fn zero_planar_body() -> Self::PlanarBody;
+}
 
 /// Everything the algorithms compute, allocated once from a model and reused across calls.
 ///
@@ -48,9 +74,9 @@ pub struct RobotData<T: Real> {
     pub(crate) composite_com: Vec<Vector3<T>>,
     pub(crate) composite_inertia: Vec<Matrix3<T>>,
     /// The articulated-body algorithm's per-body quantities (n).
-    pub(crate) articulated: Vec<crate::dynamics::articulated_body::ArticulatedBody<T>>,
+    pub(crate) articulated: Vec<<T as BodyWorkspaces>::ArticulatedBody>,
     /// The planar kernel's per-body quantities (n), for planar chains.
-    pub(crate) planar: Vec<crate::dynamics::planar_chain::PlanarBody<T>>,
+    pub(crate) planar: Vec<<T as BodyWorkspaces>::PlanarBody>,
     /// (sin q_i, cos q_i) of each revolute joint, (0, 1) for a prismatic one (n).
     pub sin_cos: Vec<(T, T)>,
 }
@@ -83,8 +109,8 @@ impl<T: Real> RobotData<T> {
             composite_mass: vec![T::zero(); n],
             composite_com: vec![z3; n],
             composite_inertia: vec![z33; n],
-            articulated: vec![crate::dynamics::articulated_body::ArticulatedBody::zero(); n],
-            planar: vec![crate::dynamics::planar_chain::PlanarBody::zero(); n],
+            articulated: vec![<T as BodyWorkspaces>::zero_articulated_body(); n],
+            planar: vec![<T as BodyWorkspaces>::zero_planar_body(); n],
             sin_cos: vec![(T::zero(), T::zero()); n],
         }
     }

@@ -2,9 +2,8 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::{Joint, JointKind, PlanarChain, RobotData};
-use crate::verify::SplitMix64;
-use crate::{cholesky, dynamics, ModelError};
+use super::{Joint, PlanarChain};
+use crate::ModelError;
 
 /// A serial chain from a base link (the world frame W) to a tool frame E.
 ///
@@ -121,66 +120,5 @@ impl RobotModel {
     /// Total mass of the moving bodies (kg).
     pub fn total_mass(&self) -> f64 {
         self.joints.iter().map(|j| j.body.mass).sum()
-    }
-
-    /// Checks that forward dynamics is defined: the mass matrix M(q) must be positive definite.
-    ///
-    /// M(q) is positive semi-definite by construction (½ vᵀ M v is a kinetic energy). It is
-    /// singular where some joint velocity moves no mass: a joint i whose bodies i..n are massless
-    /// (or lie on its axis) and that has no rotor inertia has M_ii = 0, and then the whole row i
-    /// is zero. Such a chain still has kinematics and a mass matrix, but no acceleration.
-    /// M is evaluated at q = 0 and at three pseudo-random configurations within the limits (±π
-    /// rad or ±1 m where a joint has none); the chain is refused only when it is singular at all
-    /// four, so a singularity at one special pose is not mistaken for a degenerate chain.
-    pub fn check_dynamics(&self) -> Result<(), ModelError> {
-        let n = self.dof();
-        let mut data = RobotData::<f64>::new(self);
-        let mut rng = SplitMix64::new(0x7e1e_5c0c);
-        let mut no_inertia = vec![true; n];
-        let mut singular_at = None;
-        let mut always_singular = true;
-        for sample in 0..4 {
-            let q: Vec<f64> = self
-                .joints
-                .iter()
-                .map(|j| {
-                    if sample == 0 {
-                        return 0.0;
-                    }
-                    let span = match j.kind {
-                        JointKind::Revolute { .. } => std::f64::consts::PI,
-                        JointKind::Prismatic => 1.0,
-                    };
-                    let lo = j.limits.lower.max(-span);
-                    let hi = j.limits.upper.min(span).max(lo);
-                    rng.uniform(lo, hi)
-                })
-                .collect();
-            dynamics::mass_matrix(self, &mut data, &q);
-            let m = &data.mass_matrix;
-            let largest = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
-            for (i, flag) in no_inertia.iter_mut().enumerate() {
-                *flag &= !(m[(i, i)] > 1e-12 * largest);
-            }
-            match cholesky::factor(&data.mass_matrix, &mut data.mass_cholesky) {
-                Ok(()) => always_singular = false,
-                Err(ModelError::NotPositiveDefinite { index, .. }) => {
-                    singular_at.get_or_insert(index);
-                }
-                Err(e) => return Err(e),
-            }
-        }
-        if let Some(i) = no_inertia.iter().position(|&flag| flag) {
-            return Err(ModelError::JointMovesNoInertia {
-                joint: self.joints[i].name.clone(),
-            });
-        }
-        match singular_at {
-            Some(index) if always_singular => Err(ModelError::JointsMoveSameInertia {
-                joint: self.joints[index].name.clone(),
-                index,
-            }),
-            _ => Ok(()),
-        }
     }
 }

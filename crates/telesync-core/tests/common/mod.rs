@@ -4,7 +4,7 @@ use nalgebra::DMatrix;
 use telesync_core::control::analysis::{ClosedLoop, OperatingPoint, SensitivityIntegrator};
 use telesync_core::control::{ControllerParams, SensitivityScheme, TaskTarget};
 use telesync_core::integrate::{rk4_step_first_order, Rk4FirstOrderStages};
-use telesync_core::planar::paper_slave;
+use telesync_core::robots::paper_slave;
 
 /// The sensitivities S = ∂ξ/∂τ_O of the paper's slave under `params`, integrated on-line by
 /// `scheme` beside the closed loop for 0.5 s from ξ₀ = (q, q̇, q_I) = `xi0` (the integral part

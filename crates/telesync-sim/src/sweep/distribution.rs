@@ -27,7 +27,7 @@
 
 use std::path::Path;
 
-use telesync_core::verify::SplitMix64;
+use telesync_core::rng::SplitMix64;
 use toml::{Table, Value};
 
 use crate::scenario::{Scenario, ScenarioError, PAPER_SCENARIO};

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use telesync_core::dynamics::{bias_at_kinematics, forward_dynamics, mass_matrix};
 use telesync_core::kinematics::forward_kinematics;
-use telesync_core::verify::SplitMix64;
+use telesync_core::rng::SplitMix64;
 use telesync_core::{RobotData, RobotModel};
 use telesync_urdf::{LoadOptions, Loaded, Urdf, UrdfError};
 

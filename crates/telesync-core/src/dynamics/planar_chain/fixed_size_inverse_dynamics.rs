@@ -762,7 +762,7 @@ mod tests {
             })
             .collect();
         for model in [
-            crate::planar::paper_slave(),
+            crate::robots::paper_slave(),
             chain_of(&turned, [0.5, -9.81, 0.3]),
         ] {
             for s in 0..8 {

@@ -1,47 +1,32 @@
 //! Physical-consistency checks of a model: what any rigid-body model must obey.
 //!
-//! Each check returns the measured residual so that tests can compare it with a tolerance.
-//! [`rnea_at_kinematics`], a Newton–Euler recursion in the world frame written apart from the
-//! body-frame one the dynamics use, is the oracle the two are compared with. Random configurations come from a seeded SplitMix64 generator,
-//! written here so that the numerical core needs no random-number crate.
+//! - The residual checks (this file) return what they measure, for tests to compare with a
+//!   tolerance: M(q) symmetric positive definite, its columns M e_j = ID(q, 0, e_j) − G(q), the
+//!   skew symmetry vᵀ (Ṁ − 2C) v = 0, no rise of the energy along a free motion (τ = 0),
+//!   the Jacobian and the dual-number derivatives of q̈(q, v, τ) against central differences.
+//! - [`rnea_at_kinematics`]: Newton–Euler inverse dynamics in the world frame, written apart from
+//!   the body-frame recursion of [`crate::dynamics`]: the oracle the two are compared with.
+//! - [`check_dynamics`]: whether forward dynamics is defined for a chain (M(q) positive definite
+//!   at some sampled q), which model loaders run before accepting a chain.
+//!
+//! Random configurations come from the seeded [`crate::rng::SplitMix64`].
 
-use nalgebra::{DMatrix, DVector, Vector3};
+mod check_dynamics;
+mod world_frame_rnea;
+
+pub use check_dynamics::check_dynamics;
+pub use world_frame_rnea::rnea_at_kinematics;
+
+use nalgebra::{DMatrix, DVector};
 
 use crate::dynamics::{
     bias_at_kinematics, forward_dynamics, gravity_at_kinematics, kinetic_energy_from_mass_matrix,
     mass_matrix, mass_matrix_at_kinematics, potential_energy_at_kinematics,
 };
 use crate::integrate::{rk4_step, Rk4Stages};
-use crate::kinematics::{
-    const_mat_vec, cross, dot, forward_kinematics, lift_vec, mat_tr_vec, mat_vec, tool_jacobian,
-};
+use crate::kinematics::{forward_kinematics, tool_jacobian};
 use crate::scalar::{derivative, seeded, Dual};
-use crate::{JointKind, Real, RobotData, RobotModel};
-
-/// A small seeded generator (SplitMix64) of uniform numbers.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    /// A vector of n uniform numbers in [lo, hi).
-    pub fn vector(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
-        (0..n).map(|_| self.uniform(lo, hi)).collect()
-    }
-}
+use crate::{RobotData, RobotModel};
 
 /// Largest asymmetry |M − Mᵀ| and smallest eigenvalue of M at q.
 pub fn mass_matrix_symmetry_and_min_eigenvalue(model: &RobotModel, q: &[f64]) -> (f64, f64) {
@@ -197,80 +182,4 @@ pub fn forward_dynamics_derivatives_vs_finite_differences(
         }
     }
     worst
-}
-
-/// The test oracle of the body-frame recursion: Newton–Euler inverse dynamics in the world frame
-/// W at the configuration of the last [`forward_kinematics`] call,
-/// `data.tau = M(q) a + C(q, v) v + B v + G(q)`, the gravity term only if `with_gravity`.
-///
-/// Written independently of [`crate::dynamics::rnea_from_kinematics`]: every quantity in W, from
-/// the world-frame rotations, axes and centres of mass of the kinematics.
-pub fn rnea_at_kinematics<T: Real>(
-    model: &RobotModel,
-    data: &mut RobotData<T>,
-    v: &[T],
-    a: &[T],
-    with_gravity: bool,
-) {
-    let n = model.dof();
-    debug_assert!(v.len() == n && a.len() == n);
-    let zero = Vector3::from_element(T::zero());
-    let (mut w_p, mut wd_p, mut p_p) = (zero, zero, zero);
-    // The base accelerates upward at −g: gravity enters every body as an inertial force.
-    let mut a_p: Vector3<T> = if with_gravity {
-        -lift_vec::<T>(&model.gravity)
-    } else {
-        zero
-    };
-    for (i, joint) in model.joints.iter().enumerate() {
-        let r = data.position[i] - p_p;
-        let z = data.axis[i];
-        let mut acc = a_p + cross(&wd_p, &r) + cross(&w_p, &cross(&w_p, &r));
-        let (w, wd) = match joint.kind {
-            JointKind::Revolute { .. } => {
-                let zv = z * v[i];
-                (w_p + zv, wd_p + z * a[i] + cross(&w_p, &zv))
-            }
-            JointKind::Prismatic => {
-                acc += z * a[i] + cross(&w_p, &(z * v[i])).map(|x| x * 2.0);
-                (w_p, wd_p)
-            }
-        };
-        let c = data.com[i] - data.position[i];
-        let acc_com = acc + cross(&wd, &c) + cross(&w, &cross(&w, &c));
-        let m = joint.body.mass;
-        data.force[i] = acc_com.map(|x| x * m);
-        // Euler's equation in the body frame: I ω̇ + ω × I ω, rotated back to W.
-        let rot = &data.rotation[i];
-        let w_b = mat_tr_vec(rot, &w);
-        let wd_b = mat_tr_vec(rot, &wd);
-        let inertia = &joint.body.inertia;
-        let iw = const_mat_vec(inertia, &w_b);
-        let iwd = const_mat_vec(inertia, &wd_b);
-        let moment_com = mat_vec(rot, &(iwd + cross(&w_b, &iw)));
-        data.moment[i] = moment_com + cross(&c, &data.force[i]);
-        data.omega[i] = w;
-        data.omega_dot[i] = wd;
-        data.accel[i] = acc;
-        w_p = w;
-        wd_p = wd;
-        a_p = acc;
-        p_p = data.position[i];
-    }
-    // Backward pass: f_i and n_i (about p_WBi) accumulate the bodies outboard of joint i.
-    for i in (0..n).rev() {
-        if i + 1 < n {
-            let f_next = data.force[i + 1];
-            let arm = data.position[i + 1] - data.position[i];
-            let n_next = data.moment[i + 1] + cross(&arm, &f_next);
-            data.force[i] += f_next;
-            data.moment[i] += n_next;
-        }
-        let joint = &model.joints[i];
-        let generalized = match joint.kind {
-            JointKind::Revolute { .. } => dot(&data.axis[i], &data.moment[i]),
-            JointKind::Prismatic => dot(&data.axis[i], &data.force[i]),
-        };
-        data.tau[i] = generalized + v[i] * joint.damping + a[i] * joint.armature;
-    }
 }

@@ -1,16 +1,21 @@
-//! Planar chains in the vertical plane: the paper's slave and generated chains of any length.
+//! The robots telesync builds in code: the paper's slave and chains of n equal links, all hanging
+//! in the vertical plane.
 //!
 //! Geometry (y up, the arm hanging at q = 0): joint axes along −z, links hanging along −y at
-//! q = 0, gravity (0, −9.81, 0). The tool of the paper's slave is at
+//! q = 0, gravity (0, −9.81, 0). With link lengths lᵢ the tool is at
 //! x = −Σ lᵢ sin(q₁+…+qᵢ), y = −Σ lᵢ cos(q₁+…+qᵢ).
+//! Each link is a square aluminium rod of side [`LINK_THICKNESS`] with its centre of mass at
+//! mid-link: m l²/12 about the joint axis z and about x, m w²/6 about its own axis y.
+//! Such chains are planar, so the model runs them on the planar kernel
+//! ([`crate::RobotModel::is_planar`]).
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::{Inertial, Joint, JointLimits, ModelError, RobotModel};
 
-/// Parameters of one link of a planar chain.
+/// Parameters of one link of a chain in the vertical plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlanarLink {
+pub struct ChainLink {
     /// Length (m).
     pub length: f64,
     /// Mass (kg), centre of mass at mid-link.
@@ -32,27 +37,27 @@ pub const PAPER_JOINT_LIMIT: f64 = 2.618;
 /// effort limits 10 N·m.
 pub fn paper_slave() -> RobotModel {
     let rotor = 3.8e-7 * 66.9 * 66.9;
-    let links = [(0.20, 0.60), (0.15, 0.40), (0.102, 0.20)].map(|(length, mass)| PlanarLink {
+    let links = [(0.20, 0.60), (0.15, 0.40), (0.102, 0.20)].map(|(length, mass)| ChainLink {
         length,
         mass,
         damping: 0.05,
         armature: rotor,
     });
-    planar_chain("slave_planar3", &links, PAPER_JOINT_LIMIT, 10.0)
+    vertical_chain("slave_planar3", &links, PAPER_JOINT_LIMIT, 10.0)
         .expect("the paper's slave parameters are valid")
 }
 
-/// A generated planar chain of `n` equal links with the paper slave's total reach (0.452 m) and
+/// A chain of `n` equal links with the paper slave's total reach (0.452 m) and
 /// total mass (1.2 kg), for scaling studies.
 pub fn uniform_chain(n: usize) -> RobotModel {
     let rotor = 3.8e-7 * 66.9 * 66.9;
-    let link = PlanarLink {
+    let link = ChainLink {
         length: 0.452 / n as f64,
         mass: 1.2 / n as f64,
         damping: 0.05,
         armature: rotor,
     };
-    planar_chain(
+    vertical_chain(
         &format!("planar{n}"),
         &vec![link; n],
         PAPER_JOINT_LIMIT,
@@ -61,10 +66,10 @@ pub fn uniform_chain(n: usize) -> RobotModel {
     .expect("uniform chain parameters are valid")
 }
 
-/// A planar chain from its links; every joint limited to ±`limit` rad and ±`effort` N·m.
-pub fn planar_chain(
+/// A chain hanging in the vertical plane from its links; every joint limited to ±`limit` rad and ±`effort` N·m.
+pub fn vertical_chain(
     name: &str,
-    links: &[PlanarLink],
+    links: &[ChainLink],
     limit: f64,
     effort: f64,
 ) -> Result<RobotModel, ModelError> {
