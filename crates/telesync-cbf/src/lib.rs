@@ -4,73 +4,32 @@
 //!
 //! Safe set: h_ik(q) = |p_ik − o_k| − r_k − w − buffer ≥ 0 for link i and obstacle k (p_ik the
 //! closest point of link i to the centre o_k, w the link half-width), and h = (c_i + q*_i −
-//! margin) − q_i ≥ 0, h = q_i − (c_i − q*_i + margin) ≥ 0 for each joint (the controller's
-//! limits centre ± q*). Torque enters h through q̈ (relative degree 2), so each h gets the
-//! exponential barrier condition (Nguyen and Sreenath 2016)
+//! margin) − q_i ≥ 0, h = q_i − (c_i − q*_i + margin) ≥ 0 for each joint (limits centre ± q*).
+//! These have relative degree 2 and get the exponential barrier condition (Nguyen and Sreenath
+//! 2016) ḧ + k₁ ḣ + k₀ h ≥ 0, k₁ = 2λ, k₀ = λ²; each finite joint velocity limit v̄_i gets
+//! ḣ + λ h ≥ 0 on h = v̄_i ∓ q̇_i. For a link ḣ = u·(v_p − ȯ), ḧ = u·(J_p q̈ + J̇_p q̇) +
+//! (|v_p|² − (u·v_p)²)/|p − o|, less (∂²f/∂t∂q q̇)²/∂²f/∂t² while the closest point slides
+//! inside the link (u the unit vector from o to p, v_p = J_p q̇, f(q, t) = |p(q, t) − o|), and
+//! q̈ = M⁻¹(τ − b) from the controller's model, so each condition is affine in τ:
+//! (∇h M⁻¹) τ ≥ ∇h M⁻¹ b − (J̇ terms) − k₁ ḣ − k₀ h.
 //!
-//!   ḧ + k₁ ḣ + k₀ h ≥ 0,  k₁ = 2λ, k₀ = λ² (both roots of s² + k₁ s + k₀ at −λ),
-//!
-//! and, for each joint with a finite velocity limit v̄_i (the model's), the first-order barrier
-//! ḣ + λ h ≥ 0 on h = v̄_i ∓ q̇_i (relative degree 1): without it the filter lets a joint swing
-//! past its velocity limit (20 rad/s against the paper slave's 10 rad/s, on a sweep scenario)
-//! while it holds a link at its barrier, and a link that fast crosses a 5 mm buffer within a
-//! few control periods;
-//!
-//! with ḣ = ∇h q̇ = u·v_p, ḧ = u·(J_p q̈ + J̇_p q̇) + (|v_p|² − (u·v_p)²)/|p − o| for a link
-//! (u the unit vector from o to p, v_p = J_p q̇, the point held on the link), less
-//! (∂²f/∂t∂q q̇)²/∂²f/∂t² while the closest point slides inside the link (h is the minimum over
-//! the link's points of f(q, t) = |p(q, t) − o|, which curves less than f at a fixed point: left
-//! out, the filter overestimates its braking and lets a swinging link through), and
-//! q̈ = M⁻¹(τ − b) from the controller's model. Each condition is affine in τ:
-//!
-//!   (∇h M⁻¹) τ ≥ ∇h M⁻¹ b − (J̇ terms) − k₁ ḣ − k₀ h.
-//!
-//! The guard's envelope. The filter's torque goes through the joint-limit guard
-//! ([`telesync_core::control::LimitGuard`]), which brakes a joint once its speed one period on,
-//! u⁺ = u + T q̈, enters the blending band w_i = a_i T_w below its braking parabola √(2 a_i d)
-//! or below its speed limit v̄_i (band min(w_i, v̄_i/2)), and then also scales back the other
-//! joints' torques until its brake fits the effort. A filter that does not know this has its
-//! escapes overridden: it plans a fold of the arm at 9.8 rad/s, the guard brakes it at 9.5 and
-//! takes torque from the other joints, and the link the fold was moving away goes through its
-//! barrier. So each joint also gets the guard's silence conditions, one period ahead:
-//!
-//!   ±(q̇_i + T q̈_i) ≤ √(2 a_i d_±) − (1 + m) w_i,   ±(q̇_i + T q̈_i) ≤ v̄_i − (1 + m) min(w_i, v̄_i/2)
-//!
-//! (d_± the distance to the guard's inner lines, m = `envelope_margin`), affine in τ like the
-//! others: where the QP meets them the guard leaves its torque untouched.
-//!
-//! Each tick the filter solves the QP
+//! Each joint also keeps the joint-limit guard ([`telesync_core::control::LimitGuard`]) silent
+//! one period ahead: ±(q̇_i + T q̈_i) ≤ √(2 a_i d_±) − (1 + m) w_i and
+//! ±(q̇_i + T q̈_i) ≤ v̄_i − (1 + m) min(w_i, v̄_i/2) (d_± the distance to the guard's inner lines,
+//! w_i = a_i T_w its blending band, m = `envelope_margin`). Each tick the filter solves, with
+//! Clarabel,
 //!
 //!   min ½ |τ − τ_task|² + Σ_s (½ w_s δ_s² + c_s δ_s)  s.t. every condition + δ_s ≥ its bound,
-//!   δ_s ≥ 0, −τ_max ≤ τ ≤ τ_max
+//!   δ_s ≥ 0, −τ_max ≤ τ ≤ τ_max,
 //!
-//! with two slacks: δ_o for the link–obstacle conditions (weights w_δ, c_δ) and δ_j for the
-//! joint ones (the limits, the speeds, the guard's envelope; weights `joint_slack_factor` times
-//! larger), so that where not everything can hold the joints' conditions, which the guard
-//! would enforce anyway, give way last and the QP chooses the obstacle torque knowing it,
-//!
-//! with Clarabel (an interior-point conic solver; a well-kept crate, so no QP is written by
-//! hand). Its torque then goes through the safety layer every method shares
-//! ([`TaskPid::finish`]: the effort cut, the joint-limit guard). The slacks keep the QP
-//! feasible when the effort limits cannot meet every condition (a fast obstacle, or a target
-//! behind an obstacle that the integral keeps pulling at): the filter then applies the torque of
-//! least violation and reports the tick as relaxed
-//! ([`StepReport::tau_o`](telesync_core::control::StepReport::tau_o) holds τ − τ_task). If the
-//! solver itself fails, the PID's torque is sent (through the same layer) and the tick is also
-//! counted as relaxed.
-//!
-//! The obstacles' velocities are estimated from their recent frames (the least-squares slope over
-//! `velocity_window`, matched by order, capped at `max_obstacle_speed`; see [`ObstacleTrack`]
-//! for why not the last two frames): the centre is predicted over the frame's age a, ȯ enters
-//! ḣ = u·(v_p − ȯ), and the obstacle is taken to move at constant velocity over the tick. The
-//! prediction is wrong by up to |ȯ| a when the obstacle has slowed down since (the sweep's
-//! obstacles ease into their stops, near the arm, over about a second; the estimate lags
-//! that), so the margin grows by `prediction_doubt` |ȯ| a: the barrier then covers the last
-//! frame's centre as well as the predicted one. `buffer` stands for the rest (the camera's
-//! noise, the plant's differences from the model).
-//!
-//! The QP allocates (Clarabel builds its solver each tick): unlike the paper's controller, this
-//! step is not allocation-free.
+//! with a slack δ_o for the link–obstacle conditions and δ_j, `joint_slack_factor` times heavier,
+//! for the joints'. A tick whose slack is used, or whose solve fails (the PID's torque is then
+//! sent), is counted as relaxed; [`StepReport::tau_o`](telesync_core::control::StepReport::tau_o)
+//! holds τ − τ_task. The torque then goes through the safety layer every method shares
+//! ([`TaskPid::finish`]). Obstacle velocities come from [`ObstacleTrack`]; the centre is
+//! predicted over the frame's age a and the margin grows by `prediction_doubt` |ȯ| a. The QP
+//! allocates (Clarabel builds its solver each tick): this step is not allocation-free. The
+//! reasons for each condition and default are in `docs/decisions.md`.
 
 mod obstacle_track;
 mod point_motion;
@@ -140,8 +99,7 @@ impl Default for CbfParams {
     /// |ȯ| × the frame's age, the velocity limits and the guard's envelope kept (a tenth of its
     /// band free), the joints' slack 100 times the obstacles' weight, the PID's integral held
     /// while the filter acts. The buffer, the window and the margin's growth were chosen on
-    /// the sweep with seed 1 (see the README: 5 mm left three marginal collisions of 0.4 to 1.7
-    /// mm, a 0.5 s window lagged the eased obstacles' decelerations).
+    /// the sweep with seed 1 (`docs/decisions.md`).
     fn default() -> Self {
         Self {
             lambda: 15.0,

@@ -1,18 +1,10 @@
 //! An obstacle's velocity from its camera frames: the least-squares slope of its positions over
 //! the frames of the last `window` seconds.
 //!
-//! Why not the difference of the last two frames: a camera at 10 Hz with a position noise σ
-//! (up to 1.6 mm in the sweep's distribution) gives that difference a noise of √2 σ / 0.1 s, 2
-//! cm/s, and the filter predicts the centre over the frame's age (its latency, plus a period
-//! per lost frame: 0.3 s and more): a static obstacle is then placed several millimetres away
-//! from where it is, more than the barrier's buffer, and a link slides into it (sweep seed 1,
-//! scenario 0: the estimate 2.5 cm/s for a static obstacle, the predicted centre 7 mm off
-//! after three lost frames). The slope over N frames spaced Δ has the noise
-//! σ √(12 / (N (N² − 1))) / Δ: half the difference's at N = 3 (a 0.2 s window), a third at
-//! N = 5 (0.5 s). In exchange it lags a change of velocity by about half the window; the
-//! sweep's obstacles decelerate into their stops near the arm, and a 0.5 s window left the
-//! predicted centre centimetres past a stopping obstacle (scenario 146), so the default is
-//! 0.2 s.
+//! With a position noise σ, the slope over N frames spaced Δ has the noise
+//! σ √(12 / (N (N² − 1))) / Δ, against √2 σ / Δ for the difference of the last two frames (half
+//! of it at N = 3, a 0.2 s window at 10 Hz); in exchange it lags a change of velocity by about
+//! half the window (`docs/decisions.md` gives the choice of the window).
 //!
 //! Frames are matched to an obstacle by their order in the observation list (as the paper's
 //! controller does); an estimate faster than `max_speed` (a mismatched pair) is scaled down to it.

@@ -73,8 +73,7 @@ impl<W: RowSink> CsvLog<W> {
     /// Appends one tick (the columns of [`LogColumns`]; an empty cell where there is no value).
     ///
     /// Numbers are written in their shortest form that reads back to the same f64 (`zmij`, the
-    /// formatter serde_json uses, several times faster than `Display` for f64: the log was a
-    /// third of a run's time); `inf` and `NaN` as `Display` writes them.
+    /// formatter serde_json uses); `inf` and `NaN` as `Display` writes them.
     pub fn row(&mut self, r: &TickRecord) -> Result<()> {
         let b = &mut self.buffer;
         let mut first = true;

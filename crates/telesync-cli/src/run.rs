@@ -155,7 +155,7 @@ fn print_summary(name: &str, label: &str, s: &RunSummary) {
         );
     }
     if s.optimal_term_resets > 0 {
-        // On a redundant arm the usual cause is a null space nothing holds (README, Decisions).
+        // On a redundant arm the usual cause is a null space nothing holds (docs/decisions.md).
         status += &format!(
             "optimal term RESET {} time(s) by the divergence monitor (on a redundant arm, try \
              [controller] null_space_damping); ",

@@ -9,8 +9,7 @@
 //!
 //! One file a figure; `style` holds what they share (font, colours, axes ranges, and the
 //! PNG + SVG writer). Text is set in DejaVu Sans, embedded, so figures need no system fonts.
-//! PNGs are drawn into an RGB buffer and encoded with the `image` crate the workspace already
-//! builds, so plotters' own image encoder (a second `image` and `png`) is not needed.
+//! PNGs are drawn into an RGB buffer and encoded with the `image` crate.
 
 #[macro_use]
 mod style;

@@ -9,16 +9,12 @@ use telesync_core::{ModelError, RobotData, RobotModel};
 /// The plant: q̈ = M⁻¹(τ − C q̇ − B q̇ − G) of its URDF model (rotor inertia included),
 /// integrated with classical RK4 over `substeps` steps per control period, τ held constant.
 /// q̈ comes from the articulated-body algorithm (O(n), no mass matrix formed) for planar chains
-/// (in planar spatial algebra: 1.5 k instructions a call for the paper's slave, 2.9 k by the
-/// mass matrix) and for chains whose joint frames are only shifted from their parents' (13 %
-/// fewer instructions than the mass matrix's path), from the mass matrix and its Cholesky factor
-/// otherwise (with rotated joint frames, as the Panda's, the articulated inertias' rotations made
-/// it slower: 2.1 µs against 1.4 µs a call). Planar chains of 2 to 4 joints run the planar kernel
-/// on the stack with the model's constants gathered once ([`PlanarArticulatedBody`]) and RK4's
-/// stages on the stack, and the first stage at the tick's q reads the sines and cosines that
-/// [`Plant::kinematics`] left there: the same numbers to the last bit, in 9.2 k instructions a
-/// control period of the paper's experiment (2 substeps, 8 evaluations of q̈) against 14.2 k on
-/// `RobotData`.
+/// and for chains whose joint frames are only shifted from their parents', from the mass matrix
+/// and its Cholesky factor otherwise (`docs/decisions.md` gives the costs). Planar chains of 2
+/// to 4 joints run the planar kernel on the stack ([`PlanarArticulatedBody`], the model's
+/// constants gathered once) with RK4's stages on the stack, and the first stage at the tick's q
+/// reads the sines and cosines that [`Plant::kinematics`] left there (the same numbers, to the
+/// last bit, as computing them again).
 #[derive(Debug, Clone)]
 pub struct Plant {
     model: RobotModel,

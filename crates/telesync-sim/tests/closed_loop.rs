@@ -71,7 +71,7 @@ fn the_discretization_converges_from_2_ms_to_a_fifth_of_a_millisecond() {
             100.0 * settled / range
         );
         assert!(range > 0.0);
-        // The README's claim: within 0.3 % of each range.
+        // docs/decisions.md's claim: within 0.3 % of each range.
         assert!(
             settled < 0.003 * range,
             "column {column}: differs by {settled} of a range {range} (worst {worst})"

@@ -165,9 +165,7 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 /// threshold. The weights follow the anti-aliased rim, which puts the centroid well inside a
 /// pixel, and ignore a dark robot behind the obstacle.
 ///
-/// The components are labelled run by run (union–find over horizontal runs) rather than with
-/// imageproc's per-pixel labelling: a frame is mostly background, and runs make one frame about
-/// ten times cheaper, which keeps the camera pipeline inside the experiment's time budget.
+/// The components are labelled run by run (union–find over horizontal runs).
 ///
 /// A frame wider or taller than [`MAX_IMAGE_SIDE_PX`] is refused; an empty one has no blob.
 pub fn detect(frame: &GrayImage, config: &DetectorConfig) -> Result<Vec<Detection>, VisionError> {

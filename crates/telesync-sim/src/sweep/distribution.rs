@@ -21,9 +21,9 @@
 //! - control-period jitter: each 2 ms tick runs late by U(0, J), J ~ U(0, 0.4) ms, the plant
 //!   integrating between the ticks' actual times and the controller over the measured interval.
 //!
-//! The frame losses and the jitter are drawn last, so the rest of each scenario is what it was
-//! before they were modelled; each run's losses and lateness are seeded by the scenario (the
-//! camera's and the encoders' seeds).
+//! The frame losses and the jitter are drawn last, so that the other draws do not depend on them;
+//! each run's losses and lateness are seeded by the scenario (the camera's and the encoders'
+//! seeds).
 
 use std::path::Path;
 
