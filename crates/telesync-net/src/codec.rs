@@ -83,7 +83,27 @@ pub fn encode(message: &Message, out: &mut Vec<u8>) -> Result<(), EncodeError> {
     out.clear();
     let h = &message.header;
     finite("time", &[h.time])?;
-    let (count, tick) = match &message.body {
+    let (count, tick) = count_and_tick(&message.body)?;
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
+    out.push(message.body.topic() as u8);
+    out.push(count as u8);
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&h.token.to_le_bytes());
+    out.extend_from_slice(&h.seq.to_le_bytes());
+    out.extend_from_slice(&h.stamp_ns.to_le_bytes());
+    out.extend_from_slice(&h.time.to_le_bytes());
+    if let Some(tick) = tick {
+        out.extend_from_slice(&tick.to_le_bytes());
+    }
+    put_body(&message.body, out)?;
+    out.extend_from_slice(&crc32fast::hash(out).to_le_bytes());
+    Ok(())
+}
+
+/// The header's `count` of `body` (within its bound), and its tick if it has one.
+fn count_and_tick(body: &Body) -> Result<(usize, Option<u64>), EncodeError> {
+    let (count, tick) = match body {
         Body::MasterJoints { q } => (q.len(), None),
         Body::Obstacles { count, .. } => (*count, None),
         Body::JointState { tick, q, v } => {
@@ -99,7 +119,7 @@ pub fn encode(message: &Message, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         Body::Status { tick, .. } => (0, Some(*tick)),
         Body::Resume => (0, None),
     };
-    let max = if message.body.topic() == Topic::Obstacles {
+    let max = if body.topic() == Topic::Obstacles {
         MAX_FRAME_OBSTACLES
     } else {
         MAX_JOINTS
@@ -107,38 +127,33 @@ pub fn encode(message: &Message, out: &mut Vec<u8>) -> Result<(), EncodeError> {
     if count > max {
         return Err(EncodeError::Count { count, max });
     }
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
-    out.push(message.body.topic() as u8);
-    out.push(count as u8);
-    out.extend_from_slice(&0u16.to_le_bytes());
-    out.extend_from_slice(&h.token.to_le_bytes());
-    out.extend_from_slice(&h.seq.to_le_bytes());
-    out.extend_from_slice(&h.stamp_ns.to_le_bytes());
-    out.extend_from_slice(&h.time.to_le_bytes());
-    if let Some(tick) = tick {
-        out.extend_from_slice(&tick.to_le_bytes());
+    Ok((count, tick))
+}
+
+/// Appends `values` to `out`, refusing a non-finite one (named `field`).
+fn put(out: &mut Vec<u8>, field: &'static str, values: &[f64]) -> Result<(), EncodeError> {
+    finite(field, values)?;
+    for x in values {
+        out.extend_from_slice(&x.to_le_bytes());
     }
-    let mut put = |field, values: &[f64]| -> Result<(), EncodeError> {
-        finite(field, values)?;
-        for x in values {
-            out.extend_from_slice(&x.to_le_bytes());
-        }
-        Ok(())
-    };
-    match &message.body {
-        Body::MasterJoints { q } => put("master q", q.as_slice())?,
+    Ok(())
+}
+
+/// Appends the values of `body` after its tick.
+fn put_body(body: &Body, out: &mut Vec<u8>) -> Result<(), EncodeError> {
+    match body {
+        Body::MasterJoints { q } => put(out, "master q", q.as_slice())?,
         Body::Obstacles { count, obstacles } => {
             for o in &obstacles[..*count] {
-                put("obstacle position", &o.position)?;
-                put("obstacle radius", &[o.radius])?;
+                put(out, "obstacle position", &o.position)?;
+                put(out, "obstacle radius", &[o.radius])?;
             }
         }
         Body::JointState { q, v, .. } => {
-            put("joint q", q.as_slice())?;
-            put("joint v", v.as_slice())?;
+            put(out, "joint q", q.as_slice())?;
+            put(out, "joint v", v.as_slice())?;
         }
-        Body::Torque { tau, .. } => put("torque", tau.as_slice())?,
+        Body::Torque { tau, .. } => put(out, "torque", tau.as_slice())?,
         Body::Status {
             mode,
             error_norm,
@@ -152,12 +167,11 @@ pub fn encode(message: &Message, out: &mut Vec<u8>) -> Result<(), EncodeError> {
             } else {
                 *min_clearance
             };
-            put("status", &[*error_norm, clearance, *objective])?;
+            put(out, "status", &[*error_norm, clearance, *objective])?;
             out.push(*mode as u8);
         }
         Body::Resume => {}
     }
-    out.extend_from_slice(&crc32fast::hash(out).to_le_bytes());
     Ok(())
 }
 
@@ -211,6 +225,20 @@ fn body_len(topic: Topic, count: usize) -> usize {
 
 /// Decodes one message; any deviation from the layout is an error, never a panic.
 pub fn decode(bytes: &[u8]) -> Result<Message, DecodeError> {
+    let (topic, count) = check_layout(bytes)?;
+    let mut r = Reader { bytes, at: 8 };
+    let header = Header {
+        token: r.u64(),
+        seq: r.u64(),
+        stamp_ns: r.u64() as i64,
+        time: r.f64("time")?,
+    };
+    let body = r.body(topic, count)?;
+    Ok(Message { header, body })
+}
+
+/// The topic and count of a message whose header, length and CRC-32 are right.
+fn check_layout(bytes: &[u8]) -> Result<(Topic, usize), DecodeError> {
     if bytes.len() < HEADER_LEN {
         return Err(DecodeError::Length {
             given: bytes.len(),
@@ -248,63 +276,60 @@ pub fn decode(bytes: &[u8]) -> Result<Message, DecodeError> {
     if crc32fast::hash(signed).to_le_bytes() != trailer {
         return Err(DecodeError::Checksum);
     }
-    let mut r = Reader { bytes, at: 8 };
-    let token = r.u64();
-    let seq = r.u64();
-    let stamp_ns = r.u64() as i64;
-    let time = r.f64("time")?;
-    let header = Header {
-        token,
-        seq,
-        stamp_ns,
-        time,
-    };
-    let body = match topic {
-        Topic::MasterJoints => Body::MasterJoints {
-            q: r.joints(count, "master q")?,
-        },
-        Topic::Obstacles => {
-            let mut obstacles = [Obstacle::default(); MAX_FRAME_OBSTACLES];
-            for o in obstacles.iter_mut().take(count) {
-                for p in o.position.iter_mut() {
-                    *p = r.f64("obstacle position")?;
+    Ok((topic, count))
+}
+
+impl Reader<'_> {
+    /// The body of a message of `topic` with `count` entries, after the header.
+    fn body(&mut self, topic: Topic, count: usize) -> Result<Body, DecodeError> {
+        Ok(match topic {
+            Topic::MasterJoints => Body::MasterJoints {
+                q: self.joints(count, "master q")?,
+            },
+            Topic::Obstacles => {
+                let mut obstacles = [Obstacle::default(); MAX_FRAME_OBSTACLES];
+                for o in obstacles.iter_mut().take(count) {
+                    for p in o.position.iter_mut() {
+                        *p = self.f64("obstacle position")?;
+                    }
+                    o.radius = self.f64("obstacle radius")?;
                 }
-                o.radius = r.f64("obstacle radius")?;
+                Body::Obstacles { count, obstacles }
             }
-            Body::Obstacles { count, obstacles }
-        }
-        Topic::JointState => {
-            let tick = r.u64();
-            let q = r.joints(count, "joint q")?;
-            let v = r.joints(count, "joint v")?;
-            Body::JointState { tick, q, v }
-        }
-        Topic::Torque => {
-            let tick = r.u64();
-            Body::Torque {
-                tick,
-                tau: r.joints(count, "torque")?,
+            Topic::JointState => {
+                let tick = self.u64();
+                let q = self.joints(count, "joint q")?;
+                let v = self.joints(count, "joint v")?;
+                Body::JointState { tick, q, v }
             }
-        }
-        Topic::Status => {
-            let tick = r.u64();
-            let error_norm = r.f64("error norm")?;
-            let clearance = r.f64("clearance")?;
-            let objective = r.f64("objective")?;
-            let byte = r.take::<1>()[0];
-            Body::Status {
-                tick,
-                mode: Mode::from_byte(byte).ok_or(DecodeError::Mode(byte))?,
-                error_norm,
-                min_clearance: if clearance == f64::MAX {
-                    f64::INFINITY
-                } else {
-                    clearance
-                },
-                objective,
+            Topic::Torque => {
+                let tick = self.u64();
+                Body::Torque {
+                    tick,
+                    tau: self.joints(count, "torque")?,
+                }
             }
-        }
-        Topic::Resume => Body::Resume,
-    };
-    Ok(Message { header, body })
+            Topic::Status => self.status()?,
+            Topic::Resume => Body::Resume,
+        })
+    }
+
+    fn status(&mut self) -> Result<Body, DecodeError> {
+        let tick = self.u64();
+        let error_norm = self.f64("error norm")?;
+        let clearance = self.f64("clearance")?;
+        let objective = self.f64("objective")?;
+        let byte = self.take::<1>()[0];
+        Ok(Body::Status {
+            tick,
+            mode: Mode::from_byte(byte).ok_or(DecodeError::Mode(byte))?,
+            error_norm,
+            min_clearance: if clearance == f64::MAX {
+                f64::INFINITY
+            } else {
+                clearance
+            },
+            objective,
+        })
+    }
 }

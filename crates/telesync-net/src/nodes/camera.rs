@@ -11,6 +11,7 @@ use nalgebra::Vector3;
 use telesync_core::control::ObstacleObservation;
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::RobotData;
+use telesync_sim::scenario::ExperimentSetup;
 use telesync_sim::sensors::SceneView;
 
 use super::{frames, NodeArgs, NodeContext};
@@ -59,11 +60,16 @@ pub fn run(a: &CameraArgs) -> Result<()> {
             rate,
             &detector,
         )?;
-        ctx.events.event(ctx.clock.time(), "end", "");
-        return Ok(());
+    } else {
+        simulate(&mut ctx, args)?;
     }
+    ctx.events.event(ctx.clock.time(), "end", "");
+    Ok(())
+}
+
+/// The simulated camera: frame j captured at j / rate, published after the latency.
+fn simulate(ctx: &mut NodeContext, args: &NodeArgs) -> Result<()> {
     let setup = ctx.scenario.setup.clone();
-    let n = setup.slave.dof();
     let rate = setup.camera.rate_hz;
     if !(rate > 0.0 && rate <= 1000.0) {
         return Err(anyhow!("camera rate_hz {rate}: expected 0 < rate ≤ 1000"));
@@ -76,14 +82,7 @@ pub fn run(a: &CameraArgs) -> Result<()> {
     let mut out = Outbox::new(&session, &net.prefix, Topic::Obstacles, net.token)?;
     out.mute = args.mute.clone();
     let mut state_in = Receiver::new(&session, &net.prefix, Topic::JointState, net.token)?;
-    let mut data = RobotData::<f64>::new(&setup.slave);
-    let mut q = setup.slave_q0.clone();
-    let mut truth: Vec<(Vector3<f64>, f64)> = setup
-        .obstacles
-        .iter()
-        .map(|o| (o.position(0.0), o.radius))
-        .collect();
-    let mut links = vec![(Vector3::zeros(), Vector3::zeros()); n];
+    let mut scene = Scene::new(&setup);
     let mut seen: Vec<ObstacleObservation> = Vec::with_capacity(8);
     let mut frame: Vec<Obstacle> = Vec::with_capacity(8);
     let duration = ctx.ticks as f64 * setup.params.period;
@@ -93,30 +92,11 @@ pub fn run(a: &CameraArgs) -> Result<()> {
         if t >= duration {
             break;
         }
+        j += 1;
         ctx.clock.sleep_until(t);
-        if let Some(m) = state_in.latest() {
-            if let Body::JointState { q: sq, .. } = m.body {
-                if sq.len() == n {
-                    q.copy_from_slice(sq.as_slice());
-                }
-            }
-        }
-        forward_kinematics(&setup.slave, &mut data, &q);
-        for i in 0..n {
-            links[i] = (data.link_start[i], data.link_end[i]);
-        }
-        for (slot, o) in truth.iter_mut().zip(&setup.obstacles) {
-            slot.0 = o.position(t);
-        }
-        let scene = SceneView {
-            time: t,
-            obstacles: &truth,
-            links: &links,
-            link_radius: setup.params.link_radius,
-        };
-        if let Err(e) = camera.capture(&scene, &mut seen) {
+        scene.update(t, &mut state_in);
+        if let Err(e) = camera.capture(&scene.view(t), &mut seen) {
             ctx.events.event(t, "capture_failed", &e);
-            j += 1;
             continue;
         }
         frame.clear();
@@ -128,8 +108,59 @@ pub fn run(a: &CameraArgs) -> Result<()> {
         if let Err(e) = out.send(t, Body::obstacles(&frame)) {
             ctx.events.event(t, "send_failed", &format!("{e:#}"));
         }
-        j += 1;
     }
-    ctx.events.event(ctx.clock.time(), "end", "");
     Ok(())
+}
+
+/// What the camera sees: the true obstacles and the slave's links at its last joint state.
+struct Scene<'s> {
+    setup: &'s ExperimentSetup,
+    data: RobotData<f64>,
+    q: Vec<f64>,
+    truth: Vec<(Vector3<f64>, f64)>,
+    links: Vec<(Vector3<f64>, Vector3<f64>)>,
+}
+
+impl<'s> Scene<'s> {
+    fn new(setup: &'s ExperimentSetup) -> Self {
+        Self {
+            setup,
+            data: RobotData::<f64>::new(&setup.slave),
+            q: setup.slave_q0.clone(),
+            truth: setup
+                .obstacles
+                .iter()
+                .map(|o| (o.position(0.0), o.radius))
+                .collect(),
+            links: vec![(Vector3::zeros(), Vector3::zeros()); setup.slave.dof()],
+        }
+    }
+
+    /// The links at the newest joint state received, the obstacles at time `t`.
+    fn update(&mut self, t: f64, state_in: &mut Receiver) {
+        let n = self.links.len();
+        if let Some(m) = state_in.latest() {
+            if let Body::JointState { q: sq, .. } = m.body {
+                if sq.len() == n {
+                    self.q.copy_from_slice(sq.as_slice());
+                }
+            }
+        }
+        forward_kinematics(&self.setup.slave, &mut self.data, &self.q);
+        for i in 0..n {
+            self.links[i] = (self.data.link_start[i], self.data.link_end[i]);
+        }
+        for (slot, o) in self.truth.iter_mut().zip(&self.setup.obstacles) {
+            slot.0 = o.position(t);
+        }
+    }
+
+    fn view(&self, t: f64) -> SceneView<'_> {
+        SceneView {
+            time: t,
+            obstacles: &self.truth,
+            links: &self.links,
+            link_radius: self.setup.params.link_radius,
+        }
+    }
 }
