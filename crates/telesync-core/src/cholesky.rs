@@ -1,61 +1,63 @@
 //! In-place Cholesky factorization and solve for small symmetric positive-definite matrices.
 //!
-//! Written here rather than taken from nalgebra because nalgebra's `Cholesky` needs a
-//! `ComplexField` scalar (which dual numbers are not, without the heavy simba bridge) and
-//! allocates its result for dynamically sized matrices; these routines reuse a preallocated
-//! buffer and run for any [`Real`]. They work on the column-major storage directly (entry (i, j)
-//! at `i + j n`): the per-entry index checks of `DMatrix` cost as much as the arithmetic at the
-//! sizes of a robot arm. Chains of up to [`FIXED_MAX`] joints run the same loops with the size a
-//! compile-time constant (unrolled, no slice checks: for the paper's 3-DOF slave the factor and
-//! solve take about half the time), in the same order of operations, so with the same results.
+//! A = L Lᵀ with L lower triangular: for each column j, L_jj = √(A_jj − Σ_{k<j} L_jk²) and
+//! L_ij = (A_ij − Σ_{k<j} L_ik L_jk) / L_jj for i > j; then L Lᵀ x = b by forward and back
+//! substitution, L y = b and Lᵀ x = y. A pivot that is not positive is refused with its index
+//! ([`ModelError::NotPositiveDefinite`]).
+//!
+//! The routines work on the column-major storage (entry (i, j) at `i + j n`) of preallocated
+//! buffers, for any [`Real`] (nalgebra's `Cholesky` needs a `ComplexField` scalar, which dual
+//! numbers are not, and allocates for dynamic sizes). Each is one body generic over the size
+//! ([`crate::size`]): the `DMatrix` entries dispatch on n once; callers that know n already
+//! call the sized bodies. Several right sides are solved two at a time, in the two lanes of one
+//! vector instruction, each lane the one-column solve's operations in its order.
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::lanes::F64x2;
+use crate::size::{with_size, Dim};
 use crate::{ModelError, Real};
 
-/// Largest size whose factor and solves run with the size fixed at compile time.
-pub const FIXED_MAX: usize = 7;
-
-/// Calls `$f::<N, $G…>` ($args) for N = `$n` when `$n` ≤ [`FIXED_MAX`], `$f::<0, $G…>` (the
-/// size read at run time) otherwise.
-macro_rules! with_fixed_size {
-    ($n:expr, $f:ident $(::<$($g:ty),*>)? ($($arg:expr),*)) => {
-        match $n {
-            1 => $f::<1 $($(, $g)*)?>($($arg),*),
-            2 => $f::<2 $($(, $g)*)?>($($arg),*),
-            3 => $f::<3 $($(, $g)*)?>($($arg),*),
-            4 => $f::<4 $($(, $g)*)?>($($arg),*),
-            5 => $f::<5 $($(, $g)*)?>($($arg),*),
-            6 => $f::<6 $($(, $g)*)?>($($arg),*),
-            7 => $f::<7 $($(, $g)*)?>($($arg),*),
-            _ => $f::<0 $($(, $g)*)?>($($arg),*),
-        }
-    };
-}
-pub(crate) use with_fixed_size;
-
-/// The size to loop over: `N`, or `n` for `N` = 0.
-#[inline(always)]
-const fn size<const N: usize>(n: usize) -> usize {
-    if N == 0 {
-        n
-    } else {
-        N
-    }
-}
+pub(crate) use crate::size::with_fixed_size;
+pub use crate::size::FIXED_MAX;
 
 /// Factors `a = L Lᵀ` into the lower triangle of `l` (same size as `a`).
 pub fn factor<T: Real>(a: &DMatrix<T>, l: &mut DMatrix<T>) -> Result<(), ModelError> {
-    let n = a.nrows();
     assert_eq!(a.shape(), l.shape(), "Cholesky factor of the matrix's size");
-    with_fixed_size!(n, factor_slice::<T>(a.as_slice(), l.as_mut_slice(), n))
+    with_size!(a.nrows(), |n| factor_slices(
+        n,
+        a.as_slice(),
+        l.as_mut_slice()
+    ))
 }
 
-/// [`factor`] on column-major storage of n × n (N = n, or 0 for n read at run time).
+/// Solves `L Lᵀ x = b` in place (`x` holds b on entry).
+pub fn solve_in_place<T: Real>(l: &DMatrix<T>, x: &mut DVector<T>) {
+    assert_eq!(x.len(), l.nrows(), "right side of the factor's size");
+    with_size!(l.nrows(), |n| solve_slice(
+        n,
+        l.as_slice(),
+        x.as_mut_slice()
+    ))
+}
+
+/// Solves `L Lᵀ X = B` in place for every column of `x` (`x` holds B on entry; f64 only).
+pub fn solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
+    assert_eq!(x.nrows(), l.nrows(), "right sides of the factor's size");
+    if l.nrows() == 0 {
+        return;
+    }
+    with_size!(l.nrows(), |n| solve_columns(
+        n,
+        l.as_slice(),
+        x.as_mut_slice()
+    ))
+}
+
+/// [`factor`] on the column-major storage of `a` and `l` (n × n each).
 #[inline(always)]
-fn factor_slice<const N: usize, T: Real>(a: &[T], l: &mut [T], n: usize) -> Result<(), ModelError> {
-    let n = size::<N>(n);
+pub(crate) fn factor_slices<N: Dim, T: Real>(n: N, a: &[T], l: &mut [T]) -> Result<(), ModelError> {
+    let n = n.value();
     let (a, l) = (&a[..n * n], &mut l[..n * n]);
     for j in 0..n {
         let mut d = a[j + j * n];
@@ -82,11 +84,10 @@ fn factor_slice<const N: usize, T: Real>(a: &[T], l: &mut [T], n: usize) -> Resu
     Ok(())
 }
 
-/// Solves `L Lᵀ x = b` for one right side `x` (n, holds b on entry), `l` the n × n storage
-/// (N = n, or 0 for n read at run time).
+/// Solves `L Lᵀ x = b` for one right side `x` (n, holds b on entry), `l` the n × n storage.
 #[inline(always)]
-fn solve_slice<const N: usize, T: Real>(l: &[T], n: usize, x: &mut [T]) {
-    let n = size::<N>(n);
+pub(crate) fn solve_slice<N: Dim, T: Real>(n: N, l: &[T], x: &mut [T]) {
+    let n = n.value();
     let (l, x) = (&l[..n * n], &mut x[..n]);
     for i in 0..n {
         let mut s = x[i];
@@ -105,112 +106,53 @@ fn solve_slice<const N: usize, T: Real>(l: &[T], n: usize, x: &mut [T]) {
     }
 }
 
-/// Solves `L Lᵀ x = b` in place (`x` holds b on entry).
-pub fn solve_in_place<T: Real>(l: &DMatrix<T>, x: &mut DVector<T>) {
-    let n = l.nrows();
-    assert_eq!(x.len(), n, "right side of the factor's size");
-    with_fixed_size!(n, solve_slice::<T>(l.as_slice(), n, x.as_mut_slice()))
-}
-
-/// Solves `L Lᵀ X = B` in place for every column of `x` (`x` holds B on entry; f64 only).
-pub fn solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
-    let n = l.nrows();
-    assert_eq!(x.nrows(), n, "right sides of the factor's size");
-    if n == 0 {
+/// [`solve_slice`] for each column of the column-major `x` (n rows), two columns at a
+/// time by [`solve_two_columns`], the last of an odd number alone.
+#[inline(always)]
+pub(crate) fn solve_columns<N: Dim>(n: N, l: &[f64], x: &mut [f64]) {
+    let rows = n.value();
+    if rows == 0 {
         return;
     }
-    with_fixed_size!(n, solve_columns(l.as_slice(), n, x.as_mut_slice()))
-}
-
-/// [`solve_in_place`] with the size N ≥ 1 known at compile time, on the column-major storage of
-/// the factor `l` (N × N) and of `x` (N, holds b on entry): the same operations, without the
-/// dispatch on N.
-#[inline(always)]
-pub(crate) fn solve_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
-    solve_slice::<N, f64>(l, N, x)
-}
-
-/// [`solve_columns_in_place`] with the size N ≥ 1 known at compile time, on the column-major
-/// storage of the factor `l` (N × N) and of the right sides `x` (N rows): for callers that know
-/// N already, without the dispatch on it.
-#[inline(always)]
-pub(crate) fn solve_columns_fixed<const N: usize>(l: &[f64], x: &mut [f64]) {
-    solve_columns::<N>(l, N, x)
-}
-
-/// [`factor`] with the size N ≥ 1 known at compile time, on the column-major storage of `a`
-/// and `l` (N × N): for callers that know N already, without the dispatch on it.
-#[inline(always)]
-pub(crate) fn factor_fixed<const N: usize>(a: &[f64], l: &mut [f64]) -> Result<(), ModelError> {
-    factor_slice::<N, f64>(a, l, N)
-}
-
-/// [`solve_slice`] for each column of the column-major `x` (n rows); for N > 0, two columns at
-/// a time by [`solve_pair`].
-#[inline(always)]
-fn solve_columns<const N: usize>(l: &[f64], n: usize, x: &mut [f64]) {
-    if N == 0 {
-        for column in x.chunks_exact_mut(n) {
-            solve_slice::<N, f64>(l, n, column);
-        }
-        return;
+    let mut pairs = x.chunks_exact_mut(2 * rows);
+    for pair in &mut pairs {
+        let (first, second) = pair.split_at_mut(rows);
+        solve_two_columns(n, l, first, second);
     }
-    let pairs = x.chunks_exact_mut(2 * N);
-    // An odd number of columns leaves one.
-    for pair in pairs {
-        solve_pair::<N>(l, pair);
-    }
-    let last = x.len() / (2 * N) * 2 * N;
-    if last < x.len() {
-        solve_slice::<N, f64>(l, N, &mut x[last..]);
+    let last = pairs.into_remainder();
+    if !last.is_empty() {
+        solve_slice(n, l, last);
     }
 }
 
-/// [`solve_slice`] for the two columns of the column-major N × 2 `x` (N ≥ 1) together, each with
-/// the operations of `solve_slice` in its order (so with its results, bit for bit): the two
-/// columns are the two lanes of the same vector instructions, and L is read once for both.
+/// [`solve_slice`] for two columns `first` and `second` (n each) together: the two columns are
+/// the two lanes of the same vector instructions, and L is read once for both.
 #[inline(always)]
-fn solve_pair<const N: usize>(l: &[f64], x: &mut [f64]) {
-    let (first, second) = x[..2 * N].split_at_mut(N);
-    solve_two_columns_fixed::<N>(l, first, second);
-}
-
-/// [`solve_pair`] for two columns `first` and `second` (N each) held apart, e.g. in two
-/// matrices.
-#[inline(always)]
-pub(crate) fn solve_two_columns_fixed<const N: usize>(
-    l: &[f64],
-    first: &mut [f64],
-    second: &mut [f64],
-) {
-    let (l, first, second) = (&l[..N * N], &mut first[..N], &mut second[..N]);
-    let mut y = [F64x2::splat(0.0); N];
-    for (i, yi) in y.iter_mut().enumerate() {
-        *yi = F64x2::new(first[i], second[i]);
-    }
-    for i in 0..N {
-        let mut s = y[i];
+pub(crate) fn solve_two_columns<N: Dim>(n: N, l: &[f64], first: &mut [f64], second: &mut [f64]) {
+    let n = n.value();
+    let (l, first, second) = (&l[..n * n], &mut first[..n], &mut second[..n]);
+    let pair = |first: &[f64], second: &[f64], k: usize| F64x2::new(first[k], second[k]);
+    for i in 0..n {
+        let mut s = pair(first, second, i);
         for k in 0..i {
-            s = s.sub(F64x2::splat(l[i + k * N]).mul(y[k]));
+            s = s.sub(F64x2::splat(l[i + k * n]).mul(pair(first, second, k)));
         }
-        y[i] = s.div(F64x2::splat(l[i + i * N]));
+        [first[i], second[i]] = s.div(F64x2::splat(l[i + i * n])).lanes();
     }
-    for i in (0..N).rev() {
-        let mut s = y[i];
-        let column = &l[i * N..(i + 1) * N];
-        for k in i + 1..N {
-            s = s.sub(F64x2::splat(column[k]).mul(y[k]));
+    for i in (0..n).rev() {
+        let mut s = pair(first, second, i);
+        let column = &l[i * n..(i + 1) * n];
+        for k in i + 1..n {
+            s = s.sub(F64x2::splat(column[k]).mul(pair(first, second, k)));
         }
-        y[i] = s.div(F64x2::splat(column[i]));
-    }
-    for (i, yi) in y.iter().enumerate() {
-        [first[i], second[i]] = yi.lanes();
+        [first[i], second[i]] = s.div(F64x2::splat(column[i])).lanes();
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::size::Dyn;
 
     /// A symmetric positive-definite n × n matrix: Bᵀ B + I for a fixed pseudo-random B.
     fn spd(n: usize) -> DMatrix<f64> {
@@ -240,29 +182,29 @@ mod tests {
         }
     }
 
-    /// The fixed-size loops are the run-time-size loops with n known: the same results, bit for
-    /// bit.
+    /// The body at a size known at compile time gives the numbers of the body at the size read
+    /// at run time, bit for bit: the dispatch on n does not change a result.
     #[test]
-    fn fixed_sizes_give_the_run_time_size_results_exactly() {
+    fn a_size_known_at_compile_time_gives_the_run_time_sizes_numbers() {
         for n in 1..=FIXED_MAX {
             let a = spd(n);
             let (mut fixed, mut general) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
             factor(&a, &mut fixed).unwrap();
-            factor_slice::<0, f64>(a.as_slice(), general.as_mut_slice(), n).unwrap();
+            factor_slices(Dyn(n), a.as_slice(), general.as_mut_slice()).unwrap();
             assert_eq!(fixed, general, "factor, n = {n}");
             let b = DVector::from_fn(n, |i, _| 0.3 - i as f64);
             let (mut x_fixed, mut x_general) = (b.clone(), b.clone());
             solve_in_place(&fixed, &mut x_fixed);
-            solve_slice::<0, f64>(general.as_slice(), n, x_general.as_mut_slice());
+            solve_slice(Dyn(n), general.as_slice(), x_general.as_mut_slice());
             assert_eq!(x_fixed, x_general, "solve, n = {n}");
         }
     }
 
     /// The columns solved two at a time are the columns solved one by one, bit for bit, for
-    /// every fixed size and an even and odd number of columns.
+    /// size, known at compile time or not, and an even and odd number of columns.
     #[test]
     fn columns_in_pairs_give_the_one_column_solves_exactly() {
-        for n in 1..=FIXED_MAX {
+        for n in 1..=FIXED_MAX + 2 {
             let mut l = DMatrix::zeros(n, n);
             factor(&spd(n), &mut l).unwrap();
             for cols in 1..=5 {
@@ -271,7 +213,7 @@ mod tests {
                 solve_columns_in_place(&l, &mut pairs);
                 for j in 0..cols {
                     let mut one = b.column(j).clone_owned();
-                    solve_slice::<0, f64>(l.as_slice(), n, one.as_mut_slice());
+                    solve_slice(Dyn(n), l.as_slice(), one.as_mut_slice());
                     assert_eq!(pairs.column(j), one, "n = {n}, column {j} of {cols}");
                 }
             }

@@ -5,10 +5,11 @@
 //! k₁ = ẋ(x), k₂ = ẋ(x + h/2 k₁), k₃ = ẋ(x + h/2 k₂), k₄ = ẋ(x + h k₃),
 //! x ← x + h/6 (k₁ + 2 k₂ + 2 k₃ + k₄).
 //! The velocity parts of k are the stage velocities themselves, so only they and the four
-//! accelerations are stored. [`rk4_step_fixed`] is the same step for N joints known when
-//! compiled, its stages on the stack (the simulated plant's). [`rk4_step_first_order`] is the same step for any first-order
-//! system ẋ = f(x) (the closed loop with its PID integral, whose state is not position and
-//! velocity pairs); on x = (q, v) with f = (v, a) the two give the same numbers.
+//! accelerations are stored: in preallocated [`Rk4Stages`] ([`rk4_step`]) or, for N joints
+//! known when compiled, on the stack ([`rk4_step_fixed`], the simulated plant's), one body for
+//! both. [`rk4_step_first_order`] is the step for any first-order system ẋ = f(x) (the closed
+//! loop with its PID integral, whose state is not position and velocity pairs); on x = (q, v)
+//! with f = (v, a) the two give the same numbers.
 
 /// The stages of one RK4 step of an n-joint system.
 #[derive(Debug, Clone)]
@@ -37,7 +38,7 @@ pub fn rk4_step<E>(
     v: &mut [f64],
     stages: &mut Rk4Stages,
     h: f64,
-    mut accel: impl FnMut(&[f64], &[f64], &mut [f64]) -> Result<(), E>,
+    accel: impl FnMut(&[f64], &[f64], &mut [f64]) -> Result<(), E>,
 ) -> Result<(), E> {
     let n = q.len();
     assert!(
@@ -50,6 +51,49 @@ pub fn rk4_step<E>(
         v: [v2, v3, v4],
         a: [a1, a2, a3, a4],
     } = stages;
+    let stages = [q_s, v2, v3, v4, a1, a2, a3, a4].map(Vec::as_mut_slice);
+    rk4_step_on(q, v, stages, h, accel)
+}
+
+/// [`rk4_step`] for N joints known when compiled, the stages on the stack. `accel(q, v)`
+/// returns q̈. On an error from `accel`, q and v are left as they were.
+#[inline]
+pub fn rk4_step_fixed<const N: usize, E>(
+    q: &mut [f64; N],
+    v: &mut [f64; N],
+    h: f64,
+    mut accel: impl FnMut(&[f64; N], &[f64; N]) -> Result<[f64; N], E>,
+) -> Result<(), E> {
+    let mut stages = [[0.0; N]; 8];
+    let stages = stages.each_mut().map(|stage| stage.as_mut_slice());
+    rk4_step_on(q, v, stages, h, |q, v, a| {
+        let n_each = "N joints";
+        a.copy_from_slice(&accel(
+            q.try_into().expect(n_each),
+            v.try_into().expect(n_each),
+        )?);
+        Ok(())
+    })
+}
+
+/// The step on (q, v) (n each) with the stages q_s, v₂, v₃, v₄, a₁, a₂, a₃, a₄ (n each).
+#[inline(always)]
+fn rk4_step_on<E>(
+    q: &mut [f64],
+    v: &mut [f64],
+    [q_s, v2, v3, v4, a1, a2, a3, a4]: [&mut [f64]; 8],
+    h: f64,
+    mut accel: impl FnMut(&[f64], &[f64], &mut [f64]) -> Result<(), E>,
+) -> Result<(), E> {
+    let n = q.len();
+    let (v, q_s, v2, v3, v4) = (
+        &mut v[..n],
+        &mut q_s[..n],
+        &mut v2[..n],
+        &mut v3[..n],
+        &mut v4[..n],
+    );
+    let (a1, a2, a3, a4) = (&mut a1[..n], &mut a2[..n], &mut a3[..n], &mut a4[..n]);
     accel(q, v, a1)?;
     for i in 0..n {
         q_s[i] = q[i] + 0.5 * h * v[i];
@@ -67,40 +111,6 @@ pub fn rk4_step<E>(
     }
     accel(q_s, v4, a4)?;
     for i in 0..n {
-        q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-        v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
-    }
-    Ok(())
-}
-
-/// [`rk4_step`] for N joints known when compiled, the stages on the stack: the same
-/// operations in the same order, so the same numbers to the last bit. `accel(q, v)` returns q̈.
-/// On an error from `accel`, q and v are left as they were.
-#[inline]
-pub fn rk4_step_fixed<const N: usize, E>(
-    q: &mut [f64; N],
-    v: &mut [f64; N],
-    h: f64,
-    mut accel: impl FnMut(&[f64; N], &[f64; N]) -> Result<[f64; N], E>,
-) -> Result<(), E> {
-    let (mut q_s, mut v2, mut v3, mut v4) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
-    let a1 = accel(q, v)?;
-    for i in 0..N {
-        q_s[i] = q[i] + 0.5 * h * v[i];
-        v2[i] = v[i] + 0.5 * h * a1[i];
-    }
-    let a2 = accel(&q_s, &v2)?;
-    for i in 0..N {
-        q_s[i] = q[i] + 0.5 * h * v2[i];
-        v3[i] = v[i] + 0.5 * h * a2[i];
-    }
-    let a3 = accel(&q_s, &v3)?;
-    for i in 0..N {
-        q_s[i] = q[i] + h * v3[i];
-        v4[i] = v[i] + h * a3[i];
-    }
-    let a4 = accel(&q_s, &v4)?;
-    for i in 0..N {
         q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
         v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
     }
@@ -193,11 +203,10 @@ mod tests {
         assert_eq!([q[0], v[0]], x, "the same numbers, bit for bit");
     }
 
-    /// ẋ = λ x over 1 s in steps of h: the error of a fourth-order method falls 16-fold when h
-    /// halves.
-    /// The fixed-size step against the slice one on a two-joint system whose joints interact.
+    /// The step with its stages on the stack against the step with preallocated stages, on a
+    /// two-joint system whose joints interact.
     #[test]
-    fn the_fixed_size_step_is_the_slice_step() {
+    fn the_step_on_the_stack_is_the_step_on_preallocated_stages() {
         let accel = |q: &[f64], v: &[f64], a: &mut [f64]| {
             a[0] = pendulum(q[0], v[0]) + 0.2 * (q[1] - q[0]);
             a[1] = pendulum(q[1], v[1]) - 0.7 * v[0] * v[1];
@@ -237,6 +246,8 @@ mod tests {
         assert_eq!((q, v), ([1.0, 2.0], [3.0, 4.0]));
     }
 
+    /// ẋ = λ x over 1 s in steps of h: the error of a fourth-order method falls 16-fold when h
+    /// halves.
     #[test]
     fn the_first_order_step_is_fourth_order() {
         let lambda = -2.0;

@@ -63,6 +63,7 @@ pub mod model;
 pub mod planar;
 pub mod scalar;
 pub mod sensing;
+mod size;
 pub mod verify;
 
 pub use error::ModelError;

@@ -460,7 +460,11 @@ fn at_dynamics_sized<const N: usize>(
     } else {
         let (tau, bias) = (array::<N>(tau), array::<N>(dynamics.tau.as_slice()));
         let mut command: [f64; N] = std::array::from_fn(|i| tau[i] - bias[i]);
-        cholesky::solve_fixed::<N>(dynamics.mass_cholesky.as_slice(), &mut command);
+        cholesky::solve_slice(
+            crate::size::Const::<N>,
+            dynamics.mass_cholesky.as_slice(),
+            &mut command,
+        );
         command
     };
     let g = &guard.params;

@@ -1,52 +1,25 @@
-//! A small dense solve on preallocated buffers.
+//! Small dense linear algebra on preallocated buffers: a solve and a product.
 //!
-//! Written here because nalgebra's `LU` consumes and reallocates its matrix and permutation for
-//! dynamic sizes; the controller step must not allocate. As in [`crate::cholesky`], sizes up to
-//! [`crate::cholesky::FIXED_MAX`] run the same loops with the size known at compile time
-//! (unrolled, the same results bit for bit): at n = 3 the loop overhead is most of the cost.
+//! [`solve_slices`] solves A X = B by Gaussian elimination with partial pivoting (the row of
+//! the largest |entry| in each column brought up, the rows below eliminated, then back
+//! substitution), A n × n and B n × k column-major; a zero or non-finite pivot fails with its
+//! column. [`gemm_acc`] forms C ← C + α A B by columns of C, then by k. Both exist because
+//! nalgebra's `LU` and `gemm` allocate for dynamic sizes and the controller step must not. The
+//! solve is one body generic over the size ([`crate::size`]).
 
-use nalgebra::DMatrix;
+use crate::size::Dim;
 
-use crate::cholesky::with_fixed_size;
-
-/// `N`, or `n` for `N` = 0.
+/// Solves `A X = B` in place by Gaussian elimination with partial pivoting, on column-major
+/// storage: `a` n × n (entry (i, j) at `i + j n`) is destroyed, `b` (n × `cols`) holds X on
+/// return. Fails with the column of a zero pivot.
 #[inline(always)]
-const fn size<const N: usize>(n: usize) -> usize {
-    if N == 0 {
-        n
-    } else {
-        N
-    }
-}
-
-/// Solves `A X = B` in place by Gaussian elimination with partial pivoting: `a` is destroyed,
-/// `b` holds X on return. Fails with the column of a zero pivot.
-pub(crate) fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Result<(), usize> {
-    let n = a.nrows();
-    assert!(a.ncols() == n && b.nrows() == n, "a square system");
-    let cols = b.ncols();
-    with_fixed_size!(n, solve_slices(a.as_mut_slice(), b.as_mut_slice(), n, cols))
-}
-
-/// [`solve_in_place`] for an N × N `a` and an N × `cols` `b` in column-major storage of the
-/// size known at compile time (N ≥ 1): the same operations.
-pub(crate) fn solve_fixed<const N: usize>(
+pub(crate) fn solve_slices<N: Dim>(
+    n: N,
     a: &mut [f64],
     b: &mut [f64],
     cols: usize,
 ) -> Result<(), usize> {
-    solve_slices::<N>(a, b, N, cols)
-}
-
-/// [`solve_in_place`] on column-major storage (entry (i, j) of a at `i + j n`), N = n or 0.
-#[inline(always)]
-fn solve_slices<const N: usize>(
-    a: &mut [f64],
-    b: &mut [f64],
-    n: usize,
-    cols: usize,
-) -> Result<(), usize> {
-    let n = size::<N>(n);
+    let n = n.value();
     let (a, b) = (&mut a[..n * n], &mut b[..n * cols]);
     for col in 0..n {
         let mut pivot = col;
@@ -96,8 +69,9 @@ fn solve_slices<const N: usize>(
 }
 
 /// C ← C + α A B for small dense matrices, without the packing buffers nalgebra's `gemm` (via
-/// matrixmultiply) allocates above a size threshold. The shapes are checked once; the entries are
-/// then read without per-entry index checks, which at n = 3 cost as much as the products.
+/// matrixmultiply) allocates above a size threshold; the terms whose entry of α B is zero are
+/// skipped. The shapes are checked once; the entries are then read without per-entry index
+/// checks, which at n = 3 cost as much as the products.
 pub(crate) fn gemm_acc(
     mut c: nalgebra::DMatrixViewMut<f64>,
     alpha: f64,
@@ -106,37 +80,11 @@ pub(crate) fn gemm_acc(
 ) {
     let (rows, inner, cols) = (a.nrows(), a.ncols(), b.ncols());
     assert!(b.nrows() == inner && c.nrows() == rows && c.ncols() == cols);
-    with_fixed_size!(rows, gemm_acc_rows(&mut c, alpha, &a, &b))
-}
-
-/// [`gemm_acc`] with the rows of C (its innermost loop) `N`, or read at run time for N = 0;
-/// shapes checked by the caller. For N > 0 each column of C is accumulated in registers (the
-/// same sums in the same order) and stored once.
-#[inline(always)]
-fn gemm_acc_rows<const N: usize>(
-    c: &mut nalgebra::DMatrixViewMut<f64>,
-    alpha: f64,
-    a: &nalgebra::DMatrixView<f64>,
-    b: &nalgebra::DMatrixView<f64>,
-) {
-    let (rows, inner, cols) = (size::<N>(a.nrows()), a.ncols(), b.ncols());
     for j in 0..cols {
-        let mut column = [0.0; N];
-        for (i, x) in column.iter_mut().enumerate() {
-            // SAFETY: i < N = rows = c.nrows(), j < cols = c.ncols().
-            *x = unsafe { *c.get_unchecked((i, j)) };
-        }
         for k in 0..inner {
             // SAFETY: k < inner = b.nrows(), j < cols = b.ncols() (asserted above).
             let bkj = alpha * unsafe { *b.get_unchecked((k, j)) };
             if bkj == 0.0 {
-                continue;
-            }
-            if N > 0 {
-                for (i, x) in column.iter_mut().enumerate() {
-                    // SAFETY: i < N = rows = a.nrows(), k < a.ncols().
-                    *x += unsafe { *a.get_unchecked((i, k)) } * bkj;
-                }
                 continue;
             }
             for i in 0..rows {
@@ -146,17 +94,25 @@ fn gemm_acc_rows<const N: usize>(
                 }
             }
         }
-        for (i, x) in column.iter().enumerate() {
-            // SAFETY: as above.
-            unsafe { *c.get_unchecked_mut((i, j)) = *x };
-        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cholesky::FIXED_MAX;
+    use crate::size::{with_size, Dyn, FIXED_MAX};
+    use nalgebra::DMatrix;
+
+    /// The solve of the n × n `a` and the n-row `b`, at n known at compile time for n ≤ 7.
+    fn solve_in_place(a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) -> Result<(), usize> {
+        let cols = b.ncols();
+        with_size!(a.nrows(), |n| solve_slices(
+            n,
+            a.as_mut_slice(),
+            b.as_mut_slice(),
+            cols
+        ))
+    }
 
     /// A well-conditioned n × n matrix whose first pivot is zero (so the solve must swap rows).
     fn matrix(n: usize) -> DMatrix<f64> {
@@ -178,22 +134,31 @@ mod tests {
         }
     }
 
+    /// The body at a size known at compile time gives the solution of the body at the size
+    /// read at run time, bit for bit.
     #[test]
-    fn fixed_sizes_give_the_run_time_size_results_exactly() {
+    fn a_size_known_at_compile_time_gives_the_run_time_sizes_solution() {
         for n in 2..=FIXED_MAX {
             let a = matrix(n);
             let b = DMatrix::from_fn(n, 3, |i, j| 1.0 / (1.0 + i as f64 + j as f64));
             let (mut a1, mut b1) = (a.clone(), b.clone());
             let (mut a2, mut b2) = (a.clone(), b.clone());
             solve_in_place(&mut a1, &mut b1).unwrap();
-            solve_slices::<0>(a2.as_mut_slice(), b2.as_mut_slice(), n, 3).unwrap();
+            solve_slices(Dyn(n), a2.as_mut_slice(), b2.as_mut_slice(), 3).unwrap();
             assert_eq!(b1, b2, "solve, n = {n}");
-            let (mut c1, mut c2) = (b.clone(), b.clone());
-            gemm_acc(c1.as_view_mut(), -0.7, a.as_view(), b.as_view());
-            gemm_acc_rows::<0>(&mut c2.as_view_mut(), -0.7, &a.as_view(), &b.as_view());
-            assert_eq!(c1, c2, "gemm, n = {n}");
+        }
+    }
+
+    #[test]
+    fn the_product_adds_alpha_a_b() {
+        for n in 2..=FIXED_MAX + 2 {
+            let a = matrix(n);
+            let mut b = DMatrix::from_fn(n, 3, |i, j| 1.0 / (1.0 + i as f64 + j as f64));
+            b[(1, 2)] = 0.0;
+            let mut c = b.clone();
+            gemm_acc(c.as_view_mut(), -0.7, a.as_view(), b.as_view());
             let expected = &b - 0.7 * &a * &b;
-            assert!((&c1 - expected).amax() < 1e-12, "gemm, n = {n}");
+            assert!((&c - expected).amax() < 1e-12, "gemm, n = {n}");
         }
     }
 

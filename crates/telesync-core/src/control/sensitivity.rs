@@ -16,10 +16,17 @@
 //! S_q⁺ = R_q + h/2 S_v⁺, S_I⁺ = R_I − h/2 J S_q⁺,
 //!
 //! with R = (I + h/2 A) S + h B split into rows R_q, R_v, R_I.
+//!
+//! The step is one body generic over n and m ([`crate::size`]), dispatched on once per step:
+//! for sizes known at compile time its blocks live on the stack, for sizes read at run time in
+//! the integrator's preallocated buffers. Every product is formed, none skipped.
 
 use nalgebra::DMatrix;
 
 use super::closed_loop::Linearization;
+use super::linalg::{gemm_acc, solve_slices};
+use crate::lanes::F64x2;
+use crate::size::{self, with_sizes, Dim, Size};
 
 /// The blocks of A that the implicit solve of a step reads: ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂q_I and J
 /// (the position and integral rows of A are [0, I, 0] and [−J, 0, 0]). For the trapezoid they
@@ -49,7 +56,6 @@ impl<'a> From<&'a Linearization> for StiffPart<'a> {
         }
     }
 }
-use super::linalg::{gemm_acc, solve_in_place};
 
 /// S = ∂ξ/∂τ_O ((2n + m) × n) and the scratch its step needs.
 #[derive(Debug, Clone)]
@@ -58,11 +64,18 @@ pub struct SensitivityIntegrator {
     pub s: DMatrix<f64>,
     n: usize,
     m: usize,
-    r_q: DMatrix<f64>,
-    r_v: DMatrix<f64>,
-    r_i: DMatrix<f64>,
-    lhs: DMatrix<f64>,
-    tmp_mn: DMatrix<f64>,
+    /// R_v of the implicit-trapezoid step (n × n), from [`Self::trapezoid_rhs`].
+    rhs: DMatrix<f64>,
+    /// The step's blocks for sizes read at run time.
+    heap: Heap,
+}
+
+/// Column-major storage of the step's blocks for sizes read at run time: S_q, S_v, R_q, R_v and
+/// the step matrix (n × n each), S_I, R_I and a temporary (m × n each).
+#[derive(Debug, Clone)]
+struct Heap {
+    square: [Vec<f64>; 5],
+    wide: [Vec<f64>; 3],
 }
 
 impl SensitivityIntegrator {
@@ -72,11 +85,11 @@ impl SensitivityIntegrator {
             s: DMatrix::zeros(2 * n + m, n),
             n,
             m,
-            r_q: DMatrix::zeros(n, n),
-            r_v: DMatrix::zeros(n, n),
-            r_i: DMatrix::zeros(m, n),
-            lhs: DMatrix::zeros(n, n),
-            tmp_mn: DMatrix::zeros(m, n),
+            rhs: DMatrix::zeros(n, n),
+            heap: Heap {
+                square: std::array::from_fn(|_| vec![0.0; n * n]),
+                wide: std::array::from_fn(|_| vec![0.0; m * n]),
+            },
         }
     }
 
@@ -99,10 +112,10 @@ impl SensitivityIntegrator {
     /// if the step matrix is singular (S is then left unchanged).
     pub fn step_trapezoid(&mut self, lin: &Linearization, h: f64) -> Result<(), usize> {
         self.trapezoid_rhs(lin, h);
-        self.solve(lin.into(), h)
+        self.step(&lin.into(), None, h)
     }
 
-    /// R_v of the implicit-trapezoid step into `self.r_v`.
+    /// R_v of the implicit-trapezoid step into `self.rhs`.
     fn trapezoid_rhs(&mut self, lin: &Linearization, h: f64) {
         let (n, m) = (self.n, self.m);
         let half = 0.5 * h;
@@ -110,26 +123,26 @@ impl SensitivityIntegrator {
         let s_v = self.s.rows(n, n);
         let s_i = self.s.rows(2 * n, m);
         // R_v = S_v + h/2 (A_qq S_q + A_qv S_v + A_qi S_I) + h M⁻¹
-        self.r_v.copy_from(&s_v);
+        self.rhs.copy_from(&s_v);
         gemm_acc(
-            self.r_v.as_view_mut(),
+            self.rhs.as_view_mut(),
             half,
             lin.dqdd_dq.as_view(),
             s_q.as_view(),
         );
         gemm_acc(
-            self.r_v.as_view_mut(),
+            self.rhs.as_view_mut(),
             half,
             lin.dqdd_dv.as_view(),
             s_v.as_view(),
         );
         gemm_acc(
-            self.r_v.as_view_mut(),
+            self.rhs.as_view_mut(),
             half,
             lin.dqdd_dqi.as_view(),
             s_i.as_view(),
         );
-        self.r_v.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
+        self.rhs.zip_apply(&lin.dqdd_dtau, |r, w| *r += h * w);
     }
 
     /// Advances S by one implicit–explicit step: the stiff linear part L (the PID acting through
@@ -147,142 +160,62 @@ impl SensitivityIntegrator {
         rate_v: &DMatrix<f64>,
         h: f64,
     ) -> Result<(), usize> {
-        let n = self.n;
-        macro_rules! fixed {
-            ($($size:literal)*) => {
-                match (n, self.m) {
-                    $(
-                        ($size, 1) => return fixed::step_implicit_explicit::<$size, 1>(self, stiff, rate_v, h),
-                        ($size, 2) => return fixed::step_implicit_explicit::<$size, 2>(self, stiff, rate_v, h),
-                        ($size, 3) => return fixed::step_implicit_explicit::<$size, 3>(self, stiff, rate_v, h),
-                    )*
-                    _ => {}
-                }
-            };
-        }
-        fixed!(1 2 3 4 5 6 7);
-        self.step_implicit_explicit_general(stiff, rate_v, h)
+        self.step(stiff, Some(rate_v), h)
     }
 
-    /// [`SensitivityIntegrator::step_implicit_explicit`] with the size read at run time.
-    fn step_implicit_explicit_general(
+    /// One step with the blocks of `lin`: implicit–explicit with the explicit rate `rate_v`,
+    /// or the trapezoid with R_v in `self.rhs` for `None`.
+    fn step(
         &mut self,
-        stiff: &StiffPart,
-        rate_v: &DMatrix<f64>,
+        lin: &StiffPart,
+        rate_v: Option<&DMatrix<f64>>,
         h: f64,
     ) -> Result<(), usize> {
-        let (n, m) = (self.n, self.m);
-        let half = 0.5 * h;
-        let s_q = self.s.rows(0, n);
-        let s_v = self.s.rows(n, n);
-        let s_i = self.s.rows(2 * n, m);
-        // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
-        self.r_v.copy_from(&s_v);
-        self.r_v.zip_apply(rate_v, |r, d| *r += h * d);
-        gemm_acc(
-            self.r_v.as_view_mut(),
-            -half,
-            stiff.dqdd_dq.as_view(),
-            s_q.as_view(),
-        );
-        gemm_acc(
-            self.r_v.as_view_mut(),
-            -half,
-            stiff.dqdd_dv.as_view(),
-            s_v.as_view(),
-        );
-        gemm_acc(
-            self.r_v.as_view_mut(),
-            -half,
-            stiff.dqdd_dqi.as_view(),
-            s_i.as_view(),
-        );
-        self.solve_general(*stiff, h)
+        with_sizes!(self.n, self.m, |n, m| self.step_sized(n, m, lin, rate_v, h))
     }
 
-    /// Solves (I − h/2 A) S⁺ = R for A with the blocks of `lin`, `self.r_v` holding R_v on
-    /// entry; R_q = S_q + h/2 S_v and R_I = S_I − h/2 J S_q are formed here.
-    fn solve(&mut self, lin: StiffPart, h: f64) -> Result<(), usize> {
-        let n = self.n;
-        macro_rules! fixed {
-            ($($size:literal)*) => {
-                match (n, self.m) {
-                    $(
-                        ($size, 1) => return fixed::solve::<$size, 1>(self, &lin, h),
-                        ($size, 2) => return fixed::solve::<$size, 2>(self, &lin, h),
-                        ($size, 3) => return fixed::solve::<$size, 3>(self, &lin, h),
-                    )*
-                    _ => {}
-                }
-            };
+    /// [`Self::step`] for n joints and m task axes: S's blocks copied out, R_v formed (or
+    /// copied from `self.rhs`), the step solved, S written on success.
+    #[inline(always)]
+    fn step_sized<N: Size, M: Size>(
+        &mut self,
+        n: N,
+        m: M,
+        lin: &StiffPart,
+        rate_v: Option<&DMatrix<f64>>,
+        h: f64,
+    ) -> Result<(), usize> {
+        let (nn, mn) = (n.value() * n.value(), m.value() * n.value());
+        let mut square = [(); 5].map(|_| size::block::<N, N>());
+        let mut wide = [(); 3].map(|_| size::block::<M, N>());
+        let [sq, sv, rq, rv, lhs] = &mut square;
+        let [si, ri, tmp] = &mut wide;
+        let [hq, hv, hrq, hrv, hlhs] = &mut self.heap.square;
+        let [hi, hri, htmp] = &mut self.heap.wide;
+        let mut work = Work {
+            s_q: size::storage::<N, N>(sq, hq, nn),
+            s_v: size::storage::<N, N>(sv, hv, nn),
+            s_i: size::storage::<M, N>(si, hi, mn),
+            r_q: size::storage::<N, N>(rq, hrq, nn),
+            r_v: size::storage::<N, N>(rv, hrv, nn),
+            r_i: size::storage::<M, N>(ri, hri, mn),
+            lhs: size::storage::<N, N>(lhs, hlhs, nn),
+            tmp: size::storage::<M, N>(tmp, htmp, mn),
+        };
+        let (rows, tasks) = (n.value(), m.value());
+        let ld = 2 * rows + tasks;
+        let s = self.s.as_mut_slice();
+        load(rows, rows, work.s_q, s, ld, 0);
+        load(rows, rows, work.s_v, s, ld, rows);
+        load(tasks, rows, work.s_i, s, ld, 2 * rows);
+        match rate_v {
+            Some(rate_v) => work.explicit_rhs(n, m, lin, rate_v.as_slice(), h),
+            None => work.r_v.copy_from_slice(&self.rhs.as_slice()[..nn]),
         }
-        fixed!(1 2 3 4 5 6 7);
-        self.solve_general(lin, h)
-    }
-
-    /// [`SensitivityIntegrator::solve`] with the size read at run time.
-    fn solve_general(&mut self, lin: StiffPart, h: f64) -> Result<(), usize> {
-        let (n, m) = (self.n, self.m);
-        let half = 0.5 * h;
-        let s_q = self.s.rows(0, n);
-        let s_v = self.s.rows(n, n);
-        let s_i = self.s.rows(2 * n, m);
-        // R_q = S_q + h/2 S_v
-        self.r_q.copy_from(&s_q);
-        self.r_q.zip_apply(&s_v, |r, sv| *r += half * sv);
-        // R_I = S_I − h/2 J S_q
-        self.r_i.copy_from(&s_i);
-        gemm_acc(
-            self.r_i.as_view_mut(),
-            -half,
-            lin.task_jacobian.as_view(),
-            s_q.as_view(),
-        );
-        // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
-        self.lhs.fill_with_identity();
-        self.lhs.zip_apply(lin.dqdd_dv, |l, a| *l -= half * a);
-        self.lhs
-            .zip_apply(lin.dqdd_dq, |l, a| *l -= half * half * a);
-        gemm_acc(
-            self.lhs.as_view_mut(),
-            half * half * half,
-            lin.dqdd_dqi.as_view(),
-            lin.task_jacobian.as_view(),
-        );
-        // Right side, built in r_v: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
-        gemm_acc(
-            self.r_v.as_view_mut(),
-            half,
-            lin.dqdd_dq.as_view(),
-            self.r_q.as_view(),
-        );
-        self.tmp_mn.copy_from(&self.r_i);
-        gemm_acc(
-            self.tmp_mn.as_view_mut(),
-            -half,
-            lin.task_jacobian.as_view(),
-            self.r_q.as_view(),
-        );
-        gemm_acc(
-            self.r_v.as_view_mut(),
-            half,
-            lin.dqdd_dqi.as_view(),
-            self.tmp_mn.as_view(),
-        );
-        solve_in_place(&mut self.lhs, &mut self.r_v)?;
-        // Back-substitution into S.
-        let (mut rows_q, mut rest) = self.s.rows_range_pair_mut(0..n, n..2 * n + m);
-        rows_q.copy_from(&self.r_q);
-        rows_q.zip_apply(&self.r_v, |s, sv| *s += half * sv);
-        rest.rows_mut(0, n).copy_from(&self.r_v);
-        let mut rows_i = rest.rows_mut(n, m);
-        rows_i.copy_from(&self.r_i);
-        gemm_acc(
-            rows_i.as_view_mut(),
-            -half,
-            lin.task_jacobian.as_view(),
-            rows_q.as_view(),
-        );
+        work.solve(n, m, lin, h)?;
+        store(rows, rows, work.r_q, s, ld, 0);
+        store(rows, rows, work.r_v, s, ld, rows);
+        store(tasks, rows, work.r_i, s, ld, 2 * rows);
         Ok(())
     }
 
@@ -351,206 +284,132 @@ fn all_finite(x: &[f64]) -> bool {
     sum == 0.0
 }
 
-/// The step for chains of up to [`crate::cholesky::FIXED_MAX`] joints with the sizes N = n and
-/// M = m (1 to 3 task axes) known at compile time: S's blocks and the stiff part copied into
-/// arrays on the stack, without DMatrix views, strided iterators and index checks, which at
-/// n = 3 cost more than the arithmetic, and every loop without a branch. The products are those
-/// of the run-time-size step in its order, which skips the terms whose factor of B is zero: a
-/// skipped term is an exact zero (for finite entries), so both give the same S (equal entries;
-/// a zero may differ in sign).
-mod fixed {
-    use nalgebra::DMatrix;
+/// The blocks of one step, each column-major with its rows as leading dimension: S_q, S_v,
+/// R_q, R_v and the step matrix n × n; S_I, R_I and a temporary m × n.
+struct Work<'a> {
+    s_q: &'a mut [f64],
+    s_v: &'a mut [f64],
+    s_i: &'a mut [f64],
+    r_q: &'a mut [f64],
+    r_v: &'a mut [f64],
+    r_i: &'a mut [f64],
+    lhs: &'a mut [f64],
+    tmp: &'a mut [f64],
+}
 
-    use super::{SensitivityIntegrator, StiffPart};
-    use crate::control::linalg::solve_fixed;
-    use crate::lanes::F64x2;
-
-    /// Column-major block: `a[j][i]` is entry (i, j).
-    type Block<const R: usize, const C: usize> = [[f64; R]; C];
-
-    /// Rows `row0..row0 + R`, columns `0..C` of the column-major `src` (leading dimension `ld`),
-    /// its extent checked once.
+impl Work<'_> {
+    /// R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I), `rate_v` Ṡ_v (n × n).
     #[inline(always)]
-    fn load<const R: usize, const C: usize>(src: &[f64], ld: usize, row0: usize) -> Block<R, C> {
-        let src = &src[row0..row0 + (C - 1) * ld + R];
-        let mut out = [[0.0; R]; C];
-        for (j, column) in out.iter_mut().enumerate() {
-            column.copy_from_slice(&src[j * ld..j * ld + R]);
-        }
-        out
-    }
-
-    /// The inverse of [`load`].
-    #[inline(always)]
-    fn store<const R: usize, const C: usize>(
-        block: &Block<R, C>,
-        dst: &mut [f64],
-        ld: usize,
-        row0: usize,
-    ) {
-        let dst = &mut dst[row0..row0 + (C - 1) * ld + R];
-        for (j, column) in block.iter().enumerate() {
-            dst[j * ld..j * ld + R].copy_from_slice(column);
-        }
-    }
-
-    /// C ← C + α A B, in the order of [`crate::control::linalg::gemm_acc`] (by column of C,
-    /// then by k), every term added (gemm_acc skips those with a zero entry of α B).
-    #[inline(always)]
-    fn gemm<const R: usize, const K: usize, const C: usize>(
-        c: &mut Block<R, C>,
-        alpha: f64,
-        a: &Block<R, K>,
-        b: &Block<K, C>,
-    ) {
-        for (cj, bj) in c.iter_mut().zip(b) {
-            // α B's column, two entries at a time.
-            let mut scaled = [0.0; K];
-            for k in (0..K - 1).step_by(2) {
-                [scaled[k], scaled[k + 1]] = F64x2::splat(alpha)
-                    .mul(F64x2::new(bj[k], bj[k + 1]))
-                    .lanes();
-            }
-            if K % 2 == 1 {
-                scaled[K - 1] = alpha * bj[K - 1];
-            }
-            for k in 0..K {
-                let bkj = scaled[k];
-                let pair = F64x2::splat(bkj);
-                // Rows two at a time in the lanes of one instruction, the last of an odd R alone.
-                for i in (0..R - 1).step_by(2) {
-                    let (ci, ai) = (
-                        F64x2::new(cj[i], cj[i + 1]),
-                        F64x2::new(a[k][i], a[k][i + 1]),
-                    );
-                    [cj[i], cj[i + 1]] = ci.add(ai.mul(pair)).lanes();
-                }
-                if R % 2 == 1 {
-                    cj[R - 1] += a[k][R - 1] * bkj;
-                }
-            }
-        }
-    }
-
-    /// y ← y ± α x entry by entry (`op` (y, α x) is y + α x or y − α x), two entries at a time
-    /// in the lanes of one instruction on the contiguous storage, the last of an odd count alone.
-    #[inline(always)]
-    fn axpy<const R: usize, const C: usize>(
-        y: &mut Block<R, C>,
-        alpha: f64,
-        x: &Block<R, C>,
-        op: impl Fn(F64x2, F64x2) -> F64x2,
-    ) {
-        let (y, x) = (y.as_flattened_mut(), x.as_flattened());
-        let a = F64x2::splat(alpha);
-        for e in (0..R * C - 1).step_by(2) {
-            let (ye, xe) = (F64x2::new(y[e], y[e + 1]), F64x2::new(x[e], x[e + 1]));
-            [y[e], y[e + 1]] = op(ye, a.mul(xe)).lanes();
-        }
-        if R * C % 2 == 1 {
-            let last = R * C - 1;
-            [y[last], _] = op(F64x2::splat(y[last]), F64x2::splat(alpha * x[last])).lanes();
-        }
-    }
-
-    /// S, the stiff blocks and J on the stack, for n = N and m = M.
-    struct Blocks<const N: usize, const M: usize> {
-        s_q: Block<N, N>,
-        s_v: Block<N, N>,
-        s_i: Block<M, N>,
-        a_qq: Block<N, N>,
-        a_qv: Block<N, N>,
-        a_qi: Block<N, M>,
-        jac: Block<M, N>,
-    }
-
-    impl<const N: usize, const M: usize> Blocks<N, M> {
-        #[inline(always)]
-        fn load(integrator: &SensitivityIntegrator, lin: &StiffPart) -> Self {
-            let (s, ld) = (integrator.s.as_slice(), 2 * N + M);
-            Self {
-                s_q: load(s, ld, 0),
-                s_v: load(s, ld, N),
-                s_i: load(s, ld, 2 * N),
-                a_qq: load(lin.dqdd_dq.as_slice(), N, 0),
-                a_qv: load(lin.dqdd_dv.as_slice(), N, 0),
-                a_qi: load(lin.dqdd_dqi.as_slice(), N, 0),
-                jac: load(lin.task_jacobian.as_slice(), M, 0),
-            }
-        }
-    }
-
-    /// [`SensitivityIntegrator::step_implicit_explicit`] for n = N.
-    #[inline(always)]
-    pub(super) fn step_implicit_explicit<const N: usize, const M: usize>(
-        integrator: &mut SensitivityIntegrator,
-        stiff: &StiffPart,
-        rate_v: &DMatrix<f64>,
-        h: f64,
-    ) -> Result<(), usize> {
-        let half = 0.5 * h;
-        let b = Blocks::<N, M>::load(integrator, stiff);
-        let rate: Block<N, N> = load(rate_v.as_slice(), N, 0);
-        // R_v = S_v + h Ṡ_v − h/2 (L_qq S_q + L_qv S_v + L_qi S_I)
-        let mut r_v = b.s_v;
-        axpy(&mut r_v, h, &rate, |y, t| y.add(t));
-        gemm(&mut r_v, -half, &b.a_qq, &b.s_q);
-        gemm(&mut r_v, -half, &b.a_qv, &b.s_v);
-        gemm(&mut r_v, -half, &b.a_qi, &b.s_i);
-        finish(integrator, &b, r_v, h)
-    }
-
-    /// The solve of [`SensitivityIntegrator`] for n = N, R_v in `integrator.r_v`.
-    #[inline(always)]
-    pub(super) fn solve<const N: usize, const M: usize>(
-        integrator: &mut SensitivityIntegrator,
+    fn explicit_rhs<N: Dim, M: Dim>(
+        &mut self,
+        n: N,
+        m: M,
         lin: &StiffPart,
+        rate_v: &[f64],
         h: f64,
-    ) -> Result<(), usize> {
-        let b = Blocks::<N, M>::load(integrator, lin);
-        let r_v = load(integrator.r_v.as_slice(), N, 0);
-        finish(integrator, &b, r_v, h)
+    ) {
+        let (n, m) = (n.value(), m.value());
+        let half = 0.5 * h;
+        self.r_v.copy_from_slice(self.s_v);
+        axpy(self.r_v, h, rate_v, F64x2::add);
+        gemm(n, n, n, self.r_v, -half, lin.dqdd_dq.as_slice(), self.s_q);
+        gemm(n, n, n, self.r_v, -half, lin.dqdd_dv.as_slice(), self.s_v);
+        gemm(n, m, n, self.r_v, -half, lin.dqdd_dqi.as_slice(), self.s_i);
     }
 
-    /// (I − h/2 A) S⁺ = R from R_v, as the run-time-size solve; S is written only on success.
+    /// (I − h/2 A) S⁺ = R from R_v in `r_v`, A with the blocks of `lin`: S_q⁺ into `r_q`, S_v⁺
+    /// into `r_v`, S_I⁺ into `r_i`.
     #[inline(always)]
-    fn finish<const N: usize, const M: usize>(
-        integrator: &mut SensitivityIntegrator,
-        b: &Blocks<N, M>,
-        mut r_v: Block<N, N>,
-        h: f64,
-    ) -> Result<(), usize> {
+    fn solve<N: Dim, M: Dim>(&mut self, n: N, m: M, lin: &StiffPart, h: f64) -> Result<(), usize> {
+        let (rows, m) = (n.value(), m.value());
         let half = 0.5 * h;
+        let (a_qq, a_qv) = (lin.dqdd_dq.as_slice(), lin.dqdd_dv.as_slice());
+        let (a_qi, jac) = (lin.dqdd_dqi.as_slice(), lin.task_jacobian.as_slice());
         // R_q = S_q + h/2 S_v, R_I = S_I − h/2 J S_q
-        let mut r_q = b.s_q;
-        axpy(&mut r_q, half, &b.s_v, |y, t| y.add(t));
-        let mut r_i = b.s_i;
-        gemm(&mut r_i, -half, &b.jac, &b.s_q);
+        self.r_q.copy_from_slice(self.s_q);
+        axpy(self.r_q, half, self.s_v, F64x2::add);
+        self.r_i.copy_from_slice(self.s_i);
+        gemm(m, rows, rows, self.r_i, -half, jac, self.s_q);
         // Left side: I − h/2 A_qv − h²/4 A_qq + h³/8 A_qi J.
-        let mut lhs = [[0.0; N]; N];
-        for (j, column) in lhs.iter_mut().enumerate() {
-            column[j] = 1.0;
+        self.lhs.fill(0.0);
+        for j in 0..rows {
+            self.lhs[j + j * rows] = 1.0;
         }
-        axpy(&mut lhs, half, &b.a_qv, |y, t| y.sub(t));
-        axpy(&mut lhs, half * half, &b.a_qq, |y, t| y.sub(t));
-        gemm(&mut lhs, half * half * half, &b.a_qi, &b.jac);
+        axpy(self.lhs, half, a_qv, F64x2::sub);
+        axpy(self.lhs, half * half, a_qq, F64x2::sub);
+        gemm(rows, m, rows, self.lhs, half * half * half, a_qi, jac);
         // Right side: + h/2 A_qq R_q + h/2 A_qi (R_I − h/2 J R_q).
-        gemm(&mut r_v, half, &b.a_qq, &r_q);
-        let mut tmp = r_i;
-        gemm(&mut tmp, -half, &b.jac, &r_q);
-        gemm(&mut r_v, half, &b.a_qi, &tmp);
-        solve_fixed::<N>(lhs.as_flattened_mut(), r_v.as_flattened_mut(), N)?;
-        // Back-substitution into S.
-        let mut s_q = r_q;
-        axpy(&mut s_q, half, &r_v, |y, t| y.add(t));
-        let mut s_i = r_i;
-        gemm(&mut s_i, -half, &b.jac, &s_q);
-        let ld = 2 * N + M;
-        let s = integrator.s.as_mut_slice();
-        store(&s_q, s, ld, 0);
-        store(&r_v, s, ld, N);
-        store(&s_i, s, ld, 2 * N);
+        gemm(rows, rows, rows, self.r_v, half, a_qq, self.r_q);
+        self.tmp.copy_from_slice(self.r_i);
+        gemm(m, rows, rows, self.tmp, -half, jac, self.r_q);
+        gemm(rows, m, rows, self.r_v, half, a_qi, self.tmp);
+        solve_slices(n, self.lhs, self.r_v, rows)?;
+        // Back-substitution: S_q⁺ = R_q + h/2 S_v⁺, S_I⁺ = R_I − h/2 J S_q⁺.
+        axpy(self.r_q, half, self.r_v, F64x2::add);
+        gemm(m, rows, rows, self.r_i, -half, jac, self.r_q);
         Ok(())
+    }
+}
+
+/// Rows `row0..row0 + rows`, columns `0..cols` of the column-major `src` (leading dimension
+/// `ld`) into `dst` (rows × cols).
+#[inline(always)]
+fn load(rows: usize, cols: usize, dst: &mut [f64], src: &[f64], ld: usize, row0: usize) {
+    let (dst, src) = (&mut dst[..rows * cols], &src[..cols * ld]);
+    for j in 0..cols {
+        dst[j * rows..(j + 1) * rows].copy_from_slice(&src[row0 + j * ld..row0 + j * ld + rows]);
+    }
+}
+
+/// The inverse of [`load`].
+#[inline(always)]
+fn store(rows: usize, cols: usize, src: &[f64], dst: &mut [f64], ld: usize, row0: usize) {
+    let (src, dst) = (&src[..rows * cols], &mut dst[..cols * ld]);
+    for j in 0..cols {
+        dst[row0 + j * ld..row0 + j * ld + rows].copy_from_slice(&src[j * rows..(j + 1) * rows]);
+    }
+}
+
+/// C ← C + α A B (C rows × cols, A rows × inner, B inner × cols, column-major), by column of
+/// C, then by k, every term added; the rows two at a time in the lanes of one instruction, the
+/// last of an odd number alone.
+#[inline(always)]
+fn gemm(rows: usize, inner: usize, cols: usize, c: &mut [f64], alpha: f64, a: &[f64], b: &[f64]) {
+    let (c, a, b) = (
+        &mut c[..rows * cols],
+        &a[..rows * inner],
+        &b[..inner * cols],
+    );
+    for j in 0..cols {
+        let cj = &mut c[j * rows..(j + 1) * rows];
+        for k in 0..inner {
+            let bkj = alpha * b[k + j * inner];
+            let (ak, pair) = (&a[k * rows..(k + 1) * rows], F64x2::splat(bkj));
+            for i in (0..rows / 2).map(|p| 2 * p) {
+                let (ci, ai) = (F64x2::new(cj[i], cj[i + 1]), F64x2::new(ak[i], ak[i + 1]));
+                [cj[i], cj[i + 1]] = ci.add(ai.mul(pair)).lanes();
+            }
+            if rows % 2 == 1 {
+                cj[rows - 1] += ak[rows - 1] * bkj;
+            }
+        }
+    }
+}
+
+/// y ← op(y, α x) entry by entry (`op` adds or subtracts), x and y of one length, two entries
+/// at a time in the lanes of one instruction, the last of an odd count alone.
+#[inline(always)]
+fn axpy(y: &mut [f64], alpha: f64, x: &[f64], op: impl Fn(F64x2, F64x2) -> F64x2) {
+    let len = y.len();
+    let x = &x[..len];
+    let a = F64x2::splat(alpha);
+    for e in (0..len / 2).map(|p| 2 * p) {
+        let (ye, xe) = (F64x2::new(y[e], y[e + 1]), F64x2::new(x[e], x[e + 1]));
+        [y[e], y[e + 1]] = op(ye, a.mul(xe)).lanes();
+    }
+    if len % 2 == 1 {
+        let last = len - 1;
+        [y[last], _] = op(F64x2::splat(y[last]), F64x2::splat(alpha * x[last])).lanes();
     }
 }
 
@@ -576,32 +435,71 @@ mod tests {
         lin
     }
 
-    /// The fixed-size steps are the run-time-size steps with n known: the same S, bit for bit,
-    /// for every n the fixed sizes cover and every number of task axes, both schemes.
+    /// A = [[0, I, 0], [A_qq, A_qv, A_qi], [−J, 0, 0]] ((2n + m) square) from `lin`'s blocks.
+    fn full_a(lin: &Linearization, n: usize, m: usize) -> DMatrix<f64> {
+        let mut a = DMatrix::zeros(2 * n + m, 2 * n + m);
+        a.view_mut((0, n), (n, n)).fill_with_identity();
+        a.view_mut((n, 0), (n, n)).copy_from(&lin.dqdd_dq);
+        a.view_mut((n, n), (n, n)).copy_from(&lin.dqdd_dv);
+        a.view_mut((n, 2 * n), (n, m)).copy_from(&lin.dqdd_dqi);
+        a.view_mut((2 * n, 0), (m, n))
+            .copy_from(&(-&lin.task_jacobian));
+        a
+    }
+
+    /// Both steps solve their (2n + m)-square systems, as nalgebra's LU solves them to
+    /// rounding, for every n (known at compile time or not) and number of task axes: the
+    /// implicit–explicit (I − h/2 L) S⁺ = S + h Ṡ − h/2 L S and the trapezoid
+    /// (I − h/2 A) S⁺ = (I + h/2 A) S + h B. The sizes known at compile time give the numbers
+    /// of the same body at the sizes read at run time, bit for bit.
     #[test]
-    fn fixed_sizes_give_the_run_time_size_steps_exactly() {
-        for n in 1..=crate::cholesky::FIXED_MAX {
+    fn both_steps_solve_their_systems_at_every_size() {
+        let h = 0.002;
+        for n in 1..=crate::cholesky::FIXED_MAX + 2 {
             for m in 1..=3 {
                 let lin = linearization(n, m, n + m);
                 let rate_v = matrix(n, n, n * m, 5.0);
                 let mut start = SensitivityIntegrator::new(n, m);
                 start.s = matrix(2 * n + m, n, 3 * n + m, 0.02);
-                // A zero entry, as S = 0 has at the start: the skipped products must match too.
+                // A zero entry, as S = 0 has at the start.
                 start.s[(0, 0)] = 0.0;
-                let (mut fixed, mut general) = (start.clone(), start.clone());
-                fixed
-                    .step_implicit_explicit(&(&lin).into(), &rate_v, 0.002)
+                let a = full_a(&lin, n, m);
+                let implicit = DMatrix::identity(2 * n + m, 2 * n + m) - &a * (0.5 * h);
+                let lu = implicit.clone().lu();
+                let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).amax() <= 1e-11 * y.amax();
+                // Implicit–explicit: Ṡ's velocity rows are rate_v, the others A's.
+                let mut rate = &a * &start.s;
+                rate.rows_mut(n, n).copy_from(&rate_v);
+                let expected = lu
+                    .solve(&(&start.s + &rate * h - &a * &start.s * (0.5 * h)))
                     .unwrap();
-                general
-                    .step_implicit_explicit_general(&(&lin).into(), &rate_v, 0.002)
+                let (mut sized, mut run_time) = (start.clone(), start.clone());
+                sized
+                    .step_implicit_explicit(&(&lin).into(), &rate_v, h)
                     .unwrap();
-                assert_ne!(fixed.s, start.s, "n = {n}, m = {m}: the step moved S");
-                assert_eq!(fixed.s, general.s, "implicit–explicit, n = {n}, m = {m}");
-                let (mut fixed, mut general) = (start.clone(), start.clone());
-                fixed.step_trapezoid(&lin, 0.002).unwrap();
-                general.trapezoid_rhs(&lin, 0.002);
-                general.solve_general((&lin).into(), 0.002).unwrap();
-                assert_eq!(fixed.s, general.s, "trapezoid, n = {n}, m = {m}");
+                let (dn, dm) = (size::Dyn(n), size::Dyn(m));
+                run_time
+                    .step_sized(dn, dm, &(&lin).into(), Some(&rate_v), h)
+                    .unwrap();
+                assert_ne!(sized.s, start.s, "n = {n}, m = {m}: the step moved S");
+                assert!(
+                    close(&sized.s, &expected),
+                    "implicit–explicit, n = {n}, m = {m}"
+                );
+                assert_eq!(sized.s, run_time.s, "implicit–explicit, n = {n}, m = {m}");
+                // Trapezoid: B = [0; ∂q̈/∂τ_O; 0].
+                let mut b = DMatrix::zeros(2 * n + m, n);
+                b.rows_mut(n, n).copy_from(&lin.dqdd_dtau);
+                let explicit = DMatrix::identity(2 * n + m, 2 * n + m) + &a * (0.5 * h);
+                let expected = lu.solve(&(explicit * &start.s + b * h)).unwrap();
+                let (mut sized, mut run_time) = (start.clone(), start.clone());
+                sized.step_trapezoid(&lin, h).unwrap();
+                run_time.trapezoid_rhs(&lin, h);
+                run_time
+                    .step_sized(dn, dm, &(&lin).into(), None, h)
+                    .unwrap();
+                assert!(close(&sized.s, &expected), "trapezoid, n = {n}, m = {m}");
+                assert_eq!(sized.s, run_time.s, "trapezoid, n = {n}, m = {m}");
             }
         }
     }
@@ -667,7 +565,8 @@ mod tests {
         let result = integrator.step_implicit_explicit(&(&lin).into(), &rate_v, 0.002);
         assert_eq!(result, Err(0));
         assert_eq!(integrator.s, before);
-        let result = integrator.step_implicit_explicit_general(&(&lin).into(), &rate_v, 0.002);
+        let lin = (&lin).into();
+        let result = integrator.step_sized(size::Dyn(n), size::Dyn(m), &lin, Some(&rate_v), 0.002);
         assert_eq!(result, Err(0));
         assert_eq!(integrator.s, before);
     }

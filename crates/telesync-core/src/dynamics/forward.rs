@@ -79,8 +79,8 @@ pub(crate) trait MassMatrixAndBias: std::fmt::Debug + Send + Sync {
 }
 
 impl<const N: usize> MassMatrixAndBias for planar_chain::PlanarMassMatrixAndBias<N> {
-    /// [`solve_at_mass_matrix_and_bias`]'s operations with the size N known when compiled (the
-    /// fixed-size factor and solve, no dispatch on the size, no index checks).
+    /// [`solve_at_mass_matrix_and_bias`]'s operations with the factor and solve at the size N
+    /// known when compiled.
     fn forward_dynamics(
         &self,
         data: &mut RobotData<f64>,
@@ -100,8 +100,8 @@ impl<const N: usize> MassMatrixAndBias for planar_chain::PlanarMassMatrixAndBias
             data.mass_matrix.as_slice(),
             data.mass_cholesky.as_mut_slice(),
         );
-        cholesky::factor_fixed::<N>(m, l)?;
-        cholesky::solve_fixed::<N>(data.mass_cholesky.as_slice(), qdd);
+        cholesky::factor_slices(crate::size::Const::<N>, m, l)?;
+        cholesky::solve_slice(crate::size::Const::<N>, data.mass_cholesky.as_slice(), qdd);
         Ok(())
     }
 }

@@ -35,6 +35,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{PlanarChain, PlanarJoint};
 use crate::scalar::{seeded, Dual};
+use crate::size::Dim;
 use crate::{Real, RobotData, RobotModel};
 
 use super::Lift;
@@ -95,23 +96,22 @@ pub(crate) fn forward_kinematics<T: Real>(
     data: &mut RobotData<T>,
     q: &[T],
 ) {
-    crate::cholesky::with_fixed_size!(
-        model.dof(),
-        forward_kinematics_sized::<T>(model, chain, data, q)
-    )
+    crate::size::with_size!(model.dof(), |n| forward_kinematics_sized(
+        n, model, chain, data, q
+    ))
 }
 
-/// [`forward_kinematics`] for N = n joints known when compiled (N = 0: n read at run time):
-/// the same operations, the loop unrolled.
+/// [`forward_kinematics`] for n joints.
 #[inline(always)]
-fn forward_kinematics_sized<const N: usize, T: Real>(
+fn forward_kinematics_sized<N: Dim, T: Real>(
+    n: N,
     model: &RobotModel,
     chain: &PlanarChain,
     data: &mut RobotData<T>,
     q: &[T],
 ) {
     // Every buffer cut to n, so that the loop indexes without bounds checks.
-    let n = if N == 0 { model.dof() } else { N };
+    let n = n.value();
     let (joints, planar, q) = (&model.joints[..n], &chain.joints[..n], &q[..n]);
     let sin_cos = &mut data.sin_cos[..n];
     let (rotation, axis) = (&mut data.rotation[..n], &mut data.axis[..n]);
@@ -374,6 +374,7 @@ mod tests {
     use super::*;
     use crate::planar::{paper_slave, uniform_chain};
     use crate::scalar::seeded;
+    use crate::size::Dyn;
     use crate::{Inertial, Joint};
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
@@ -463,11 +464,11 @@ mod tests {
         all
     }
 
-    /// The forward kinematics with the chain's size known when compiled are those with the size
-    /// read at run time, bit for bit, in every field, in f64 and dual numbers: chains of 1 to 9
-    /// joints (the fixed sizes and past them), straight and with turned origins and axes −e_z.
+    /// The forward kinematics at the chain's size known when compiled are the same body's at
+    /// the size read at run time, bit for bit, in every field, in f64 and dual numbers: chains
+    /// of 1 to 9 joints, straight and with turned origins and axes −e_z.
     #[test]
-    fn the_fixed_size_forward_kinematics_are_the_run_time_sizes_bit_for_bit() {
+    fn the_forward_kinematics_at_a_compile_time_size_are_the_run_time_sizes_bit_for_bit() {
         let mut models = vec![paper_slave()];
         models.extend((1..=9).map(uniform_chain));
         models.extend((1..=9).map(turned_chain));
@@ -481,7 +482,7 @@ mod tests {
                     .collect();
                 let (mut fixed, mut run_time) = (RobotData::new(model), RobotData::new(model));
                 forward_kinematics(model, chain, &mut fixed, &q);
-                forward_kinematics_sized::<0, f64>(model, chain, &mut run_time, &q);
+                forward_kinematics_sized(Dyn(n), model, chain, &mut run_time, &q);
                 let (fixed, run_time) = (fields(&fixed), fields(&run_time));
                 let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&fixed), bits(&run_time), "n = {n}, q = {q:?}");
@@ -493,7 +494,7 @@ mod tests {
                     .collect();
                 let (mut fixed, mut run_time) = (RobotData::new(model), RobotData::new(model));
                 forward_kinematics(model, chain, &mut fixed, &q);
-                forward_kinematics_sized::<0, Dual<2>>(model, chain, &mut run_time, &q);
+                forward_kinematics_sized(Dyn(n), model, chain, &mut run_time, &q);
                 let parts = |x: &[Dual<2>]| {
                     x.iter()
                         .flat_map(|d| [d.re, d.eps[0], d.eps[1]])
