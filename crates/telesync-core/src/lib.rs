@@ -64,6 +64,7 @@ pub mod rng;
 pub mod robots;
 pub mod scalar;
 pub mod sensing;
+mod size;
 pub mod verify;
 
 pub use error::ModelError;
