@@ -279,15 +279,17 @@ mod planar3_step_parts {
     #[divan::bench]
     fn kinematics(bencher: divan::Bencher) {
         let (mut cl, q, _) = closed_loop();
-        bencher.bench_local(|| cl.kinematics(black_box(&q)));
+        bencher.bench_local(|| {
+            let _ = cl.kinematics(black_box(&q));
+        });
     }
 
     #[divan::bench]
     fn torque(bencher: divan::Bencher) {
         let (mut cl, q, v) = closed_loop();
-        cl.kinematics(&q);
+        let kinematics = cl.kinematics(&q);
         bencher.bench_local(|| {
-            cl.torque_at_kinematics(&point(&q, black_box(&v)));
+            let _ = cl.control_torque(kinematics, &point(&q, black_box(&v)));
             cl.torque[0]
         });
     }
@@ -301,11 +303,11 @@ mod planar3_step_parts {
             radius: 0.02,
             stamp: 0.0,
         }];
-        cl.kinematics(&q);
-        cl.torque_at_kinematics(&point(&q, &v));
+        let torque = cl.evaluate_torque(&point(&q, &v));
         bencher.bench_local(|| {
-            cl.sensitivity_rates_at_torque(&point(black_box(&q), &v), &s, &obstacles)
-                .unwrap()
+            let point = point(black_box(&q), &v);
+            let dynamics = cl.dynamics(torque, &point).unwrap();
+            cl.sensitivity_rates(dynamics, &point, &s, &obstacles)
                 .objective
         });
     }
@@ -314,12 +316,10 @@ mod planar3_step_parts {
     fn sensitivity_step(bencher: divan::Bencher) {
         let (mut cl, q, v) = closed_loop();
         let s = sensitivities().s;
-        cl.kinematics(&q);
-        cl.torque_at_kinematics(&point(&q, &v));
-        let rates = cl
-            .sensitivity_rates_at_torque(&point(&q, &v), &s, &[])
-            .unwrap()
-            .clone();
+        let point = point(&q, &v);
+        let torque = cl.evaluate_torque(&point);
+        let dynamics = cl.dynamics(torque, &point).unwrap();
+        let rates = cl.sensitivity_rates(dynamics, &point, &s, &[]).clone();
         let mut integrator = sensitivities();
         bencher.bench_local(|| {
             integrator.s.copy_from(&s);

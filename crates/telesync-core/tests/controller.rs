@@ -448,10 +448,9 @@ fn the_sensitivity_step_stays_bounded_where_the_loop_is_stiffest() {
                     s.step_trapezoid(lin, 0.002).unwrap();
                 }
                 SensitivityScheme::ImplicitExplicit => {
-                    closed_loop.evaluate_torque(&point);
-                    let rates = closed_loop
-                        .sensitivity_rates_at_torque(&point, &s.s, &[])
-                        .unwrap();
+                    let torque = closed_loop.evaluate_torque(&point);
+                    let dynamics = closed_loop.dynamics(torque, &point).unwrap();
+                    let rates = closed_loop.sensitivity_rates(dynamics, &point, &s.s, &[]);
                     s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, 0.002)
                         .unwrap();
                 }

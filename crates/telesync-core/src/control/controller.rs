@@ -2,8 +2,8 @@
 //!
 //! One time base: every integrator of the step (the PID integral q_I, the sensitivities S and
 //! the gradient flow of τ_O) advances over the same interval h, the measured time since the
-//! previous tick, capped at [`MAX_STEP_PERIODS`] nominal periods so that a stalled loop does not
-//! take one huge explicit step of τ_O. The first tick integrates over one nominal period (q_I
+//! previous tick, capped at [`super::MAX_STEP_PERIODS`] nominal periods so that a stalled loop
+//! does not take one huge explicit step of τ_O. The first tick integrates over one nominal period (q_I
 //! starts at the first error, so only S and τ_O move).
 //!
 //! Safety, on top of the paper's law ([`SafetyParams`]): the gradient flow is projected onto the
@@ -13,14 +13,15 @@
 
 use nalgebra::DVector;
 
-use super::closed_loop::OperatingPoint;
+use super::closed_loop::{AtDynamics, AtKinematics};
+use super::control_law::OperatingPoint;
 use super::guard::{GuardAction, LimitGuard};
 use super::monitor::{DivergenceMonitor, Observation, ResetReason, StepStatus};
 use super::objective::objective_terms;
 use super::{
     segment_distance, ClosedLoop, ControlInput, ControllerParams, ObstacleObservation, ParamError,
     SafetyParams, SensitivityIntegrator, SensitivityScheme, SlaveController, StepError, StepReport,
-    DERIVATIVE_CHUNK,
+    DERIVATIVE_CHUNK, MAX_OBSTACLES,
 };
 use crate::kinematics::{lift_kinematics, Lift};
 use crate::scalar::{column_seed, derivative, seeded, Dual};
@@ -52,9 +53,6 @@ impl ControllerState {
     }
 }
 
-/// Longest interval one step integrates over, in nominal periods.
-pub const MAX_STEP_PERIODS: f64 = 5.0;
-
 /// The paper's synchronization controller for one slave and one master.
 pub struct Controller {
     closed_loop: ClosedLoop,
@@ -85,9 +83,6 @@ struct Optimized {
     /// The largest |S| entry, where it is known and S has not changed since.
     largest_sensitivity: Option<f64>,
 }
-
-/// Obstacles held per step; more are ignored beyond this many (preallocated).
-pub const MAX_OBSTACLES: usize = 32;
 
 /// Lanes of [`largest_and_finite`]: independent accumulators, each a branch-free update that
 /// the compiler packs into vector instructions.
@@ -183,7 +178,12 @@ impl Controller {
     }
 
     /// ∇_τO I_a by a pass along S_q, then the implicit-trapezoid step of S; returns I_a.
-    fn trapezoid_step(&mut self, input: &ControlInput, h: f64) -> Result<f64, StepError> {
+    fn trapezoid_step(
+        &mut self,
+        input: &ControlInput,
+        h: f64,
+        dynamics: AtDynamics,
+    ) -> Result<f64, StepError> {
         let n = input.q.len();
         let mut objective = 0.0;
         for start in (0..n).step_by(DERIVATIVE_CHUNK) {
@@ -215,7 +215,7 @@ impl Controller {
             }
         }
         let point = self.state.operating_point(input);
-        let lin = self.closed_loop.linearize_at_dynamics(&point);
+        let lin = self.closed_loop.linearization(dynamics, &point);
         self.sensitivity
             .step_trapezoid(lin, h)
             .map_err(StepError::SingularSensitivityStep)?;
@@ -223,9 +223,15 @@ impl Controller {
     }
 
     /// One pass along S for Ṡ and ∇_τO I_a, then the implicit–explicit step of S; returns I_a.
-    fn imex_step(&mut self, input: &ControlInput, h: f64) -> Result<f64, StepError> {
+    fn imex_step(
+        &mut self,
+        input: &ControlInput,
+        h: f64,
+        dynamics: AtDynamics,
+    ) -> Result<f64, StepError> {
         let point = self.state.operating_point(input);
-        let rates = self.closed_loop.sensitivity_rates_at_dynamics(
+        let rates = self.closed_loop.sensitivity_rates(
+            dynamics,
             &point,
             &self.sensitivity.s,
             &self.obstacles,
@@ -281,9 +287,10 @@ impl Controller {
         )
     }
 
-    /// Tool position and error on the task axes; updates q_I by the trapezoid over `h`.
-    fn track(&mut self, input: &ControlInput, h: f64) -> ([f64; 3], [f64; 3]) {
-        self.closed_loop.kinematics(input.q);
+    /// Tool position and error on the task axes at the kinematics of `input.q`; updates q_I by
+    /// the trapezoid over `h`.
+    fn track(&mut self, input: &ControlInput, h: f64) -> ([f64; 3], [f64; 3], AtKinematics) {
+        let kinematics = self.closed_loop.kinematics(input.q);
         let (params, data) = (self.closed_loop.params(), self.closed_loop.data());
         let mut error = [0.0; 3];
         let mut tool = [0.0; 3];
@@ -301,7 +308,7 @@ impl Controller {
                 *q_i += 0.5 * h * (previous + error);
             }
         }
-        (tool, error)
+        (tool, error, kinematics)
     }
 
     /// q_I back to its value before [`Controller::track`]'s update.
@@ -313,16 +320,18 @@ impl Controller {
     }
 
     /// τ = Jᵀ F + τ_O (+ G), cut to the effort limits, then through the limit guard, into the
-    /// report; returns the numbers of saturated and of guarded joints.
-    ///
-    /// The closed loop's forward dynamics at the measured (q, q̇) under τ_c (M, its Cholesky
-    /// factor, N and q̈) are computed here, once a tick: the guard reads M, the factor and N
-    /// (q̈_c under the cut torque is one more solve), and the pass along S or the linearization
-    /// continues from them. They are at this tick's state on every path: the kinematics of
-    /// [`Controller::track`] and the torque just computed, with the optimal term on, off or held.
-    fn torque(&mut self, input: &ControlInput) -> Result<(usize, GuardAction), StepError> {
-        self.closed_loop
-            .torque_at_kinematics(&self.state.operating_point(input));
+    /// report; returns the numbers of saturated and of guarded joints, and the closed loop's
+    /// forward dynamics at the measured (q, q̇) under τ_c (M, its Cholesky factor, N and q̈)
+    /// where the guard or the optimal term needs them: computed once a tick, the guard reads M,
+    /// the factor and N (q̈_c under the cut torque is one more solve), and the pass along S or
+    /// the linearization continues from them.
+    fn torque(
+        &mut self,
+        input: &ControlInput,
+        kinematics: AtKinematics,
+    ) -> Result<(usize, GuardAction, Option<AtDynamics>), StepError> {
+        let point = self.state.operating_point(input);
+        let torque = self.closed_loop.control_torque(kinematics, &point);
         let mut saturated = 0;
         let efforts = self.closed_loop.model().effort_limits();
         let torques = self.closed_loop.torque.as_slice().iter().zip(efforts);
@@ -339,9 +348,12 @@ impl Controller {
             };
         }
         // M, its factor and N at the measured (q, q̇), once for the guard and the pass along S.
-        if self.guard.params.enabled || self.closed_loop.params().optimal_term {
-            self.closed_loop.dynamics_at_torque(input.q, input.v)?;
-        }
+        let dynamics = if self.guard.params.enabled || self.closed_loop.params().optimal_term {
+            let point = self.state.operating_point(input);
+            Some(self.closed_loop.dynamics(torque, &point)?)
+        } else {
+            None
+        };
         let guarded = self.guard.apply_at_dynamics(
             self.closed_loop.model(),
             self.closed_loop.params(),
@@ -361,15 +373,22 @@ impl Controller {
             return Err(StepError::NonFiniteTorque { index: j });
         }
         self.report.tau_o.copy_from(&self.state.tau_o);
-        Ok((saturated, guarded))
+        Ok((saturated, guarded, dynamics))
     }
 
     /// With the optimal term on: ∇_τO I_a along S, the sensitivity step and the gradient flow
     /// τ_O ← P(τ_O − h Γ ∇) over `h`, P the projection onto the box |τ_O,i| ≤ τ_O,max,i; then the
-    /// divergence monitor. Returns I_a and what happened to the optimal term.
-    fn optimize(&mut self, input: &ControlInput, h: f64) -> Result<(f64, Optimized), StepError> {
+    /// divergence monitor, from the closed loop's `dynamics` at this tick's state (there with
+    /// the optimal term on). Returns I_a and what happened to the optimal term.
+    fn optimize(
+        &mut self,
+        input: &ControlInput,
+        h: f64,
+        dynamics: Option<AtDynamics>,
+    ) -> Result<(f64, Optimized), StepError> {
         let held = self.closed_loop.params().optimal_term && self.monitor.holding(h);
-        if !self.closed_loop.params().optimal_term || held {
+        let flowing = dynamics.filter(|_| self.closed_loop.params().optimal_term && !held);
+        let Some(dynamics) = flowing else {
             // No flow this tick: the report's gradient says so rather than repeating the last.
             self.report.gradient.fill(0.0);
             let params = self.closed_loop.params();
@@ -386,10 +405,10 @@ impl Controller {
                 ..Optimized::default()
             };
             return Ok((terms.total(), optimized));
-        }
+        };
         let objective = match self.closed_loop.params().sensitivity_scheme {
-            SensitivityScheme::ImplicitTrapezoid => self.trapezoid_step(input, h)?,
-            SensitivityScheme::ImplicitExplicit => self.imex_step(input, h)?,
+            SensitivityScheme::ImplicitTrapezoid => self.trapezoid_step(input, h, dynamics)?,
+            SensitivityScheme::ImplicitExplicit => self.imex_step(input, h, dynamics)?,
         };
         let params = self.closed_loop.params();
         let (largest, s_finite) = largest_and_finite(self.sensitivity.s.as_slice());
@@ -478,11 +497,13 @@ impl Controller {
     pub fn step(&mut self, input: &ControlInput) -> Result<&StepReport, StepError> {
         let h = self.check_input(input)?;
         let (rejected, oldest) = self.select_obstacles(input.time, input.obstacles);
-        let (tool, error) = self.track(input, h);
+        let (tool, error, kinematics) = self.track(input, h);
         let result = self
-            .torque(input)
-            .and_then(|torque| Ok((torque, self.optimize(input, h)?)));
-        let ((saturated, guarded), (objective, optimized)) = match result {
+            .torque(input, kinematics)
+            .and_then(|(saturated, guarded, dynamics)| {
+                Ok((saturated, guarded, self.optimize(input, h, dynamics)?))
+            });
+        let (saturated, guarded, (objective, optimized)) = match result {
             Ok(values) => values,
             Err(e) => {
                 // S and τ_O change only once `optimize` can no longer fail.

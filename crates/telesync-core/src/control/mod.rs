@@ -27,6 +27,7 @@
 //! [`analysis`] holds the closed-loop model's building blocks for tests and studies.
 
 mod closed_loop;
+mod control_law;
 mod controller;
 mod derivative_passes;
 mod guard;
@@ -38,7 +39,9 @@ pub mod objective;
 mod obstacle;
 mod params;
 mod pid_only;
+mod planar;
 mod potential_field;
+mod safety;
 mod sensitivity;
 mod task_pid;
 
@@ -48,30 +51,36 @@ mod target;
 
 /// The closed-loop model's building blocks, for tests and studies: the closed loop f(ξ, τ_O), its
 /// linearization, the sensitivity integrator. Their methods take the closed loop's
-/// [`analysis::OperatingPoint`] (target, q, q̇, q_I, τ_O). The `*_at_kinematics` and `*_at_torque`
-/// methods of [`ClosedLoop`] read the kinematics and torque of the last call before
-/// them: call them in the order their docs give, or use [`Controller`].
+/// [`analysis::OperatingPoint`] (target, q, q̇, q_I, τ_O); the stages of [`ClosedLoop`] take the
+/// token of the stage before them ([`analysis::AtKinematics`], [`analysis::AtTorque`],
+/// [`analysis::AtDynamics`]).
 pub mod analysis {
-    pub use super::closed_loop::{ClosedLoop, Linearization, OperatingPoint, SensitivityRates};
+    pub use super::closed_loop::{AtDynamics, AtKinematics, AtTorque, ClosedLoop};
+    pub use super::control_law::{Linearization, OperatingPoint, SensitivityRates};
     pub use super::guard::diagonal_inertia_bound;
     pub use super::sensitivity::{SensitivityIntegrator, StiffPart};
 }
 
-pub use closed_loop::SENSITIVITY_CHUNK;
-pub(crate) use closed_loop::{ClosedLoop, DERIVATIVE_CHUNK};
-pub use controller::{Controller, ControllerState, MAX_OBSTACLES, MAX_STEP_PERIODS};
+pub(crate) use closed_loop::ClosedLoop;
+pub(crate) use control_law::DERIVATIVE_CHUNK;
+pub use control_law::SENSITIVITY_CHUNK;
+pub use controller::{Controller, ControllerState};
 pub use guard::{brake_torques, GuardAction, LimitGuard, LimitGuardParams};
 pub use master_map::{MasterMap, VelocityEstimator};
 pub use monitor::{DivergenceMonitor, MonitorParams, ResetReason, StepStatus};
 pub use null_space::NULL_SPACE_REGULARIZATION;
-pub use obstacle::{closest_point_on_segment, segment_distance, ObstacleObservation};
+pub use obstacle::{
+    closest_point_on_segment, segment_distance, ObstacleObservation, MAX_OBSTACLES,
+};
 pub use params::{
-    ControllerParams, ObstacleDistance, ParamError, SafetyParams, SensitivityScheme,
-    MAX_NULL_SPACE_DAMPING, TAU_O_SHARE_OF_EFFORT,
+    ControllerParams, ObstacleDistance, ParamError, SensitivityScheme, MAX_NULL_SPACE_DAMPING,
 };
 pub use pid_only::PidOnly;
 pub use potential_field::{add_point_force, PotentialField, PotentialFieldParams};
+pub use safety::{SafetyParams, TAU_O_SHARE_OF_EFFORT};
 pub(crate) use sensitivity::SensitivityIntegrator;
-pub use step::{ControlInput, SlaveController, StepError, StepReport, TaskTarget};
+pub use step::{
+    ControlInput, SlaveController, StepError, StepReport, TaskTarget, MAX_STEP_PERIODS,
+};
 pub use target::{MasterReading, MasterTarget};
 pub use task_pid::{TaskPid, TaskPidMethod, Tracking};

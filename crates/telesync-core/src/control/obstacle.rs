@@ -2,6 +2,9 @@
 
 use nalgebra::Vector3;
 
+/// Obstacles held per step; more are ignored beyond this many (preallocated).
+pub const MAX_OBSTACLES: usize = 32;
+
 /// One obstacle position as the camera last measured it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObstacleObservation {
@@ -48,7 +51,7 @@ pub(crate) fn select_usable(
     for o in observations {
         let finite =
             o.position.iter().all(|x| x.is_finite()) && o.radius.is_finite() && o.stamp.is_finite();
-        if finite && usable.len() < super::MAX_OBSTACLES {
+        if finite && usable.len() < MAX_OBSTACLES {
             oldest = oldest.max(time - o.stamp);
             usable.push(*o);
         } else {

@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use super::closed_loop::Linearization;
+use super::control_law::Linearization;
 
 /// The blocks of A that the implicit solve of a step reads: ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂q_I and J
 /// (the position and integral rows of A are [0, I, 0] and [−J, 0, 0]). For the trapezoid they

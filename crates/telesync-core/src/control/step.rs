@@ -12,8 +12,13 @@
 use nalgebra::DVector;
 use thiserror::Error;
 
-use super::{ControllerParams, ObstacleObservation, StepStatus};
+use super::monitor::StepStatus;
+use super::obstacle::ObstacleObservation;
+use super::params::ControllerParams;
 use crate::{ModelError, RobotModel};
+
+/// Longest interval one step integrates over, in nominal periods.
+pub const MAX_STEP_PERIODS: f64 = 5.0;
 
 /// The slave's target on the task axes at one tick.
 ///
@@ -74,7 +79,7 @@ impl ControlInput<'_> {
             // entry (x · 0 is ±0 for a finite x and NaN otherwise); any other goes through the
             // checks in order, for the error that names the first bad entry.
             let (target, target_velocity) = (&self.target.position, &self.target.velocity);
-            let joints = crate::cholesky::with_fixed_size!(n, zeros_of_two(self.q, self.v));
+            let joints = zeros(self.q) + zeros(self.v);
             // The target's first m entries, the rest masked without a branch.
             let mut task = 0.0;
             for k in 0..3 {
@@ -122,7 +127,7 @@ impl ControlInput<'_> {
         match previous {
             None => Ok(period),
             Some(previous) if self.time > previous => {
-                Ok((self.time - previous).min(super::MAX_STEP_PERIODS * period))
+                Ok((self.time - previous).min(MAX_STEP_PERIODS * period))
             }
             Some(previous) => Err(StepError::TimeNotIncreasing {
                 time: self.time,
@@ -136,17 +141,6 @@ impl ControlInput<'_> {
 #[inline(always)]
 fn zeros(x: &[f64]) -> f64 {
     x.iter().fold(0.0, |sum, x| sum + x * 0.0)
-}
-
-/// [`zeros`] of `a` and of `b` added, for N = `a.len()` = `b.len()` known when compiled (N = 0:
-/// read at run time).
-#[inline(always)]
-fn zeros_of_two<const N: usize>(a: &[f64], b: &[f64]) -> f64 {
-    if N == 0 {
-        zeros(a) + zeros(b)
-    } else {
-        zeros(&a[..N]) + zeros(&b[..N])
-    }
 }
 
 /// Why a step produced no torque. The controller's state is left as it was before the step.
@@ -312,7 +306,7 @@ mod tests {
     use super::*;
 
     /// The check's one sum over the readings gives what the checks entry by entry give, for 1,
-    /// 3 and 8 joints (sizes known when compiled and not): the interval for finite readings,
+    /// 3 and 8 joints: the interval for finite readings,
     /// and for a NaN or ±∞ in any entry, a size mismatch or a time that does not increase, the
     /// same error.
     #[test]

@@ -12,7 +12,7 @@
 
 use nalgebra::DMatrix;
 
-use super::closed_loop::Linearization;
+use super::control_law::Linearization;
 use super::null_space::add_null_space_gain;
 use super::ControllerParams;
 use crate::cholesky;

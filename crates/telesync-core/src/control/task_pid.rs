@@ -21,7 +21,7 @@
 
 use nalgebra::DVector;
 
-use super::closed_loop::{control_torque, OperatingPoint};
+use super::control_law::{control_torque, OperatingPoint, MAX_DOF};
 use super::guard::{GuardAction, LimitGuard};
 use super::{
     segment_distance, ControlInput, ControllerParams, ObstacleObservation, ParamError,
@@ -176,7 +176,7 @@ impl TaskPid {
                 self.integral[k] += 0.5 * h * (previous[k] + error[k]);
             }
         }
-        let zeros = [0.0; super::closed_loop::MAX_DOF];
+        let zeros = [0.0; MAX_DOF];
         let point = OperatingPoint {
             target: &input.target,
             q: input.q,

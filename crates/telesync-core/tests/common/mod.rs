@@ -42,10 +42,9 @@ pub fn sensitivities_and_finite_differences(
                             s.step_trapezoid(lin, dt).unwrap();
                         }
                         SensitivityScheme::ImplicitExplicit => {
-                            closed_loop.evaluate_torque(&point);
-                            let rates = closed_loop
-                                .sensitivity_rates_at_torque(&point, &s.s, &[])
-                                .unwrap();
+                            let torque = closed_loop.evaluate_torque(&point);
+                            let dynamics = closed_loop.dynamics(torque, &point).unwrap();
+                            let rates = closed_loop.sensitivity_rates(dynamics, &point, &s.s, &[]);
                             s.step_implicit_explicit(&(&rates.stiff).into(), &rates.rate_v, dt)
                                 .unwrap();
                         }
