@@ -25,6 +25,10 @@
 //! [`MasterReading`] is committed only after the controller accepted the step, so that a rejected
 //! step leaves the velocity estimate unchanged.
 //! [`analysis`] holds the closed-loop model's building blocks for tests and studies.
+//!
+//! Inside, imports run one way: `closed_loop.rs` drives `derivative_passes.rs` (the dual-number
+//! passes), `planar/` (the pass along S for planar chains of three joints) and `stiff_part.rs`,
+//! which all build on `control_law.rs` (τ_c and the types they share).
 
 mod closed_loop;
 mod control_law;

@@ -79,7 +79,7 @@ impl ControlInput<'_> {
             // entry (x · 0 is ±0 for a finite x and NaN otherwise); any other goes through the
             // checks in order, for the error that names the first bad entry.
             let (target, target_velocity) = (&self.target.position, &self.target.velocity);
-            let joints = zeros(self.q) + zeros(self.v);
+            let joints = zeros_of_pairs(self.q, self.v);
             // The target's first m entries, the rest masked without a branch.
             let mut task = 0.0;
             for k in 0..3 {
@@ -137,10 +137,13 @@ impl ControlInput<'_> {
     }
 }
 
-/// Σ x · 0 over `x`: ±0 when every entry is finite, NaN otherwise.
+/// Σ (a_i · 0 + b_i · 0) over the pairs of `a` and `b`: ±0 when every entry is finite, NaN
+/// otherwise.
 #[inline(always)]
-fn zeros(x: &[f64]) -> f64 {
-    x.iter().fold(0.0, |sum, x| sum + x * 0.0)
+fn zeros_of_pairs(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0, |sum, (a, b)| sum + a * 0.0 + b * 0.0)
 }
 
 /// Why a step produced no torque. The controller's state is left as it was before the step.
