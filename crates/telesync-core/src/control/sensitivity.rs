@@ -23,7 +23,7 @@
 
 use nalgebra::DMatrix;
 
-use super::closed_loop::Linearization;
+use super::control_law::Linearization;
 use super::linalg::{gemm_acc, solve_slices};
 use crate::lanes::F64x2;
 use crate::size::{self, with_sizes, Dim, Size};
