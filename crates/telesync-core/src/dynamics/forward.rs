@@ -68,8 +68,7 @@ fn solve_at_mass_matrix_and_bias<T: Real>(
 pub(crate) trait MassMatrixAndBias: std::fmt::Debug + Send + Sync {
     /// [`forward_dynamics_at_kinematics`] at the joints' sines and cosines in `data.sin_cos`
     /// (the kernel's model's `data`): M into `data.mass_matrix`, N = C v + B v + G into
-    /// `data.tau`, M's factor into `data.mass_cholesky` and q̈ = M⁻¹ (τ − N) into `data.qdd`,
-    /// the same bits.
+    /// `data.tau`, M's factor into `data.mass_cholesky` and q̈ = M⁻¹ (τ − N) into `data.qdd`.
     fn forward_dynamics(
         &self,
         data: &mut RobotData<f64>,
@@ -140,8 +139,7 @@ pub(crate) fn fixed_size_mass_matrix_and_bias(
     }
 }
 
-/// [`forward_dynamics_at_kinematics`] with M and N formed by `kernel`, made for `data`'s model:
-/// the same operations, so the same M, factor, N and q̈, bit for bit.
+/// [`forward_dynamics_at_kinematics`] with M and N formed by `kernel`, made for `data`'s model.
 pub(crate) fn forward_dynamics_at_kinematics_with(
     kernel: &dyn MassMatrixAndBias,
     data: &mut RobotData<f64>,

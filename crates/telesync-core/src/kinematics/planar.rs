@@ -150,7 +150,7 @@ pub(crate) fn tool_jacobian<T: Real>(chain: &PlanarChain, data: &mut RobotData<T
     let (joints, position) = (&chain.joints[..n], &data.position[..n]);
     let columns = data.jacobian.as_mut_slice()[..3 * n].chunks_exact_mut(3);
     for ((column, joint), p) in columns.zip(joints).zip(position) {
-        // σ x as the product by σ = ±1: the same bits as the negation or x itself.
+        // σ x as the product by σ = ±1.
         let d = tool - p;
         column[0] = -d.y * joint.sign;
         column[1] = d.x * joint.sign;
@@ -303,9 +303,8 @@ impl<const N: usize, const K: usize> LiftedPoints<N, K> {
 }
 
 /// [`lift_kinematics`] for [`Lift::Points`] on a chain of N joints known when compiled, along
-/// the K directions `direction[i][k]` (joint i, direction k), of axis signs σ_i `signs`: the
-/// same operations in the same order, so the same bits, into `lifted`'s fixed-size arrays
-/// rather than `RobotData`'s vectors.
+/// the K directions `direction[i][k]` (joint i, direction k), of axis signs σ_i `signs`, into
+/// `lifted`'s arrays rather than `RobotData`'s vectors.
 #[inline(always)]
 pub(crate) fn lift_points<const N: usize, const K: usize>(
     signs: &[f64; N],
@@ -315,7 +314,7 @@ pub(crate) fn lift_points<const N: usize, const K: usize>(
 ) {
     let (sin_cos, position) = (&data.sin_cos[..N], &data.position[..N]);
     // Each direction k's angular velocity about z and its body origin's in-plane velocity,
-    // direction by direction in arrays (σ q̇ as the product by σ = ±1: the same bits).
+    // direction by direction in arrays (σ q̇ as the product by σ = ±1).
     let mut omega = [0.0; K];
     let (mut velocity_x, mut velocity_y) = ([0.0; K], [0.0; K]);
     let mut previous = Vector3::zeros();
@@ -355,8 +354,7 @@ pub(crate) fn lift_points<const N: usize, const K: usize>(
 }
 
 /// [`tool_jacobian`] at lifted points of a chain of N joints known when compiled, of axis
-/// signs σ_i `signs`: column i (3) is σ_i e_z × (p_WE − p_WBi), the same operations as
-/// [`tool_jacobian`], on the stack.
+/// signs σ_i `signs`: column i (3) is σ_i e_z × (p_WE − p_WBi), on the stack.
 #[inline(always)]
 pub(crate) fn tool_jacobian_of_points<T: Real, const N: usize>(
     signs: &[f64; N],
