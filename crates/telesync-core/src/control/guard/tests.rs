@@ -31,6 +31,14 @@ fn cases(n: usize, limit: f64) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     cases
 }
 
+/// `tau` (n) with each joint's torque cut to its effort limit.
+fn cut_to_effort(model: &RobotModel, tau: &[f64]) -> Vec<f64> {
+    tau.iter()
+        .zip(model.effort_limits())
+        .map(|(t, e)| t.clamp(-e, e))
+        .collect()
+}
+
 /// The guard on the closed loop's dynamics (M, its factor and N at the measured state,
 /// computed there under another torque) gives the torque of the guard with its own forward
 /// dynamics, bit for bit, on every path of the guard.
@@ -46,12 +54,7 @@ fn the_guard_on_the_closed_loops_dynamics_is_the_guard_on_its_own() {
         let (mut braked, mut scaled) = (0, 0);
         let (mut cut_braked, mut whole_braked) = (0, 0);
         for (q, v, command) in cases(n, params.joint_limit[0]) {
-            let effort: Vec<f64> = model.effort_limits().collect();
-            let tau: Vec<f64> = command
-                .iter()
-                .zip(&effort)
-                .map(|(t, e)| t.clamp(-e, *e))
-                .collect();
+            let tau = cut_to_effort(&model, &command);
             // The closed loop's torque is the uncut command, not the guard's input.
             forward_dynamics(&model, &mut closed_loop, &q, &v, &command).unwrap();
             let (mut expected, mut got) = (tau.clone(), tau.clone());
@@ -192,12 +195,7 @@ fn the_fixed_size_guard_is_the_run_time_size_guard() {
             assert_eq!(bits(&fixed_tau), bits(&general_tau), "q = {q:?}, v = {v:?}");
             // The whole guard on the closed loop's dynamics, under the command cut to the
             // effort limits (one more solve) and whole: by the entry and on the run-time size.
-            let effort: Vec<f64> = model.effort_limits().collect();
-            let cut: Vec<f64> = tau
-                .iter()
-                .zip(&effort)
-                .map(|(t, e)| t.clamp(-e, *e))
-                .collect();
+            let cut = cut_to_effort(model, &tau);
             let dynamics = Dynamics {
                 data: &data,
                 torque: Some(&tau),
@@ -395,11 +393,7 @@ fn the_guard_scales_back_only_until_a_joint_reaches_its_effort_limit() {
         let effort: Vec<f64> = model.effort_limits().collect();
         let mut scaled = 0;
         for (q, v, command) in cases(n, params.joint_limit[0]) {
-            let mut tau: Vec<f64> = command
-                .iter()
-                .zip(&effort)
-                .map(|(t, e)| t.clamp(-e, *e))
-                .collect();
+            let mut tau = cut_to_effort(&model, &command);
             let action = guard.apply(&model, &params, &q, &v, &mut tau).unwrap();
             if action.braking == 0 || action.command_scale == 1.0 || action.saturated {
                 continue;
