@@ -13,8 +13,8 @@
 //! through `--zenoh-config`) is faster on loopback but not the default: it writes from the
 //! publishing thread and ignores congestion control, so a peer that stops reading (a stopped
 //! process, a congested link) would, once the socket's buffers are full, block the robot's or
-//! the controller's loop instead of dropping its messages. Measured on loopback at 500 Hz: see
-//! the README's On-line Timing.
+//! the controller's loop instead of dropping its messages. Measured on loopback at 500 Hz:
+//! [docs/online.md](../../../docs/online.md#timing), Timing.
 
 use std::path::PathBuf;
 use std::time::Instant;
