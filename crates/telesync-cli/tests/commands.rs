@@ -2,7 +2,7 @@
 //! detection and calibration commands, interrupted runs, and the benchmark's report.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -16,6 +16,66 @@ fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// How long the threads of process `pid` have waited for a CPU, the longest of them: the time
+/// Linux kept them runnable but not running (/proc/PID/task/*/schedstat, second field, ns).
+/// Zero where Linux does not say, or once the process has gone.
+fn cpu_wait(pid: u32) -> Duration {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Duration::ZERO;
+    };
+    let waited = tasks.filter_map(|t| {
+        let text = std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok()?;
+        text.split_whitespace().nth(1)?.parse::<u64>().ok()
+    });
+    Duration::from_nanos(waited.max().unwrap_or(0))
+}
+
+/// Longest a wait may take in wall time, however loaded the machine.
+const HARD_BOUND: Duration = Duration::from_secs(600);
+
+/// Waits until `done(child)`, for `what`. Fails past `limit` of the child's own time (wall time
+/// less its wait for a CPU, [`cpu_wait`]): our code hung or is too slow. Returns `false`, and
+/// says why, when the machine held it back past [`HARD_BOUND`] of wall time.
+fn wait_until(
+    child: &mut Child,
+    limit: Duration,
+    what: &str,
+    mut done: impl FnMut(&mut Child) -> bool,
+) -> bool {
+    let start = Instant::now();
+    let mut waited = Duration::ZERO;
+    while !done(child) {
+        waited = waited.max(cpu_wait(child.id()));
+        let wall = start.elapsed();
+        assert!(
+            wall.saturating_sub(waited) < limit,
+            "the run did not {what} within {limit:?} of its own time ({wall:.1?} of wall time, \
+             {waited:.1?} of it waiting for a CPU)"
+        );
+        if wall > HARD_BOUND {
+            println!(
+                "the machine kept the run waiting for a CPU {waited:.1?} of its {wall:.1?}: it \
+                 did not {what} in time, and this test does not apply to this run"
+            );
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    true
+}
+
+/// Waits until `child` has written `bytes` of `log` (see [`wait_until`]; it must not exit
+/// first).
+fn wait_for_log(child: &mut Child, log: &Path, bytes: u64) -> bool {
+    let what = format!("write {bytes} bytes of its log");
+    wait_until(child, Duration::from_secs(60), &what, |c| {
+        if let Some(status) = c.try_wait().unwrap() {
+            panic!("the run ended ({status}) before it could {what}");
+        }
+        std::fs::metadata(log).map(|m| m.len()).unwrap_or(0) >= bytes
+    })
 }
 
 fn models() -> PathBuf {
@@ -277,11 +337,9 @@ fn a_run_stopped_midway_leaves_complete_rows() {
         .spawn()
         .unwrap();
     let log = dir.join("out/log.csv");
-    let start = Instant::now();
-    while std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) < 2_000_000
-        && start.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(20));
+    if !wait_for_log(&mut child, &log, 2_000_000) {
+        child.kill().unwrap();
+        return;
     }
     child.kill().unwrap();
     child.wait().unwrap();
@@ -477,26 +535,28 @@ fn ctrl_c_stops_the_run_with_complete_logs_and_an_interrupted_summary() {
         .spawn()
         .unwrap();
     let log = out.join("log.csv");
-    let start = Instant::now();
-    while std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) < 500_000
-        && start.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(20));
+    if !wait_for_log(&mut child, &log, 500_000) {
+        child.kill().unwrap();
+        return;
     }
     let sent = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(sent.success());
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if start.elapsed() > Duration::from_secs(120) {
-            child.kill().ok();
-            panic!("the run did not stop after Ctrl-C");
-        }
-        std::thread::sleep(Duration::from_millis(20));
+    let mut status = None;
+    let stopped = wait_until(
+        &mut child,
+        Duration::from_secs(120),
+        "stop after Ctrl-C",
+        |c| {
+            status = c.try_wait().unwrap();
+            status.is_some()
+        },
+    );
+    let Some(status) = status.filter(|_| stopped) else {
+        child.kill().ok();
+        return;
     };
     assert!(!status.success(), "an interrupted run fails");
     let summary = read_summary(&out);

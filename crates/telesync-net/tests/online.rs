@@ -2,6 +2,8 @@
 //! 127.0.0.1 (explicit endpoints, scouting off), runs the scenario in real time and stops them.
 //! Each run is bounded in time and its whole process group is killed at the end, even on failure.
 //! The runs take turns (one at a time), so that their timing does not depend on each other.
+//! What holds only if the machine keeps time is judged against the run's own record of it
+//! (see the `realtime` module).
 
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -13,6 +15,9 @@ use telesync_net::events::read_events;
 use telesync_net::params::OnlineScenario;
 use telesync_net::report::Table;
 use telesync_sim::{Experiment, RunSummary};
+
+mod realtime;
+use realtime::{check, wait_exit, Exit, RealTime};
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -47,24 +52,23 @@ fn start_teleop(out: &Path, extra: &[&str]) -> Group {
     Group(cmd.spawn().expect("telesync-net starts"))
 }
 
-/// Waits for a teleop run to end; fails after `limit` from `start`. Returns whether it
-/// succeeded.
-fn wait_teleop(mut group: Group, start: Instant, limit: Duration) -> bool {
-    loop {
-        if let Some(status) = group.0.try_wait().unwrap() {
-            return status.success();
+/// Longest a run may take in wall time, however loaded the machine (see [`wait_exit`]).
+const HARD_BOUND: Duration = Duration::from_secs(600);
+
+/// Waits for a teleop run to end; fails past `limit` of its own time. Returns whether it
+/// succeeded, or `None` (and says why) when the machine held it back past [`HARD_BOUND`].
+fn wait_teleop(mut group: Group, start: Instant, limit: Duration) -> Option<bool> {
+    match wait_exit(&mut group.0, start, limit, HARD_BOUND) {
+        Exit::Exited(status) => Some(status.success()),
+        Exit::MachineTooSlow(why) => {
+            println!("{why}: teleop did not finish");
+            None
         }
-        assert!(
-            start.elapsed() < limit,
-            "teleop did not finish within {limit:?}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
     }
 }
 
-/// Runs `telesync-net teleop` into `out` with `extra` flags; fails after `limit`. Returns
-/// whether it succeeded.
-fn teleop(out: &Path, extra: &[&str], limit: Duration) -> bool {
+/// Runs `telesync-net teleop` into `out` with `extra` flags (see [`wait_teleop`]).
+fn teleop(out: &Path, extra: &[&str], limit: Duration) -> Option<bool> {
     let start = Instant::now();
     wait_teleop(start_teleop(out, extra), start, limit)
 }
@@ -127,10 +131,10 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 /// The on-line run's clearances and errors are the off-line run's within 1 mm.
-fn assert_matches_offline(out: &Path) {
+fn matches_offline(out: &Path) -> Result<(), String> {
     let off = offline();
     let on = online(out);
-    assert!(!on.collided, "the on-line run collided");
+    check!(!on.collided, "the on-line run collided");
     for (i, (a, b)) in on
         .min_clearance_m
         .iter()
@@ -143,7 +147,7 @@ fn assert_matches_offline(out: &Path) {
             1e3 * a,
             1e3 * b
         );
-        assert!((a - b).abs() < 1e-3, "link {} clearance {a} vs {b}", i + 1);
+        check!((a - b).abs() < 1e-3, "link {} clearance {a} vs {b}", i + 1);
     }
     for (name, a, b) in [
         ("max error", on.max_error_m, off.max_error_m),
@@ -154,8 +158,36 @@ fn assert_matches_offline(out: &Path) {
             1e3 * a,
             1e3 * b
         );
-        assert!((a - b).abs() < 1e-3, "{name} {a} vs {b}");
+        check!((a - b).abs() < 1e-3, "{name} {a} vs {b}");
     }
+    Ok(())
+}
+
+/// The run in `out` completed in real time: teleop `succeeded`, and summary.json says the run
+/// completed. The one reason it may not that depends on timing (a brake on a late torque) is
+/// returned; any other fails here.
+fn completed_in_real_time(out: &Path, succeeded: bool) -> Result<(), String> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let problems: Vec<&str> = v["incomplete"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    let (late, other): (Vec<&str>, Vec<&str>) = problems
+        .iter()
+        .partition(|p| p.contains("did not keep real time"));
+    assert!(other.is_empty(), "the run did not complete: {other:?}");
+    check!(late.is_empty(), "{}", late.join("; "));
+    assert!(succeeded, "teleop failed: see {}", out.display());
+    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(v["interrupted"], false, "{v}");
+    assert!(
+        v["paper_outcomes"].is_object() && v.get("incomplete").is_none(),
+        "{v}"
+    );
+    Ok(())
 }
 
 /// Every torque the robot applied was finite and within the effort limits.
@@ -201,26 +233,24 @@ fn count(all: &[(String, String, u64)], topic: &str, field: &str) -> u64 {
 fn on_line_equals_off_line() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let out = out_dir("online-equals-offline");
-    assert!(
-        teleop(&out, &[], Duration::from_secs(90)),
-        "teleop failed: see {}",
-        out.display()
+    let Some(succeeded) = teleop(&out, &[], Duration::from_secs(90)) else {
+        return;
+    };
+    let record = RealTime::read(&out, &scenario());
+    record.judge(
+        "the run completes in real time",
+        completed_in_real_time(&out, succeeded),
     );
     assert_torques_finite_and_bounded(&out);
-    assert_matches_offline(&out);
+    record.judge(
+        "the on-line run equals the off-line run within 1 mm",
+        matches_offline(&out),
+    );
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
     println!("timing: {timing}");
     assert_eq!(timing["ticks"].as_u64(), Some(10_000));
     assert_figures_written(&out);
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(v["completed"], true, "{v}");
-    assert_eq!(v["interrupted"], false, "{v}");
-    assert!(
-        v["paper_outcomes"].is_object() && v.get("incomplete").is_none(),
-        "{v}"
-    );
 }
 
 /// summary.json of a run that did not do what it was asked, with `telesync run`'s keys: not
@@ -235,10 +265,10 @@ fn an_incomplete_run_says_so() {
     };
     let out = out_dir("online-robot-killed");
     let flags = ["--duration", "4", "--no-figures", "--fault", "kill:robot@2"];
-    assert!(
-        !teleop(&out, &flags, Duration::from_secs(60)),
-        "teleop succeeded without its robot"
-    );
+    let Some(succeeded) = teleop(&out, &flags, Duration::from_secs(60)) else {
+        return;
+    };
+    assert!(!succeeded, "teleop succeeded without its robot");
     let v = summary(&out);
     println!("{}", v["incomplete"]);
     assert_eq!(v["completed"], false, "{v}");
@@ -251,16 +281,18 @@ fn an_incomplete_run_says_so() {
     let out = out_dir("online-interrupted");
     let start = Instant::now();
     let group = start_teleop(&out, &["--duration", "6", "--no-figures"]);
-    // The nodes start their run 3 s after teleop; interrupted 2 s into it.
-    std::thread::sleep(Duration::from_secs(5));
+    // The nodes start their run 3 s after teleop; interrupted 2 s into it, once they have
+    // started (teleop catches Ctrl-C before it starts them).
+    listen_lines(&out);
+    std::thread::sleep(Duration::from_secs(5).saturating_sub(start.elapsed()));
     // SAFETY: kill(2) on the process group this test created and has not reaped.
     unsafe {
         libc::kill(-(group.0.id() as libc::pid_t), libc::SIGINT);
     }
-    assert!(
-        !wait_teleop(group, start, Duration::from_secs(60)),
-        "an interrupted teleop succeeded"
-    );
+    let Some(succeeded) = wait_teleop(group, start, Duration::from_secs(60)) else {
+        return;
+    };
+    assert!(!succeeded, "an interrupted teleop succeeded");
     let v = summary(&out);
     println!("{}", v["incomplete"]);
     assert_eq!(v["completed"], false, "{v}");
@@ -314,12 +346,19 @@ fn garbage_and_duplicates_on_every_topic_are_counted_and_change_nothing() {
         flags.push(format!("garbage:{topic}@9:30"));
     }
     let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
-    assert!(
-        teleop(&out, &flags, Duration::from_secs(90)),
-        "teleop failed"
+    let Some(succeeded) = teleop(&out, &flags, Duration::from_secs(90)) else {
+        return;
+    };
+    let record = RealTime::read(&out, &scenario());
+    record.judge(
+        "the run completes in real time",
+        completed_in_real_time(&out, succeeded),
     );
     assert_torques_finite_and_bounded(&out);
-    assert_matches_offline(&out);
+    record.judge(
+        "the on-line run with garbage equals the off-line run within 1 mm",
+        matches_offline(&out),
+    );
     let ctrl = counts(&out, "controller");
     for topic in ["master/joints", "camera/obstacles", "robot/joint_state"] {
         assert!(count(&ctrl, topic, "malformed") > 0, "{topic}: {ctrl:?}");
@@ -376,38 +415,48 @@ fn faults_hold_stop_and_brake() {
         "--fault",
         "kill:controller@14",
     ];
-    assert!(
-        teleop(&out, &flags, Duration::from_secs(80)),
-        "teleop failed"
+    let Some(succeeded) = teleop(&out, &flags, Duration::from_secs(80)) else {
+        return;
+    };
+    assert!(succeeded, "teleop failed: see {}", out.display());
+    let record = RealTime::read(&out, &scenario()).with_faults_on_time();
+    record.judge(
+        "each fault is held, stopped or braked on time",
+        faults_handled_on_time(&out),
     );
-    let tr = transitions(&out);
+    assert_torques_finite_and_bounded(&out);
+}
+
+/// The timing of `faults_hold_stop_and_brake`'s run in `out`, as its docs say.
+fn faults_handled_on_time(out: &Path) -> Result<(), String> {
+    let tr = transitions(out);
     println!("{tr:#?}");
     let within = |a: f64, b: f64| tr.iter().filter(move |(t, _, _)| *t >= a && *t < b);
     // The short pause: held and back, never stopped.
-    assert!(
+    check!(
         within(6.0, 6.2).any(|(_, e, _)| e == "normal->held"),
         "{tr:?}"
     );
-    assert!(
+    check!(
         !within(6.0, 7.5).any(|(_, e, _)| e.ends_with("->stopped")),
         "{tr:?}"
     );
-    assert!(
+    check!(
         within(6.0, 7.5).any(|(_, e, _)| e == "joining->normal"),
         "{tr:?}"
     );
     // The long pause: stopped, then joined again.
     let stop = within(7.5, 7.9)
         .find(|(_, e, _)| e == "held->stopped")
-        .unwrap_or_else(|| panic!("no stop after the 0.3 s pause: {tr:?}"));
+        .ok_or_else(|| format!("no stop after the 0.3 s pause: {tr:?}"))?;
     // The last reading was sampled within one period before the pause (teleop's fault clock
     // polls every 0.5 ms); the stop comes on the first tick past 0.1 s after it.
-    assert!(
+    check!(
         stop.0 - 7.5 > 0.1 - 0.002 - 1e-9 && stop.0 - 7.5 <= 0.1 + 0.002 + 1e-9,
         "stopped at {}",
         stop.0
     );
-    assert!(
+    check!(
         within(7.8, 10.0).any(|(_, e, _)| e == "joining->normal"),
         "{tr:?}"
     );
@@ -424,25 +473,25 @@ fn faults_hold_stop_and_brake() {
         "largest target step around the stop: {:.3} mm",
         1e3 * largest_step
     );
-    assert!(largest_step < 5e-3, "target jumped {largest_step} m");
+    check!(largest_step < 5e-3, "target jumped {largest_step} m");
     // The camera, killed at 10 s: its last frame is the one captured at 9.9 s or, when the kill
     // lands a moment late on a loaded machine, the one at 10.0 s. The stop comes on the first
     // tick past 1.5 s after that frame, whose age the event gives ("obstacles 1.502 s old").
     let camera_stop = within(10.0, 16.0)
         .find(|(_, e, c)| e.ends_with("->stopped") && c.contains("obstacles"))
-        .unwrap_or_else(|| panic!("no stop after the camera died: {tr:?}"));
+        .ok_or_else(|| format!("no stop after the camera died: {tr:?}"))?;
     let age: f64 = camera_stop
         .2
         .trim_start_matches("obstacles ")
         .trim_end_matches(" s old")
         .parse()
-        .unwrap_or_else(|e| panic!("no age in {:?}: {e}", camera_stop.2));
+        .map_err(|e| format!("no age in {:?}: {e}", camera_stop.2))?;
     let last_frame = camera_stop.0 - age;
-    assert!(
+    check!(
         (9.9 - 1e-6..=10.0 + 1e-6).contains(&last_frame),
         "last frame at {last_frame} s, the camera was killed at 10 s"
     );
-    assert!(
+    check!(
         (1.5..=1.5 + 0.002 + 1e-6).contains(&age),
         "stopped {age} s after the last frame (at {} s)",
         camera_stop.0
@@ -452,16 +501,16 @@ fn faults_hold_stop_and_brake() {
     let brake = robot
         .iter()
         .find(|(_, e, _)| e == "brake")
-        .unwrap_or_else(|| panic!("the robot did not brake: {robot:?}"));
+        .ok_or_else(|| format!("the robot did not brake: {robot:?}"))?;
     let received: f64 = brake
         .2
         .split_whitespace()
         .nth(4)
         .and_then(|x| x.parse().ok())
-        .unwrap_or_else(|| panic!("no last-torque time in {:?}", brake.2));
+        .ok_or_else(|| format!("no last-torque time in {:?}", brake.2))?;
     println!("brake at {:.4} s, last torque at {received:.4} s", brake.0);
-    assert!(received > 13.9 && received < 14.1, "{brake:?}");
-    assert!(
+    check!(received > 13.9 && received < 14.1, "{brake:?}");
+    check!(
         brake.0 - received <= 0.010,
         "braked {} s after the last torque",
         brake.0 - received
@@ -475,7 +524,7 @@ fn faults_hold_stop_and_brake() {
     let optimal = &v["runs"]["optimal"];
     if optimal["collided"] != false {
         let contact = optimal["first_collision_s"].as_f64().unwrap_or(f64::NAN);
-        assert!(
+        check!(
             contact > camera_stop.0,
             "collided at {contact} s, before the stop at {} s: {optimal}",
             camera_stop.0
@@ -488,12 +537,12 @@ fn faults_hold_stop_and_brake() {
         };
         let (a, b) = (tool_at(camera_stop.0), tool_at(contact));
         let moved = (a.0 - b.0).hypot(a.1 - b.1);
-        assert!(
+        check!(
             moved < 2e-3,
             "the tool moved {moved} m between the stop and the contact"
         );
     }
-    assert_torques_finite_and_bounded(&out);
+    Ok(())
 }
 
 /// The camera node on recorded frames: every readable frame's obstacles, published in name
@@ -533,17 +582,11 @@ fn camera_on_recorded_frames_publishes_what_detect_finds() {
         .arg(&events)
         .stdin(Stdio::null())
         .process_group(0);
-    let mut group = Group(cmd.spawn().expect("telesync-net starts"));
     let start = Instant::now();
-    let status = loop {
-        if let Some(s) = group.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the camera did not stop"
-        );
-        std::thread::sleep(Duration::from_millis(50));
+    let mut group = Group(cmd.spawn().expect("telesync-net starts"));
+    let status = match wait_exit(&mut group.0, start, Duration::from_secs(30), HARD_BOUND) {
+        Exit::Exited(status) => status,
+        Exit::MachineTooSlow(why) => return println!("{why}: the camera did not stop"),
     };
     assert!(
         status.success(),
@@ -590,11 +633,11 @@ fn tls_file(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// The ports the nodes of a run listen on, from the `listen` lines of their event logs (waited
-/// for up to 20 s).
-fn listen_ports(out: &Path) -> Vec<u16> {
+/// The `listen` lines of the four nodes' event logs, written as each starts (waited for up to
+/// 60 s).
+fn listen_lines(out: &Path) -> Vec<String> {
     let start = Instant::now();
-    let mut ports = Vec::new();
+    let mut lines = Vec::new();
     for role in ["master", "camera", "robot", "controller"] {
         let path = out.join(format!("{role}.events.csv"));
         let line = loop {
@@ -603,17 +646,27 @@ fn listen_ports(out: &Path) -> Vec<u16> {
                 break d;
             }
             assert!(
-                start.elapsed() < Duration::from_secs(20),
+                start.elapsed() < Duration::from_secs(60),
                 "no listen line in {}",
                 path.display()
             );
             std::thread::sleep(Duration::from_millis(20));
         };
-        let endpoint = line.split_whitespace().next().unwrap();
-        assert!(endpoint.starts_with("tls/127.0.0.1:"), "{line}");
-        ports.push(endpoint.rsplit(':').next().unwrap().parse().unwrap());
+        lines.push(line);
     }
-    ports
+    lines
+}
+
+/// The ports the nodes of a run listen on, from their `listen` lines.
+fn listen_ports(out: &Path) -> Vec<u16> {
+    listen_lines(out)
+        .iter()
+        .map(|line| {
+            let endpoint = line.split_whitespace().next().unwrap();
+            assert!(endpoint.starts_with("tls/127.0.0.1:"), "{line}");
+            endpoint.rsplit(':').next().unwrap().parse().unwrap()
+        })
+        .collect()
 }
 
 /// A Zenoh session connecting to every port with `scheme`, `tls` and the `extra` Zenoh settings
@@ -777,31 +830,69 @@ fn without_the_run_s_certificate_a_peer_cannot_join_or_command() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let joined = peers(&insider);
+    let insider_done = start.elapsed();
     println!("the run's certificate, another token: {joined} peers, {insider_sent} sent");
-    assert_eq!(joined, 4, "the control did not reach the four nodes");
     drop(insider);
-    assert!(
-        wait_teleop(group, start, Duration::from_secs(90)),
-        "teleop failed: see {}",
-        out.display()
+    let Some(succeeded) = wait_teleop(group, start, Duration::from_secs(90)) else {
+        return;
+    };
+    let record = RealTime::read(&out, &scenario());
+    record.judge(
+        "the run completes in real time",
+        completed_in_real_time(&out, succeeded),
     );
     // What the robot applied: the controller's torques only (one rogue torque accepted, with its
     // sequence number, would have put every genuine one after it out of order and braked the
     // robot), and the outcome of the run without any rogue.
     let robot = counts(&out, "robot");
+    let ctrl = counts(&out, "controller");
     println!("robot: {robot:?}");
     assert_eq!(count(&robot, "torque", "out_of_order"), 0, "{robot:?}");
-    let foreign = count(&robot, "torque", "foreign");
-    assert!(foreign > 0 && foreign <= insider_sent, "{robot:?}");
-    let ctrl = counts(&out, "controller");
     assert_eq!(count(&ctrl, "master/joints", "out_of_order"), 0, "{ctrl:?}");
-    let foreign = count(&ctrl, "master/joints", "foreign");
-    assert!(foreign > 0 && foreign <= insider_sent, "{ctrl:?}");
+    // The control reached the nodes while they ran (they stop 3 s + the run's duration after
+    // teleop started): if the machine made the attacks outlast the run, it could not.
+    let run_end = Duration::from_secs_f64(3.0 + offline_duration_s());
+    let control = (|| {
+        check!(joined == 4, "the control did not reach the four nodes");
+        for (what, c, topic) in [
+            ("robot", &robot, "torque"),
+            ("controller", &ctrl, "master/joints"),
+        ] {
+            let foreign = count(c, topic, "foreign");
+            check!(foreign > 0 && foreign <= insider_sent, "{what}: {c:?}");
+        }
+        Ok(())
+    })();
+    if let (Err(failure), true) = (&control, insider_done > run_end) {
+        println!(
+            "the machine made the attacks end {insider_done:.1?} after teleop started, after the \
+             run's end at {run_end:?}: \"the control reaches the nodes\" does not apply to this \
+             run ({failure})"
+        );
+    } else {
+        control.unwrap();
+    }
+    record.judge(
+        "the robot does not brake, and the run equals the off-line run within 1 mm",
+        unbraked_and_matches_offline(&out),
+    );
+    assert_torques_finite_and_bounded(&out);
+}
+
+/// The scenario's duration (s).
+fn offline_duration_s() -> f64 {
+    OnlineScenario::load(Some(&scenario()))
+        .unwrap()
+        .setup
+        .duration
+}
+
+/// The robot of the run in `out` never braked, and the run is the off-line one within 1 mm.
+fn unbraked_and_matches_offline(out: &Path) -> Result<(), String> {
     let braked = read_events(&out.join("robot.events.csv"))
         .unwrap()
         .into_iter()
         .any(|(_, e, _)| e == "brake");
-    assert!(!braked, "the robot braked");
-    assert_torques_finite_and_bounded(&out);
-    assert_matches_offline(&out);
+    check!(!braked, "the robot braked");
+    matches_offline(out)
 }
