@@ -163,10 +163,23 @@ fn matches_offline(out: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The run in `out` completed in real time: teleop `succeeded`, and summary.json says the run
-/// completed. The one reason it may not that depends on timing (a brake on a late torque) is
-/// returned; any other fails here.
+/// The run in `out` completed in real time: teleop `succeeded`, summary.json says the run
+/// completed, and the run missed at most 1 % of its deadlines (timing.json). What depends on
+/// timing (a brake on a late torque, the missed deadlines) is returned; any other failure fails
+/// here.
 fn completed_in_real_time(out: &Path, succeeded: bool) -> Result<(), String> {
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    let (missed, ticks) = (
+        timing["missed_deadlines"].as_u64(),
+        timing["ticks"].as_u64(),
+    );
+    let (missed, ticks) = (missed.unwrap(), ticks.unwrap());
+    check!(
+        missed <= ticks / 100,
+        "the run missed {missed} of {ticks} deadlines (limit {})",
+        ticks / 100
+    );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let problems: Vec<&str> = v["incomplete"]
@@ -238,7 +251,7 @@ fn on_line_equals_off_line() {
     };
     let record = RealTime::read(&out, &scenario());
     record.judge(
-        "the run completes in real time",
+        "the run completes in real time, missing at most 1 % of its deadlines",
         completed_in_real_time(&out, succeeded),
     );
     assert_torques_finite_and_bounded(&out);
@@ -351,7 +364,7 @@ fn garbage_and_duplicates_on_every_topic_are_counted_and_change_nothing() {
     };
     let record = RealTime::read(&out, &scenario());
     record.judge(
-        "the run completes in real time",
+        "the run completes in real time, missing at most 1 % of its deadlines",
         completed_in_real_time(&out, succeeded),
     );
     assert_torques_finite_and_bounded(&out);
@@ -838,7 +851,7 @@ fn without_the_run_s_certificate_a_peer_cannot_join_or_command() {
     };
     let record = RealTime::read(&out, &scenario());
     record.judge(
-        "the run completes in real time",
+        "the run completes in real time, missing at most 1 % of its deadlines",
         completed_in_real_time(&out, succeeded),
     );
     // What the robot applied: the controller's torques only (one rogue torque accepted, with its

@@ -86,9 +86,11 @@ pub fn wait_exit(child: &mut Child, start: Instant, limit: Duration, hard: Durat
 /// (controller.csv `wake_late_ns`) woke later than the robot waits for its torque
 /// (`COMMAND_WAIT` of a period): that tick's torque may then miss its deadline. The robot's
 /// loop does little (it never overruns its period by itself), so its lateness is the machine's.
-/// The run kept time if at most 1 % of its ticks stalled (the loops' wake-up lateness p99 within
-/// the torque's wait) and, for claims about the faults' timing ([`Self::with_faults_on_time`]),
-/// teleop injected every fault within one period of its time.
+/// The machine kept the run's time if at most 1 % of its ticks stalled (the loops' wake-up
+/// lateness p99 within the torque's wait), or if the run missed more deadlines than that many (then the
+/// misses are the code's, not the machine's); and, for claims about the faults' timing
+/// ([`Self::with_faults_on_time`], where the faults make the run miss deadlines), if teleop
+/// injected every fault within one period of its time.
 #[derive(Debug, Clone)]
 pub struct RealTime {
     pub ticks: usize,
@@ -172,7 +174,10 @@ impl RealTime {
 
     /// Why the machine did not keep the run's time, if it did not.
     pub fn broken(&self) -> Option<String> {
-        let stalls = self.stalled > self.stall_limit();
+        // A run that missed more deadlines than the machine stalled ticks missed them itself;
+        // faults make a run miss deadlines of their own.
+        let stalls = self.stalled > self.stall_limit()
+            && (self.faults_timed || self.stalled as u64 >= self.missed);
         let faults = self.faults_timed && self.fault_late_s > self.period_s;
         (stalls || faults).then(|| format!("the machine did not keep time: {self}"))
     }
@@ -184,7 +189,7 @@ impl RealTime {
         let Err(failure) = outcome else { return };
         match self.broken() {
             Some(why) => println!("{why}: \"{claim}\" does not apply to this run ({failure})"),
-            None => panic!("{claim}: {failure} (the machine kept time: {self})"),
+            None => panic!("{claim}: {failure} (the machine is not to blame: {self})"),
         }
     }
 }
