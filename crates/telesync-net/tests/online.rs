@@ -168,18 +168,6 @@ fn matches_offline(out: &Path) -> Result<(), String> {
 /// timing (a brake on a late torque, the missed deadlines) is returned; any other failure fails
 /// here.
 fn completed_in_real_time(out: &Path, succeeded: bool) -> Result<(), String> {
-    let timing: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
-    let (missed, ticks) = (
-        timing["missed_deadlines"].as_u64(),
-        timing["ticks"].as_u64(),
-    );
-    let (missed, ticks) = (missed.unwrap(), ticks.unwrap());
-    check!(
-        missed <= ticks / 100,
-        "the run missed {missed} of {ticks} deadlines (limit {})",
-        ticks / 100
-    );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let problems: Vec<&str> = v["incomplete"]
@@ -192,6 +180,18 @@ fn completed_in_real_time(out: &Path, succeeded: bool) -> Result<(), String> {
         .iter()
         .partition(|p| p.contains("did not keep real time"));
     assert!(other.is_empty(), "the run did not complete: {other:?}");
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    let (missed, ticks) = (
+        timing["missed_deadlines"].as_u64(),
+        timing["ticks"].as_u64(),
+    );
+    let (missed, ticks) = (missed.unwrap(), ticks.unwrap());
+    check!(
+        missed <= ticks / 100,
+        "the run missed {missed} of {ticks} deadlines (limit {})",
+        ticks / 100
+    );
     check!(late.is_empty(), "{}", late.join("; "));
     assert!(succeeded, "teleop failed: see {}", out.display());
     assert_eq!(v["completed"], true, "{v}");
