@@ -1,5 +1,6 @@
 //! The robots telesync builds in code: the paper's slave and chains of n equal links, all hanging
-//! in the vertical plane.
+//! in the vertical plane, and a small spatial chain for checks of the general algorithms
+//! ([`spatial_chain`]).
 //!
 //! Geometry (y up, the arm hanging at q = 0): joint axes along −z, links hanging along −y at
 //! q = 0, gravity (0, −9.81, 0). With link lengths lᵢ the tool is at
@@ -9,9 +10,9 @@
 //! Such chains are planar, so the model runs them on the planar kernel
 //! ([`crate::RobotModel::is_planar`]).
 
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
-use crate::{Inertial, Joint, JointLimits, ModelError, RobotModel};
+use crate::{Inertial, Joint, JointKind, JointLimits, ModelError, RobotModel};
 
 /// Parameters of one link of a chain in the vertical plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,4 +111,68 @@ pub fn vertical_chain(
         Isometry3::translation(0.0, -previous_length, 0.0),
         Vector3::new(0.0, -9.81, 0.0),
     )
+}
+
+/// A 4-joint spatial chain that takes every general path: a yaw, a pitch about a turned
+/// origin, a prismatic slide along a skew axis and a revolute joint about a skew axis, with
+/// full inertia tensors, viscous friction and rotor inertia; gravity along −z. For checks of
+/// the general algorithms (it is not planar).
+pub fn spatial_chain() -> RobotModel {
+    let body = |m: f64, c: [f64; 3], d: [f64; 3], off: f64| Inertial {
+        mass: m,
+        com: Vector3::from(c),
+        inertia: Matrix3::new(d[0], off, -off, off, d[1], 0.5 * off, -off, 0.5 * off, d[2]),
+    };
+    let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
+        Isometry3::from_parts(
+            Translation3::new(xyz[0], xyz[1], xyz[2]),
+            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+        )
+    };
+    let joints = vec![
+        Joint::revolute(
+            "yaw",
+            pose([0.0, 0.0, 0.1], [0.0, 0.0, 0.0]),
+            Vector3::z(),
+            body(2.0, [0.01, 0.0, 0.1], [0.02, 0.025, 0.01], 0.001),
+        )
+        .expect("a valid joint"),
+        Joint::revolute(
+            "pitch",
+            pose([0.0, 0.05, 0.2], [0.3, -0.2, 0.1]),
+            Vector3::y(),
+            body(1.5, [0.0, 0.02, 0.15], [0.015, 0.012, 0.004], 0.0005),
+        )
+        .expect("a valid joint")
+        .with_damping(0.1)
+        .expect("a valid joint"),
+        Joint::new(
+            "slide",
+            JointKind::Prismatic,
+            pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
+            Vector3::new(0.2, 0.1, 1.0),
+            body(0.8, [0.0, 0.01, 0.05], [0.004, 0.004, 0.001], 0.0002),
+        )
+        .expect("a valid joint")
+        .with_damping(2.0)
+        .expect("a valid joint"),
+        Joint::revolute(
+            "wrist",
+            pose([0.02, 0.0, 0.1], [0.0, 0.0, 0.7]),
+            Vector3::new(1.0, 1.0, 0.3),
+            body(0.4, [0.03, 0.0, 0.02], [0.001, 0.0012, 0.0009], 0.0001),
+        )
+        .expect("a valid joint")
+        .with_armature(0.01)
+        .expect("a valid joint"),
+    ];
+    RobotModel::new(
+        "spatial4",
+        "base",
+        "tool",
+        joints,
+        Isometry3::translation(0.05, 0.0, 0.08),
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("a valid joint")
 }

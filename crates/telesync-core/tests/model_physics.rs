@@ -7,72 +7,11 @@ use telesync_core::dynamics::{
 };
 use telesync_core::kinematics::forward_kinematics;
 use telesync_core::rng::SplitMix64;
-use telesync_core::robots::paper_slave;
+use telesync_core::robots::{paper_slave, spatial_chain};
 use telesync_core::verify::*;
 use telesync_core::{
     Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel,
 };
-
-/// A 4-joint spatial chain: yaw, tilted pitch, a prismatic slide, a skewed revolute.
-fn spatial_chain() -> RobotModel {
-    let body = |m: f64, c: [f64; 3], d: [f64; 3], off: f64| Inertial {
-        mass: m,
-        com: Vector3::from(c),
-        inertia: Matrix3::new(d[0], off, -off, off, d[1], 0.5 * off, -off, 0.5 * off, d[2]),
-    };
-    let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
-        Isometry3::from_parts(
-            Translation3::new(xyz[0], xyz[1], xyz[2]),
-            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
-        )
-    };
-    let joints = vec![
-        Joint::revolute(
-            "yaw",
-            pose([0.0, 0.0, 0.1], [0.0, 0.0, 0.0]),
-            Vector3::z(),
-            body(2.0, [0.01, 0.0, 0.1], [0.02, 0.025, 0.01], 0.001),
-        )
-        .unwrap(),
-        Joint::revolute(
-            "pitch",
-            pose([0.0, 0.05, 0.2], [0.3, -0.2, 0.1]),
-            Vector3::y(),
-            body(1.5, [0.0, 0.02, 0.15], [0.015, 0.012, 0.004], 0.0005),
-        )
-        .unwrap()
-        .with_damping(0.1)
-        .unwrap(),
-        Joint::new(
-            "slide",
-            JointKind::Prismatic,
-            pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
-            Vector3::new(0.2, 0.1, 1.0),
-            body(0.8, [0.0, 0.01, 0.05], [0.004, 0.004, 0.001], 0.0002),
-        )
-        .unwrap()
-        .with_damping(2.0)
-        .unwrap(),
-        Joint::revolute(
-            "wrist",
-            pose([0.02, 0.0, 0.1], [0.0, 0.0, 0.7]),
-            Vector3::new(1.0, 1.0, 0.3),
-            body(0.4, [0.03, 0.0, 0.02], [0.001, 0.0012, 0.0009], 0.0001),
-        )
-        .unwrap()
-        .with_armature(0.01)
-        .unwrap(),
-    ];
-    RobotModel::new(
-        "spatial4",
-        "base",
-        "tool",
-        joints,
-        Isometry3::translation(0.05, 0.0, 0.08),
-        Vector3::new(0.0, 0.0, -9.81),
-    )
-    .unwrap()
-}
 
 fn models() -> Vec<RobotModel> {
     vec![paper_slave(), spatial_chain()]

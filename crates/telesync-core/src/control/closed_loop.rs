@@ -348,6 +348,23 @@ mod tests {
     use crate::control::derivative_passes::tests::turned_planar_chain;
     use crate::robots::paper_slave;
 
+    /// The pass along S at the closed loop's last evaluation.
+    fn along_s<'a>(
+        closed_loop: &'a ClosedLoop,
+        s: &'a DMatrix<f64>,
+        point: &'a OperatingPoint<'a>,
+        obstacles: &'a [ObstacleObservation],
+    ) -> AlongS<'a> {
+        AlongS {
+            model: closed_loop.model(),
+            params: closed_loop.params(),
+            data: closed_loop.data(),
+            s,
+            point,
+            obstacles,
+        }
+    }
+
     /// The pass along S of a planar chain of three joints on the stack gives the general pass's
     /// I_a bit for bit (the same operations), and its Ṡ_v and ∇I_a to rounding: 1e-13 of the
     /// largest |Ṡ_v|, of the largest |∇I_a| (the tangents of the inverse dynamics, of τ_c and,
@@ -417,14 +434,7 @@ mod tests {
                     // and the pass takes its hand-written objective for either distance.
                     let obstacles: &[ObstacleObservation] =
                         if state % 2 == 0 { &all_obstacles } else { &[] };
-                    let along = AlongS {
-                        model: closed_loop.model(),
-                        params: closed_loop.params(),
-                        data: closed_loop.data(),
-                        s: &s,
-                        point: &point,
-                        obstacles,
-                    };
+                    let along = along_s(&closed_loop, &s, &point, obstacles);
                     let rates = || {
                         let mut rates = SensitivityRates::new(3, m);
                         rates.rate_v.fill(f64::NAN);
@@ -438,24 +448,21 @@ mod tests {
                     assert!(general.rate_v.iter().all(|r| r.abs() > 1e-9));
                     assert!(general.gradient.iter().all(|g| g.abs() > 1e-12));
                     let case = format!("{}, {:?}, state {state}", model.name, params.task_axes);
-                    let scale = general.rate_v.amax();
-                    let difference = (&fixed.rate_v - &general.rate_v).amax();
-                    assert!(
-                        difference <= 1e-13 * scale,
-                        "Ṡ_v, {case}: {} against {} (|Ṡ_v| up to {scale})",
-                        fixed.rate_v,
-                        general.rate_v
-                    );
-                    largest = largest.max(difference / scale);
-                    let gradient_scale = general.gradient.amax();
-                    let gradient_difference = (&fixed.gradient - &general.gradient).amax();
-                    assert!(
-                        gradient_difference <= 1e-13 * gradient_scale,
-                        "∇I_a, {case}: {} against {}",
-                        fixed.gradient,
-                        general.gradient
-                    );
-                    largest_gradient = largest_gradient.max(gradient_difference / gradient_scale);
+                    let gradient = |r: &SensitivityRates| {
+                        DMatrix::from_column_slice(r.gradient.len(), 1, r.gradient.as_slice())
+                    };
+                    let within = |fixed: &DMatrix<f64>, general: &DMatrix<f64>, what: &str| {
+                        let (scale, difference) = (general.amax(), (fixed - general).amax());
+                        assert!(
+                            difference <= 1e-13 * scale,
+                            "{what}, {case}: {fixed} against {general} (up to {scale})"
+                        );
+                        difference / scale
+                    };
+                    largest = largest.max(within(&fixed.rate_v, &general.rate_v, "Ṡ_v"));
+                    let gradient_difference =
+                        within(&gradient(&fixed), &gradient(&general), "∇I_a");
+                    largest_gradient = largest_gradient.max(gradient_difference);
                     assert_eq!(
                         fixed.objective.to_bits(),
                         general.objective.to_bits(),
@@ -495,14 +502,7 @@ mod tests {
             radius: 0.02,
             stamp: 0.0,
         }];
-        let along = AlongS {
-            model: closed_loop.model(),
-            params: closed_loop.params(),
-            data: closed_loop.data(),
-            s: &s,
-            point: &point,
-            obstacles: &obstacles,
-        };
+        let along = along_s(&closed_loop, &s, &point, &obstacles);
         let rates = || SensitivityRates::new(3, 2);
         let (mut three, mut four, mut eight) = (rates(), rates(), rates());
         along.run(&mut ResidualPass::<3>::new(along.model, 2), &mut three);

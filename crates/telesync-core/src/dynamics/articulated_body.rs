@@ -156,7 +156,8 @@ pub fn articulated_body_forward_dynamics<T: Real>(
         );
     }
     outward_velocities(model, data, q, v);
-    inward_articulated_inertias(model, data, q, v, tau)?;
+    let drive = |i: usize| tau[i] - v[i] * model.joints[i].damping;
+    inward_articulated_inertias(model, data, q, drive)?;
     outward_accelerations(model, data, q);
     Ok(())
 }
@@ -213,15 +214,15 @@ fn outward_velocities<T: Real>(model: &RobotModel, data: &mut RobotData<T>, q: &
 
 /// Inward: U, D and u of each joint, and the articulated inertia and bias force I^a, p^a folded
 /// into the parent. Fails, naming the joint, where D is not positive.
+///
+/// `drive(i)` is the joint's effort less its viscous friction, τ_i − b_i q̇_i.
 fn inward_articulated_inertias<T: Real>(
     model: &RobotModel,
     data: &mut RobotData<T>,
     q: &[T],
-    v: &[T],
-    tau: &[T],
+    drive: impl Fn(usize) -> T,
 ) -> Result<(), ModelError> {
-    let n = model.dof();
-    for i in (0..n).rev() {
+    for i in (0..model.dof()).rev() {
         let joint = &model.joints[i];
         let axis = lift_vec::<T>(&joint.axis);
         let body = &mut data.articulated[i];
@@ -248,7 +249,7 @@ fn inward_articulated_inertias<T: Real>(
             });
         }
         let inv_d = d.recip();
-        let u = tau[i] - v[i] * joint.damping - s_p;
+        let u = drive(i) - s_p;
         body.u_angular = u_ang;
         body.u_linear = u_lin;
         body.inv_d = inv_d;

@@ -226,11 +226,10 @@ mod tests {
 /// The forward dynamics run on telesync's dual numbers and on num-dual's give the same derivatives.
 #[cfg(test)]
 mod against_num_dual {
-    use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
-
     use super::forward_dynamics;
+    use crate::robots::spatial_chain;
     use crate::scalar::{seeded, Dual};
-    use crate::{Inertial, Joint, JointKind, Real, RobotData, RobotModel};
+    use crate::{Real, RobotData};
 
     impl<const N: usize> Real for num_dual::DualSVec64<N> {
         #[inline(always)]
@@ -255,56 +254,17 @@ mod against_num_dual {
         }
     }
 
-    /// A revolute joint about a skew axis, then a prismatic one: no coordinate-axis shortcut.
-    fn skew_chain() -> RobotModel {
-        let body = |m: f64, c: [f64; 3]| Inertial {
-            mass: m,
-            com: Vector3::from(c),
-            inertia: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.025, 0.002, 0.0, 0.002, 0.015),
-        };
-        let pose = |xyz: [f64; 3], rpy: [f64; 3]| {
-            Isometry3::from_parts(
-                Translation3::new(xyz[0], xyz[1], xyz[2]),
-                UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
-            )
-        };
-        let joints = vec![
-            Joint::revolute(
-                "skew",
-                pose([0.0, 0.1, 0.2], [0.3, -0.2, 0.1]),
-                Vector3::new(0.3, -0.5, 1.0),
-                body(1.5, [0.02, 0.0, 0.1]),
-            )
-            .unwrap()
-            .with_damping(0.1)
-            .unwrap(),
-            Joint::new(
-                "slide",
-                JointKind::Prismatic,
-                pose([0.0, 0.0, 0.3], [0.0, 0.4, 0.0]),
-                Vector3::new(0.2, 0.1, 1.0),
-                body(0.8, [0.0, 0.01, 0.05]),
-            )
-            .unwrap(),
-        ];
-        RobotModel::new(
-            "skew",
-            "base",
-            "tool",
-            joints,
-            Isometry3::translation(0.0, 0.0, 0.1),
-            Vector3::new(0.0, 0.0, -9.81),
-        )
-        .unwrap()
-    }
-
     #[test]
     fn num_dual_and_telesyncs_dual_give_the_same_forward_dynamics_derivatives() {
-        let model = skew_chain();
-        let (q, v, tau) = ([0.4, 0.1], [-0.3, 0.5], [0.2, -1.0]);
-        let seeds = [[1.0, 0.3], [-0.7, 1.0]];
-        let ours: Vec<Dual<2>> = (0..2).map(|i| seeded(q[i], seeds[i])).collect();
-        let theirs: Vec<num_dual::DualSVec64<2>> = (0..2)
+        let model = spatial_chain();
+        let (q, v, tau) = (
+            [0.4, 0.1, 0.05, -0.6],
+            [-0.3, 0.5, 0.2, 0.4],
+            [0.2, -1.0, 3.0, 0.1],
+        );
+        let seeds = [[1.0, 0.3], [-0.7, 1.0], [0.5, -0.4], [0.2, 0.8]];
+        let ours: Vec<Dual<2>> = (0..4).map(|i| seeded(q[i], seeds[i])).collect();
+        let theirs: Vec<num_dual::DualSVec64<2>> = (0..4)
             .map(|i| {
                 num_dual::DualSVec64::<2>::new(
                     q[i],
@@ -333,7 +293,7 @@ mod against_num_dual {
             &lift_theirs(&tau),
         )
         .unwrap();
-        for i in 0..2 {
+        for i in 0..4 {
             let eps = b.qdd[i].eps.0.unwrap();
             assert!((a.qdd[i].re - b.qdd[i].re).abs() < 1e-12);
             for k in 0..2 {

@@ -152,6 +152,37 @@ pub(crate) mod tests {
         }
     }
 
+    /// The task-axis sets the random tests draw from: none, each axis, pairs in both orders, all.
+    pub(crate) fn task_axis_sets() -> impl Iterator<Item = Vec<usize>> {
+        let sets: [&[usize]; 8] = [&[], &[0], &[1], &[2], &[0, 1], &[1, 0], &[0, 2], &[0, 1, 2]];
+        sets.into_iter().map(<[usize]>::to_vec)
+    }
+
+    /// Checks a hand-derived value and its tangents against the dual number's: the value bit
+    /// for bit, each tangent within 1e-13 of the largest (which must not be zero); returns the
+    /// largest difference relative to it.
+    pub(crate) fn hand_tangents_within_rounding<const K: usize>(
+        hand: &Dual<K>,
+        dual: &Dual<K>,
+        what: &str,
+    ) -> f64 {
+        assert_eq!(hand.re.to_bits(), dual.re.to_bits(), "{what}");
+        let scale = dual.eps.iter().fold(0.0_f64, |s, e| s.max(e.abs()));
+        assert!(scale > 0.0, "{what}: no tangent");
+        let mut largest = 0.0_f64;
+        for d in 0..K {
+            let difference = (hand.eps[d] - dual.eps[d]).abs();
+            assert!(
+                difference <= 1e-13 * scale,
+                "{what}, along {d}: {} against {}",
+                hand.eps[d],
+                dual.eps[d]
+            );
+            largest = largest.max(difference / scale);
+        }
+        largest
+    }
+
     /// The hand-derived in-plane I_a and its derivatives are the dual objective's: the value
     /// bit for bit, the derivatives to 1e-13 of their largest magnitude, at random states of
     /// the paper's slave lifted along random directions: 1 to 3 task axes, 0 to 3 obstacles
@@ -164,15 +195,7 @@ pub(crate) mod tests {
         let mut random = Random(0x9e37_79b9_7f4a_7c15);
         let mut kinematics = RobotData::<f64>::new(&model);
         let mut lifted = LiftedPoints::<3, 3>::zero();
-        let axes = [
-            vec![0],
-            vec![1],
-            vec![2],
-            vec![0, 1],
-            vec![1, 0],
-            vec![0, 2],
-            vec![0, 1, 2],
-        ];
+        let axes: Vec<Vec<usize>> = task_axis_sets().filter(|a| !a.is_empty()).collect();
         let (mut inside, mut continued, mut largest) = (0, 0, 0.0_f64);
         let mut obstacle_counts = [0; 4];
         for case in 0..4000 {
@@ -241,19 +264,8 @@ pub(crate) mod tests {
             };
             let dual = objective_terms_at(&params, &points, &q_dual, &target, &obstacles).total();
             let hand = objective_tangents_in_plane(&params, &points, &q_dual, &target, &obstacles);
-            assert_eq!(hand.re.to_bits(), dual.re.to_bits(), "I_a, case {case}");
-            let scale = dual.eps.iter().fold(0.0_f64, |s, e| s.max(e.abs()));
-            assert!(scale > 0.0, "case {case}");
-            for d in 0..3 {
-                let difference = (hand.eps[d] - dual.eps[d]).abs();
-                assert!(
-                    difference <= 1e-13 * scale,
-                    "dI_a along {d}, case {case}: {} against {}",
-                    hand.eps[d],
-                    dual.eps[d]
-                );
-                largest = largest.max(difference / scale);
-            }
+            let what = format!("I_a, case {case}");
+            largest = largest.max(hand_tangents_within_rounding(&hand, &dual, &what));
         }
         assert!(
             inside > 1000 && continued > 1000,

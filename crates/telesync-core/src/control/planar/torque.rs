@@ -93,7 +93,9 @@ fn task_torque_tangents_on_axes<const N: usize, const K: usize, const M: usize>(
 mod tests {
     use super::*;
     use crate::control::control_law::task_torque;
-    use crate::control::planar::objective::tests::Random;
+    use crate::control::planar::objective::tests::{
+        hand_tangents_within_rounding, task_axis_sets, Random,
+    };
     use crate::control::step::TaskTarget;
     use crate::scalar::seeded;
 
@@ -104,16 +106,7 @@ mod tests {
     #[test]
     fn the_hand_derived_task_torque_tangents_are_the_dual_task_torque() {
         let mut random = Random(0x2545_f491_4f6c_dd1d);
-        let axes = [
-            vec![],
-            vec![0],
-            vec![1],
-            vec![2],
-            vec![0, 1],
-            vec![1, 0],
-            vec![0, 2],
-            vec![0, 1, 2],
-        ];
+        let axes: Vec<Vec<usize>> = task_axis_sets().collect();
         let mut largest = 0.0_f64;
         let dual_number = |random: &mut Random, scale: f64| {
             seeded(
@@ -150,19 +143,8 @@ mod tests {
             task_torque::<3, Dual<3>>(&params, &columns, &tool, &point, &mut dual);
             task_torque_tangents(&params, &columns, &tool, &point, &mut hand);
             for (j, (h, d)) in hand.iter().zip(&dual).enumerate() {
-                assert_eq!(h.re.to_bits(), d.re.to_bits(), "τ_{j}, case {case}");
-                let scale = d.eps.iter().fold(0.0_f64, |s, e| s.max(e.abs()));
-                assert!(scale > 0.0, "τ_{j}, case {case}");
-                for k in 0..3 {
-                    let difference = (h.eps[k] - d.eps[k]).abs();
-                    assert!(
-                        difference <= 1e-13 * scale,
-                        "δτ_{j} along {k}, case {case}: {} against {}",
-                        h.eps[k],
-                        d.eps[k]
-                    );
-                    largest = largest.max(difference / scale);
-                }
+                let what = format!("τ_{j}, case {case}");
+                largest = largest.max(hand_tangents_within_rounding(h, d, &what));
             }
         }
         println!("largest |Δδτ_c| / max |δτ_c|: {largest:e}");
