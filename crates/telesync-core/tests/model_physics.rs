@@ -1,7 +1,7 @@
 //! The model layer obeys rigid-body physics: tested on the paper's slave and on a spatial chain
 //! with revolute and prismatic joints, tilted axes and full inertia tensors.
 
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use telesync_core::dynamics::{
     forward_kinematics_and_gravity, mass_matrix, potential_energy_at_kinematics,
 };
@@ -9,9 +9,7 @@ use telesync_core::kinematics::forward_kinematics;
 use telesync_core::rng::SplitMix64;
 use telesync_core::robots::{paper_slave, spatial_chain};
 use telesync_core::verify::*;
-use telesync_core::{
-    Inertial, Joint, JointKind, Kinematics, PantographMaster, RobotData, RobotModel,
-};
+use telesync_core::{Inertial, Kinematics, PantographMaster, RobotData, RobotModel};
 
 fn models() -> Vec<RobotModel> {
     vec![paper_slave(), spatial_chain()]
