@@ -139,9 +139,27 @@ pub(crate) fn control_torque<T: Real>(
 /// Jᵀ F + τ_O of [`control_torque`] into `tau` (n), from the columns of the 3 × n tool
 /// Jacobian `columns` (m/rad or 1) and the tool position `tool` (m) at `point.q`, for n = N
 /// joints known when compiled (N = 0: n = `point.v.len()`, read at run time). The task axes,
-/// their gains and `point.error_integral` have m ≤ 3 entries (validated parameters).
+/// their gains and `point.error_integral` have m ≤ 3 entries (validated parameters); m is
+/// dispatched here, so that the loops over the axes are unrolled.
 #[inline(always)]
 pub(crate) fn task_torque<const N: usize, T: Real>(
+    params: &ControllerParams,
+    columns: &[[T; 3]],
+    tool: &Vector3<T>,
+    point: &OperatingPoint<T>,
+    tau: &mut [T],
+) {
+    match params.task_axes.len() {
+        0 => task_torque_on_axes::<N, 0, T>(params, columns, tool, point, tau),
+        1 => task_torque_on_axes::<N, 1, T>(params, columns, tool, point, tau),
+        2 => task_torque_on_axes::<N, 2, T>(params, columns, tool, point, tau),
+        _ => task_torque_on_axes::<N, 3, T>(params, columns, tool, point, tau),
+    }
+}
+
+/// [`task_torque`] on the first M of `params.task_axes`.
+#[inline(always)]
+fn task_torque_on_axes<const N: usize, const M: usize, T: Real>(
     params: &ControllerParams,
     columns: &[[T; 3]],
     tool: &Vector3<T>,
@@ -152,12 +170,11 @@ pub(crate) fn task_torque<const N: usize, T: Real>(
     let (columns, v, tau_o) = (&columns[..n], &point.v[..n], &point.tau_o[..n]);
     let tau = &mut tau[..n];
     let (target, target_velocity) = (&point.target.position, &point.target.velocity);
-    let axes = &params.task_axes[..params.task_axes.len().min(3)];
-    let m = axes.len();
-    let (kp, kd, ki) = (&params.kp[..m], &params.kd[..m], &params.ki[..m]);
-    let q_i = &point.error_integral[..m];
+    let axes: [usize; M] = std::array::from_fn(|k| params.task_axes[k]);
+    let (kp, kd, ki) = (&params.kp[..M], &params.kd[..M], &params.ki[..M]);
+    let q_i = &point.error_integral[..M];
     // The force F on the task axes (N).
-    let mut force = [T::zero(); 3];
+    let mut force = [T::zero(); M];
     for (k, &axis) in axes.iter().enumerate() {
         let e = T::cst(target[k]) - tool[axis];
         let mut tool_velocity = T::zero();
