@@ -1,55 +1,18 @@
 //! Joint damping in the task's null space, τ_N = −K_N N(q) q̇, generic over the scalar.
 //!
-//! The Cartesian PID acts on the m task coordinates only. On a redundant slave (n > m) the
-//! motions that leave the tool still, the null space of the task Jacobian J (m × n), are held by
-//! nothing but the joints' own friction: under gravity compensation they are a free double
-//! integrator. The optimal term drives exactly these motions (that is what redundancy is for), so
-//! without a damping of its own the null space drifts at the speed τ_O / B gives, the
-//! sensitivities S = ∂ξ/∂τ_O grow as t / B, and the arm ends up in poses and speeds where the
-//! joint-limit guard acts and the model behind S no longer holds (a Panda on the paper's x-y task:
-//! errors of a metre and the monitor resetting the optimal term again and again).
-//!
-//! The term. With the damped pseudo-inverse J⁺ = Jᵀ G⁻¹, G = J Jᵀ + ε² I (m × m, ε =
-//! [`NULL_SPACE_REGULARIZATION`]),
+//! On a redundant slave (n > m) the motions that leave the tool still, the null space of the
+//! task Jacobian J (m × n), are held by nothing but the joints' friction, and the optimal term
+//! drives exactly these motions. With the damped pseudo-inverse J⁺ = Jᵀ G⁻¹, G = J Jᵀ + ε² I
+//! (m × m, ε = [`NULL_SPACE_REGULARIZATION`]),
 //!
 //!   N(q) = I − J⁺ J = I − Jᵀ (J Jᵀ + ε² I)⁻¹ J,   τ_N = −K_N N(q) q̇,
 //!
-//! K_N = [`super::ControllerParams::null_space_damping`] (N·m·s/rad). N is the orthogonal
-//! (Euclidean) projector onto the null space, not the dynamically consistent one
-//! I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹, for two reasons:
-//!
-//! - Passivity whatever the pose. N is symmetric with eigenvalues ε² / (σ_k² + ε²) ∈ (0, 1] along
-//!   J's singular directions (σ_k its singular values) and 1 on its kernel, so the power the term
-//!   takes is q̇ᵀ τ_N = −K_N q̇ᵀ N q̇ ≤ 0: it only ever removes energy, also at and near a
-//!   singularity of J (ε keeps G invertible there). The dynamically consistent projector is not
-//!   symmetric, and −K_N (I − Jᵀ J̄ᵀ) q̇ has no sign; its passive form −(I − Jᵀ J̄ᵀ) M K_N
-//!   (I − J̄ J) q̇ needs M and M⁻¹ in every derivative pass.
-//! - Its derivatives are cheap: N needs J alone, which the dual-number passes already lift, and
-//!   an m × m solve (m ≤ 3). The dynamically consistent projector would put the mass matrix and
-//!   its Cholesky factor into dual numbers on every pass.
-//!
-//! What it costs: τ_N is not invisible to the task. J M⁻¹ τ_N ≠ 0 in general, a small
-//! acceleration of the tool that the PID rejects; since J N = ε² G⁻¹ J ≈ 0, τ_N is zero when the
-//! arm moves with the least joint speed for its tool velocity (q̇ = J⁺ ẋ), and grows only with
-//! the null-space part N q̇ of the motion. K_N = 0 (the default of
-//! [`super::ControllerParams::paper`]) is the paper's law exactly.
-//!
-//! The gain's bound. The torque is held over the control period T. Along a null-space direction
-//! of inertia μ the term alone gives q̇⁺ = (1 − K_N T / μ) q̇ from tick to tick: stable for
-//! K_N < 2 μ / T, without overshoot for K_N < μ / T. The lightest direction sets the bound,
-//! 2 λ_min(M) / T at worst: for the Panda (`arm7`, λ_min(M) ≈ 0.0047 kg·m² at the ready pose, its
-//! flange joint, which the x-y task leaves entirely in the null space) 4.7 N·m·s/rad at 2 ms. On
-//! the paper's x-y task arm7 tracks as well with the optimal term as without for K_N from 1 to 3;
-//! at 5 the held torque overshoots and the joint-limit guard acts on most ticks; below 1 the
-//! optimal term still drives the null space into the guard. With K_N > 0 the null-space part of
-//! S grows as t / K_N under a held τ_O instead of t / B.
-//!
-//! In the model. τ_N is part of the control torque τ_c of the closed loop ξ̇ = f(ξ, τ_O) (see
-//! [`super::closed_loop`]); being generic over the scalar it is differentiated with the rest of
-//! τ_c by the dual-number passes, J's variation with q included. Its linear part −M⁻¹ K_N N at
-//! fixed q joins the stiff part L of the implicit–explicit sensitivity step (beside the PID's
-//! −M⁻¹ Jᵀ K_D J and friction), so that a large K_N on a light joint does not make the
-//! explicit remainder unstable.
+//! K_N = [`super::ControllerParams::null_space_damping`] (N·m·s/rad; 0, the paper's law, by
+//! default). N is symmetric with eigenvalues in (0, 1], so q̇ᵀ τ_N ≤ 0: the term only removes
+//! energy, at any pose. Held over the period T, it is stable for K_N < 2 λ_min(M) / T. τ_N is
+//! part of τ_c of the closed loop (differentiated with it by the dual-number passes), and its
+//! linear part −M⁻¹ K_N N joins the stiff part of the implicit–explicit sensitivity step.
+//! Why this projector and how the gain was chosen: docs/decisions.md, *Null-space damping*.
 
 use nalgebra::DMatrix;
 
