@@ -8,7 +8,7 @@
 //! The routines work on the column-major storage (entry (i, j) at `i + j n`) of preallocated
 //! buffers, for any [`Real`] (nalgebra's `Cholesky` needs a `ComplexField` scalar, which dual
 //! numbers are not, and allocates for dynamic sizes). Each is one body generic over the size
-//! ([`crate::size`]): the `DMatrix` entries dispatch on n once; callers that know n already
+//! (`size.rs`): the `DMatrix` entries dispatch on n once; callers that know n already
 //! call the sized bodies. Several right sides are solved two at a time, in the two lanes of one
 //! vector instruction, each lane the one-column solve's operations in its order.
 
