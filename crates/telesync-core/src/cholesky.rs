@@ -18,7 +18,6 @@ use crate::lanes::F64x2;
 use crate::size::{with_size, Dim};
 use crate::{ModelError, Real};
 
-pub(crate) use crate::size::with_fixed_size;
 pub use crate::size::FIXED_MAX;
 
 /// Factors `a = L Lᵀ` into the lower triangle of `l` (same size as `a`).

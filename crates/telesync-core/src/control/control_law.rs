@@ -7,7 +7,7 @@
 //! [`super::null_space`] (zero at K_N = 0). [`control_torque`] computes it generic over the
 //! scalar (f64, or the dual numbers of a derivative pass) from the kinematics in a
 //! [`RobotData`]; [`task_torque`] is its Jᵀ F + τ_O, one body for every chain, with the number
-//! of joints known when compiled up to [`cholesky::FIXED_MAX`] (unrolled, no index checks) and
+//! of joints known when compiled up to [`crate::cholesky::FIXED_MAX`] (unrolled, no index checks) and
 //! read at run time past it, the same operations in the same order either way.
 //!
 //! The closed loop is evaluated at an [`OperatingPoint`]; its linearization is a
@@ -20,7 +20,6 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::null_space::add_null_space_damping;
 use super::params::ControllerParams;
 use super::step::TaskTarget;
-use crate::cholesky;
 use crate::{Real, RobotData};
 
 /// Number of derivative directions carried by one dual-number pass.
@@ -132,7 +131,7 @@ pub(crate) fn control_torque<T: Real>(
     let n = point.v.len();
     let (columns, _) = data.jacobian.as_slice()[..3 * n].as_chunks::<3>();
     let tool = &data.tool_position;
-    cholesky::with_fixed_size!(n, task_torque::<T>(params, columns, tool, point, tau));
+    crate::size::with_fixed_size!(n, task_torque::<T>(params, columns, tool, point, tau));
     add_null_space_damping(params, data, point.v, tau);
 }
 

@@ -81,7 +81,7 @@ impl LimitGuard {
             torque: None,
         };
         let (g, work, n) = (&self.params, &mut self.work, tau.len());
-        Ok(cholesky::with_fixed_size!(
+        Ok(crate::size::with_fixed_size!(
             n,
             guard_sized(work, g, model, params, q, v, dynamics, tau)
         ))
@@ -114,7 +114,7 @@ impl LimitGuard {
             torque: Some(dynamics_torque),
         };
         let (g, work, n) = (&self.params, &mut self.work, tau.len());
-        cholesky::with_fixed_size!(n, guard_sized(work, g, model, params, q, v, dynamics, tau))
+        crate::size::with_fixed_size!(n, guard_sized(work, g, model, params, q, v, dynamics, tau))
     }
 }
 
